@@ -1,0 +1,39 @@
+"""timegen: a Gymnasium benchmark for generalisation to time.
+
+Importing timegen registers the ``timegen/...`` ids with Gymnasium::
+
+    import gymnasium as gym
+    import timegen
+
+    train_env = gym.make("timegen/CartPole-v1", horizon=400)   # truncated at step 400
+    eval_env = gym.make("timegen/CartPole-v1", horizon=None)   # uncapped, censored at 10M
+"""
+
+from __future__ import annotations
+
+from importlib.metadata import PackageNotFoundError, version
+
+from timegen.envs import TASKS, Task, get_task, register_all
+from timegen.horizon import DEFAULT_MAX_LIFETIME, check_horizon, check_max_lifetime
+from timegen.wrappers import LifetimeRecorder, TrainingHorizon, Uncapped, apply_horizon
+
+try:
+    __version__ = version("timegen")
+except PackageNotFoundError:  # running from a source tree that is not installed
+    __version__ = "0+unknown"
+
+register_all()
+
+__all__ = [
+    "DEFAULT_MAX_LIFETIME",
+    "TASKS",
+    "LifetimeRecorder",
+    "Task",
+    "TrainingHorizon",
+    "Uncapped",
+    "__version__",
+    "apply_horizon",
+    "check_horizon",
+    "check_max_lifetime",
+    "get_task",
+]
