@@ -1,0 +1,12 @@
+"""Reference plastic agents for timegen: ANNs (Hebbian, Oja, ABCD) and SNNs (STDP, rate Oja,
+rate ABCD) with IF/LIF neurons, after Schmidgall & Hays, "Stable Lifelong Learning".
+
+``AGENTS`` maps each kind to its class; :func:`make_agent` builds one; the numba kernel
+:func:`cartpole_lifetimes` runs whole CartPole lifetimes of a population in compiled code;
+:func:`save_checkpoint` / :func:`load_checkpoint` store parameters with their metadata.
+Weights are shaped ``(population, post, pre)`` throughout.
+"""
+
+from timegen.baselines.agents import AGENTS, AgentSpec, PlasticAgent, make_agent
+
+__all__ = ["AGENTS", "AgentSpec", "PlasticAgent", "make_agent"]

@@ -1,0 +1,238 @@
+"""Reference plastic agents: the ``AGENTS`` registry and the agent interface.
+
+An agent is stateful for one lifetime per individual. ``set_params(params)`` loads a
+population ``(P, M)`` (or one individual ``(M,)``), ``reset(seed)`` starts new lifetimes
+(plastic state re-initialised from the evolved parameters), ``act(obs)`` returns actions and
+applies plasticity. A single individual and a row of a population give identical numbers.
+
+Divergence: when an individual's network meets a non-finite value (a plastic weight became
+inf/NaN), ``diverged_at[p]`` is set to that env step (0-based ``act`` count) and from then on
+the individual returns the default action (0, or zeros); its state is zeroed so nothing
+non-finite spreads. Its lifetime should be recorded as a failure of length ``diverged_at``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+from timegen.baselines.networks import (
+    ANN_RULES,
+    SNN_RULES,
+    TOPOLOGIES,
+    AnnPopulation,
+    Layout,
+    SnnPopulation,
+    make_groups,
+)
+from timegen.baselines.neurons import SNNSettings, decode_continuous, decode_discrete
+
+
+@dataclass(frozen=True)
+class AgentSpec:
+    """Everything that defines an agent's architecture (not its parameters)."""
+
+    kind: str
+    obs_dim: int
+    action_dim: int
+    discrete: bool
+    topology: str = "ff"
+    neuron: str | None = None
+    hidden: tuple[int, ...] = (32, 32)
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict; ``make_agent(**spec.to_dict())`` rebuilds the agent."""
+        d = asdict(self)
+        d["hidden"] = list(self.hidden)
+        return d
+
+
+class PlasticAgent:
+    """Base class of the reference agents; subclasses fix ``family`` and ``rule``."""
+
+    kind: ClassVar[str]
+    family: ClassVar[str]
+    rule: ClassVar[str]
+
+    def __init__(
+        self,
+        obs_dim: int,
+        action_dim: int,
+        discrete: bool,
+        topology: str = "ff",
+        neuron: str | None = "lif",
+        hidden: Sequence[int] = (32, 32),
+        **settings: Any,
+    ):
+        if topology not in TOPOLOGIES:
+            raise ValueError(f"topology must be one of {TOPOLOGIES}, got {topology!r}")
+        self.obs_dim, self.action_dim, self.discrete = int(obs_dim), int(action_dim), bool(discrete)
+        self.topology, self.hidden = topology, tuple(int(h) for h in hidden)
+        if self.family == "snn":
+            self.snn = SNNSettings(neuron=neuron or "lif", **settings)
+            self.neuron = self.snn.neuron
+            n_in, n_out = 2 * self.obs_dim, self.action_dim * (1 if self.discrete else 2)
+            coefficients = SNN_RULES[self.rule]
+        else:
+            if settings:
+                raise TypeError(f"{self.kind} takes no settings, got {sorted(settings)}")
+            self.snn, self.neuron = None, None
+            n_in, n_out = self.obs_dim, self.action_dim
+            coefficients = ANN_RULES[self.rule]
+        self.sizes = (n_in, *self.hidden, n_out)
+        self.layout = Layout(make_groups(self.sizes, topology), coefficients)
+        if self.snn is None:
+            self.net: AnnPopulation | SnnPopulation = AnnPopulation(
+                self.layout, self.rule, self.sizes
+            )
+        else:
+            self.net = SnnPopulation(self.layout, self.rule, self.sizes, self.snn)
+        self.params: np.ndarray | None = None
+        self._single = False
+
+    @property
+    def spec(self) -> AgentSpec:
+        """The agent's architecture as an :class:`AgentSpec`."""
+        return AgentSpec(
+            kind=self.kind,
+            obs_dim=self.obs_dim,
+            action_dim=self.action_dim,
+            discrete=self.discrete,
+            topology=self.topology,
+            neuron=self.neuron,
+            hidden=self.hidden,
+            settings=self.snn.to_dict() if self.snn else {},
+        )
+
+    @property
+    def num_params(self) -> int:
+        """Number of evolved parameters M of one individual."""
+        return self.layout.size
+
+    def init_params(self, rng: np.random.Generator) -> np.ndarray:
+        """A random individual ``(M,)``: weights ``N(0, (s/√n_pre)²)``, coefficients small."""
+        scale = 6.0 if self.family == "snn" else 1.0
+        out = []
+        for key, (r, c) in self.layout.entries:
+            name = key.split(".")[-1] if "." in key else "W"
+            if name == "W":
+                block = rng.normal(0.0, scale / np.sqrt(c), (r, c))
+            elif name in ("alpha", "eta"):
+                block = rng.uniform(0.0, 0.1, (r, c))
+            elif name in ("A_plus", "A_minus"):
+                block = rng.uniform(0.0, 0.01, (r, c))
+            else:  # ABCD's A, B, C, D
+                block = rng.uniform(-0.1, 0.1, (r, c))
+            out.append(block.ravel())
+        return np.concatenate(out)
+
+    def init_population(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """``n`` random individuals ``(n, M)``."""
+        return np.stack([self.init_params(rng) for _ in range(n)])
+
+    def set_params(self, params: np.ndarray) -> None:
+        """Load one individual ``(M,)`` (single form) or a population ``(P, M)`` (batched form)."""
+        params = np.asarray(params, dtype=np.float64)
+        self._single = params.ndim == 1
+        params = np.atleast_2d(params)
+        if params.ndim != 2 or params.shape[1] != self.num_params:
+            raise ValueError(
+                f"{self.kind}: params must be shaped ({self.num_params},) or "
+                f"(P, {self.num_params}), got {params.shape}"
+            )
+        self.params = params
+        self.reset()
+
+    @property
+    def population(self) -> int:
+        """Number of lifetimes ``P`` run at once."""
+        return 0 if self.params is None else self.params.shape[0]
+
+    def reset(self, seed: int | Sequence[int] | None = None) -> None:
+        """Start new lifetimes; the agents are deterministic, so ``seed`` is only recorded."""
+        if self.params is None:
+            raise RuntimeError(f"{self.kind}: call set_params(params) before reset()")
+        self.seed = seed
+        self.net.reset(self.params)
+        self.steps = 0
+        self.diverged_at = np.full(self.population, -1, dtype=np.int64)
+
+    @property
+    def diverged(self) -> np.ndarray | bool:
+        """Whether each lifetime has diverged (a bool in the single form)."""
+        d = self.diverged_at >= 0
+        return bool(d[0]) if self._single else d
+
+    def act(self, obs: np.ndarray) -> np.ndarray | int:
+        """Actions for ``obs (P, obs_dim)``: ``(P,)`` ints or ``(P, action_dim)`` in [-1, 1]."""
+        if self.params is None:
+            raise RuntimeError(f"{self.kind}: call set_params(params) before act()")
+        obs = np.asarray(obs, dtype=np.float32).reshape(self.population, self.obs_dim)
+        with np.errstate(invalid="ignore", over="ignore"):
+            out, bad = self.net.step(obs)
+        newly = bad & (self.diverged_at < 0)
+        self.diverged_at[newly] = self.steps
+        self.steps += 1
+        dead = self.diverged_at >= 0
+        if newly.any():
+            self._zero_state(newly)
+        if self.discrete:
+            actions = decode_discrete(out) if self.family == "snn" else np.argmax(out, axis=-1)
+            actions = np.where(dead, 0, actions).astype(np.int64)
+        else:
+            if self.snn is not None:
+                out = decode_continuous(out * np.float32(1.0 / self.snn.substeps))
+            actions = out
+            actions = np.clip(np.where(dead[:, None], 0.0, actions), -1.0, 1.0).astype(np.float32)
+        return (int(actions[0]) if self.discrete else actions[0]) if self._single else actions
+
+    def _zero_state(self, rows: np.ndarray) -> None:
+        """Zero every state array of the individuals in ``rows`` (after divergence)."""
+        for arrays in vars(self.net).values():
+            if isinstance(arrays, dict):
+                arrays = list(arrays.values())
+            if isinstance(arrays, list):
+                for a in arrays:
+                    if isinstance(a, np.ndarray) and a.shape[:1] == rows.shape:
+                        a[rows] = 0
+
+
+def _agent_class(kind: str, family: str, rule: str) -> type[PlasticAgent]:
+    doc = f"``{kind}``: {family.upper()} with the ``{rule}`` rule (``timegen.baselines.rules``)."
+    return type(
+        "".join(p.capitalize() for p in kind.split("-")),
+        (PlasticAgent,),
+        {"kind": kind, "family": family, "rule": rule, "__doc__": doc},
+    )
+
+
+AGENTS: dict[str, type[PlasticAgent]] = {
+    f"{family}-{rule}": _agent_class(f"{family}-{rule}", family, rule)
+    for family, names in (("ann", ANN_RULES), ("snn", SNN_RULES))
+    for rule in names
+}
+"""Agent kind -> class: ann-static, ann-hebbian, ann-oja, ann-abcd, snn-static, snn-stdp,
+snn-oja, snn-abcd."""
+
+
+def make_agent(
+    kind: str,
+    obs_dim: int,
+    action_dim: int,
+    discrete: bool,
+    topology: str = "ff",
+    neuron: str | None = "lif",
+    hidden: Sequence[int] = (32, 32),
+    settings: dict[str, Any] | None = None,
+    **more_settings: Any,
+) -> PlasticAgent:
+    """Build an agent of ``kind`` (a key of :data:`AGENTS`); ``neuron`` is ignored for ANNs."""
+    if kind not in AGENTS:
+        raise ValueError(f"unknown agent kind {kind!r}; choose from {sorted(AGENTS)}")
+    s = {**(settings or {}), **more_settings}
+    if AGENTS[kind].family == "snn":
+        s.pop("neuron", None)
+    return AGENTS[kind](obs_dim, action_dim, discrete, topology, neuron, hidden, **s)

@@ -1,0 +1,250 @@
+"""Plastic ANN and SNN populations: the readable numpy reference.
+
+Topologies (paper, Simple Balancing Problem): ``ff`` is obs -> 32 -> 32 -> actions, fully
+connected; ``rnn`` adds recurrent weights on both hidden layers and the output layer
+(``R_l``, fed by the layer's own previous activity). Every weight group is plastic under the
+agent's rule; its initial weights and rule coefficients are evolved parameters, laid out in
+one flat vector by :class:`Layout`.
+
+Shapes: weights ``(P, post, pre)``, activities ``(P, n)``. ``P`` is the population: each row
+of a parameter matrix ``(P, M)`` is one individual with its own lifetime.
+
+Divergence: a non-finite plastic state shows up as a non-finite input sum to some neuron
+(``inf * 0`` is NaN, so every non-finite weight in a row is caught). The step on which that
+first happens is returned as ``bad`` per individual; the agent layer records it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from timegen.baselines import neurons, rules
+from timegen.baselines.numerics import DTYPE, fast_tanh, matvec, nonfinite_rows
+
+TOPOLOGIES = ("ff", "rnn")
+
+ANN_RULES: dict[str, tuple[str, ...]] = {
+    "static": (),
+    "hebbian": ("alpha",),
+    "oja": ("alpha",),
+    "abcd": ("A", "B", "C", "D", "alpha"),
+}
+"""ANN rule -> names of its per-synapse coefficient matrices (in parameter order)."""
+
+SNN_RULES: dict[str, tuple[str, ...]] = {
+    "static": (),
+    "stdp": ("A_plus", "A_minus"),
+    "oja": ("eta",),
+    "abcd": ("A", "B", "C", "D", "alpha"),
+}
+"""SNN rule -> coefficient names. ``stdp`` acts every sub-step, ``oja``/``abcd`` on rates."""
+
+
+@dataclass(frozen=True)
+class Group:
+    """One weight matrix: ``W_l`` (from layer ``l-1``) or recurrent ``R_l`` (from layer ``l``)."""
+
+    name: str
+    layer: int
+    recurrent: bool
+    shape: tuple[int, int]
+
+
+def make_groups(sizes: tuple[int, ...], topology: str) -> tuple[Group, ...]:
+    """Weight groups for layer sizes ``(n_0, ..., n_L)``: ``W_1..W_L`` then ``R_1..R_L`` for rnn."""
+    if topology not in TOPOLOGIES:
+        raise ValueError(f"topology must be one of {TOPOLOGIES}, got {topology!r}")
+    n_layers = len(sizes) - 1
+    groups = [Group(f"W{k}", k, False, (sizes[k], sizes[k - 1])) for k in range(1, n_layers + 1)]
+    if topology == "rnn":
+        groups += [Group(f"R{k}", k, True, (sizes[k], sizes[k])) for k in range(1, n_layers + 1)]
+    return tuple(groups)
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Flat parameter vector <-> per-group matrices ``{"W1": w, "W1.alpha": alpha, ...}``.
+
+    Order: for each group in :func:`make_groups` order, its initial weights, then its
+    coefficient matrices in the rule's order; each matrix row-major ``(post, pre)``.
+    """
+
+    groups: tuple[Group, ...]
+    coefficients: tuple[str, ...]
+
+    @property
+    def entries(self) -> list[tuple[str, tuple[int, int]]]:
+        """``(key, shape)`` of every matrix in parameter order."""
+        out = []
+        for g in self.groups:
+            out.append((g.name, g.shape))
+            out += [(f"{g.name}.{c}", g.shape) for c in self.coefficients]
+        return out
+
+    @property
+    def size(self) -> int:
+        """Number of parameters M of one individual."""
+        return sum(r * c for _, (r, c) in self.entries)
+
+    def unflatten(self, params: np.ndarray) -> dict[str, np.ndarray]:
+        """``params (P, M)`` -> ``{key: (P, post, pre) float32}`` (copies)."""
+        params = np.asarray(params)
+        if params.ndim != 2 or params.shape[1] != self.size:
+            raise ValueError(f"params must be shaped (P, {self.size}), got {params.shape}")
+        out, start = {}, 0
+        for key, (r, c) in self.entries:
+            block = params[:, start : start + r * c].reshape(-1, r, c)
+            out[key] = np.ascontiguousarray(block, dtype=DTYPE)
+            start += r * c
+        return out
+
+    def flatten(self, mats: dict[str, np.ndarray]) -> np.ndarray:
+        """Inverse of :meth:`unflatten`: ``{key: (P, post, pre)}`` -> ``(P, M)``."""
+        return np.concatenate(
+            [mats[k].reshape(mats[k].shape[0], -1) for k, _ in self.entries], axis=1
+        )
+
+
+class AnnPopulation:
+    """Plastic tanh ANN for ``P`` lifetimes: ``x^(l) = tanh(W^(l) x^(l-1) [+ R^(l) x^(l)(t-1)])``.
+
+    The paper's forward pass ``x^(l)(t) = σ(W^(l)(t) × x^(l-1)(t))`` with σ = tanh (the same
+    rational tanh as the kernels, :func:`~timegen.baselines.numerics.fast_tanh`) on every layer;
+    after the forward pass every group's weights follow the rule with its own pre/post
+    activity (``W(t+δτ) = W(t) + Δ(L, x^(l-1), x^(l))``).
+    """
+
+    def __init__(self, layout: Layout, rule: str, sizes: tuple[int, ...]):
+        self.layout, self.rule, self.sizes = layout, rule, sizes
+
+    def reset(self, params: np.ndarray) -> None:
+        """Start lifetimes: weights from ``params (P, M)``, recurrent activity zero."""
+        self.mats = self.layout.unflatten(params)
+        p = params.shape[0]
+        self.prev = [np.zeros((p, n), DTYPE) for n in self.sizes]
+
+    def step(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One env step: returns output activity ``(P, n_L)`` in (-1, 1) and ``bad (P,)``."""
+        m, groups = self.mats, {g.name: g for g in self.layout.groups}
+        xs = [np.asarray(obs, dtype=DTYPE)]
+        bad = np.zeros(xs[0].shape[0], dtype=bool)
+        for k in range(1, len(self.sizes)):
+            a = matvec(m[f"W{k}"], xs[k - 1])
+            if f"R{k}" in groups:
+                a = a + matvec(m[f"R{k}"], self.prev[k])
+            bad |= nonfinite_rows(a)
+            xs.append(fast_tanh(a))
+        for g in self.layout.groups:
+            pre = self.prev[g.layer] if g.recurrent else xs[g.layer - 1]
+            m[g.name] = ann_update(self.rule, m, g.name, pre, xs[g.layer])
+        self.prev = xs
+        return xs[-1], bad
+
+
+def ann_update(rule: str, m: dict, key: str, pre: np.ndarray, post: np.ndarray) -> np.ndarray:
+    """Apply the named ANN rule to group ``key`` of the matrices ``m``."""
+    w = m[key]
+    if rule == "static":
+        return rules.static(w, pre, post)
+    if rule == "hebbian":
+        return rules.hebbian(w, pre, post, m[f"{key}.alpha"])
+    if rule == "oja":
+        return rules.oja(w, pre, post, m[f"{key}.alpha"])
+    if rule == "abcd":
+        c = [m[f"{key}.{n}"] for n in ANN_RULES["abcd"]]
+        return rules.abcd(w, pre, post, *c)
+    raise ValueError(f"unknown ANN rule {rule!r}")
+
+
+class SnnPopulation:
+    """Plastic spiking network (IF or LIF) for ``P`` lifetimes.
+
+    Per environment step, ``substeps`` times: input neurons integrate the encoded observation
+    current; layer ``l`` integrates ``I = W_l s_{l-1}(n) [+ R_l s_l(n-1)]``, spikes where
+    ``V > V_th`` and resets to ``v_rest``. ``stdp`` updates every group each sub-step from
+    spikes and traces; ``oja``/``abcd`` update once per env step from spike rates (counts /
+    substeps; for ``R_l`` the presynaptic rate counts the spikes delivered, i.e. one sub-step
+    late). Output: spike counts of the last layer.
+    """
+
+    def __init__(
+        self, layout: Layout, rule: str, sizes: tuple[int, ...], settings: neurons.SNNSettings
+    ):
+        self.layout, self.rule, self.sizes, self.s = layout, rule, sizes, settings
+        self.d_plus = rules.trace_decay(settings.tau_plus, settings.dt)
+        self.d_minus = rules.trace_decay(settings.tau_minus, settings.dt)
+
+    def reset(self, params: np.ndarray) -> None:
+        """Start lifetimes: weights from params, membranes at rest, spikes and traces zero."""
+        self.mats = self.layout.unflatten(params)
+        p = params.shape[0]
+        z = [np.zeros((p, n), DTYPE) for n in self.sizes]
+        self.v = [np.full((p, n), self.s.v_rest, DTYPE) for n in self.sizes]
+        self.spikes = [a.copy() for a in z]
+        self.x_plus = [a.copy() for a in z]
+        self.y_minus = [a.copy() for a in z]
+
+    def step(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One env step: returns output spike counts ``(P, n_L)`` and ``bad (P,)``."""
+        s, m = self.s, self.mats
+        recurrent = any(g.recurrent for g in self.layout.groups)
+        current0 = neurons.encode_observation(obs, s.input_gain)
+        bad = np.zeros(current0.shape[0], dtype=bool)
+        counts = [np.zeros_like(v) for v in self.v]
+        delivered = [np.zeros_like(v) for v in self.v]
+        for _ in range(s.substeps):
+            new = [self._fire(0, current0)]
+            for k in range(1, len(self.sizes)):
+                current = matvec(m[f"W{k}"], new[k - 1])
+                if recurrent:
+                    current = current + matvec(m[f"R{k}"], self.spikes[k])
+                bad |= nonfinite_rows(current)
+                new.append(self._fire(k, current))
+                if self.rule == "stdp":
+                    self._stdp(k, new, recurrent)
+            for k in range(len(self.sizes)):
+                counts[k] = counts[k] + new[k]
+                delivered[k] = delivered[k] + self.spikes[k]
+            self.spikes = new
+        if self.rule in ("oja", "abcd"):
+            rate = [neurons.spike_rate(c, s.substeps) for c in counts]
+            rec_rate = [neurons.spike_rate(c, s.substeps) for c in delivered]
+            for g in self.layout.groups:
+                pre = rec_rate[g.layer] if g.recurrent else rate[g.layer - 1]
+                m[g.name] = snn_rate_update(self.rule, m, g.name, pre, rate[g.layer])
+        return counts[-1], bad
+
+    def _fire(self, k: int, current: np.ndarray) -> np.ndarray:
+        """Membrane step, spike and reset for layer ``k``; updates its presynaptic trace."""
+        v = neurons.membrane_step(self.v[k], current, self.s)
+        spikes, self.v[k] = neurons.fire(v, self.s.v_th, self.s.v_rest)
+        if k == 0 and self.rule == "stdp":
+            self.x_plus[0] = rules.stdp_trace(self.x_plus[0], spikes, self.d_plus)
+        return spikes
+
+    def _stdp(self, k: int, new: list[np.ndarray], recurrent: bool) -> None:
+        """STDP on ``W_l`` (and ``R_l``) at this sub-step, then advance layer ``l``'s traces."""
+        m = self.mats
+        y_decayed = rules.stdp_trace(self.y_minus[k], np.float32(0.0), self.d_minus)
+        a_p, a_m = m[f"W{k}.A_plus"], m[f"W{k}.A_minus"]
+        m[f"W{k}"] = rules.stdp(
+            m[f"W{k}"], new[k - 1], new[k], self.x_plus[k - 1], y_decayed, a_p, a_m
+        )
+        if recurrent:
+            a_p, a_m = m[f"R{k}.A_plus"], m[f"R{k}.A_minus"]
+            # presynaptic spikes of R_l are layer l's previous spikes; their trace is x_plus[k]
+            m[f"R{k}"] = rules.stdp(
+                m[f"R{k}"], self.spikes[k], new[k], self.x_plus[k], y_decayed, a_p, a_m
+            )
+        self.x_plus[k] = rules.stdp_trace(self.x_plus[k], new[k], self.d_plus)
+        self.y_minus[k] = rules.stdp_trace(self.y_minus[k], new[k], self.d_minus)
+
+
+def snn_rate_update(rule: str, m: dict, key: str, pre: np.ndarray, post: np.ndarray) -> np.ndarray:
+    """Apply a rate-based SNN rule (``oja`` or ``abcd``) to group ``key``."""
+    w = m[key]
+    if rule == "oja":
+        return rules.rate_oja(w, pre, post, m[f"{key}.eta"])
+    c = [m[f"{key}.{n}"] for n in SNN_RULES["abcd"]]
+    return rules.rate_abcd(w, pre, post, *c)
