@@ -1,15 +1,18 @@
 """timegen's CartPole: Gymnasium's CartPole-v1 physics with timegen's horizon semantics.
 
 The scalar environment *is* Gymnasium's ``CartPoleEnv`` (so the physics are identical by
-construction); the vector environment is a numpy re-implementation of the same equations
-that supports per-environment horizons and uncapped lifetimes.
+construction); the vector environment steps the same equations, in the same operation
+order, in one compiled (numba) loop over all environments, with per-environment horizons
+and uncapped lifetimes. Tests hold both bit-identical to Gymnasium's own classes.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
+import numba
 import numpy as np
 from gymnasium.envs.classic_control.cartpole import CartPoleEnv as GymCartPoleEnv
 from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv as GymCartPoleVectorEnv
@@ -47,9 +50,65 @@ class CartPoleEnv(GymCartPoleEnv):
 
 HorizonArg = int | None | Sequence[int | None]
 
+_NO_FRESH_STATES = np.zeros((4, 0))
+
+# Gymnasium CartPole constants (gymnasium.envs.classic_control.cartpole).
+GRAVITY, MASSCART, MASSPOLE, LENGTH, FORCE_MAG, TAU = 9.8, 1.0, 0.1, 0.5, 10.0, 0.02
+TOTAL_MASS = MASSPOLE + MASSCART
+POLEMASS_LENGTH = MASSPOLE * LENGTH
+THETA_THRESHOLD = 12 * 2 * math.pi / 360
+X_THRESHOLD = 2.4
+
+
+@numba.njit(cache=True)
+def _step_cartpoles(state, action, steps, limits, prev_done, fresh, sutton_barto,
+                    obs, reward, terminated, truncated):  # fmt: skip
+    """One Euler step of every CartPole, in Gymnasium's operation order (bit-identical).
+
+    Environments that ended on the previous step are reset instead to the next column of
+    ``fresh`` (Gymnasium's NEXT_STEP autoreset: reward 0, not terminated, not truncated).
+    """
+    k = 0
+    for i in range(state.shape[1]):
+        if prev_done[i]:
+            for j in range(4):
+                state[j, i] = fresh[j, k]
+            k += 1
+            steps[i] = 0
+            reward[i] = 0.0
+            terminated[i] = False
+            truncated[i] = False
+        else:
+            x, x_dot, theta, theta_dot = state[0, i], state[1, i], state[2, i], state[3, i]
+            force = FORCE_MAG if action[i] == 1 else -FORCE_MAG
+            costheta = math.cos(theta)
+            sintheta = math.sin(theta)
+            temp = (force + POLEMASS_LENGTH * (theta_dot * theta_dot) * sintheta) / TOTAL_MASS
+            thetaacc = (GRAVITY * sintheta - costheta * temp) / (
+                LENGTH * (4.0 / 3.0 - MASSPOLE * (costheta * costheta) / TOTAL_MASS)
+            )
+            xacc = temp - POLEMASS_LENGTH * thetaacc * costheta / TOTAL_MASS
+            x = x + TAU * x_dot
+            x_dot = x_dot + TAU * xacc
+            theta = theta + TAU * theta_dot
+            theta_dot = theta_dot + TAU * thetaacc
+            state[0, i], state[1, i], state[2, i], state[3, i] = x, x_dot, theta, theta_dot
+            done = (
+                x < -X_THRESHOLD
+                or x > X_THRESHOLD
+                or theta < -THETA_THRESHOLD
+                or (theta > THETA_THRESHOLD)
+            )
+            steps[i] += 1
+            terminated[i] = done
+            truncated[i] = steps[i] >= limits[i]
+            reward[i] = (-1.0 if done else 0.0) if sutton_barto else 1.0
+        for j in range(4):
+            obs[i, j] = state[j, i]
+
 
 class CartPoleVectorEnv(GymCartPoleVectorEnv):
-    """``num_envs`` CartPoles stepped together in numpy, with per-environment horizons.
+    """``num_envs`` CartPoles stepped together in compiled code, with per-environment horizons.
 
     Physics and random draws are those of Gymnasium's ``CartPoleVectorEnv`` (one generator
     for all environments, so the same seed and actions give the same numbers), but:
@@ -97,8 +156,8 @@ class CartPoleVectorEnv(GymCartPoleVectorEnv):
 
     @staticmethod
     def _per_env_horizons(horizon: HorizonArg, num_envs: int) -> list[int | None]:
-        if horizon is None or isinstance(horizon, int | np.integer) and not isinstance(
-            horizon, bool
+        if horizon is None or (
+            isinstance(horizon, int | np.integer) and not isinstance(horizon, bool)
         ):
             return [check_horizon(horizon)] * num_envs
         if isinstance(horizon, Sequence) and not isinstance(horizon, str | bytes):
@@ -110,56 +169,50 @@ class CartPoleVectorEnv(GymCartPoleVectorEnv):
             return [check_horizon(h) for h in horizon]
         return [check_horizon(horizon)]  # raises the standard error
 
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        obs, info = super().reset(seed=seed, options=options)
+        self.steps = np.zeros(self.num_envs, dtype=np.int64)
+        return obs, info
+
     def step(
         self, action: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         assert self.state is not None, "Call reset before using step method."
         action = np.asarray(action)
-        if action.shape != (self.num_envs,) or not (
-            np.issubdtype(action.dtype, np.integer) and ((action == 0) | (action == 1)).all()
+        if (
+            action.shape != (self.num_envs,)
+            or action.dtype.kind not in "iub"
+            or (action.astype(np.int64, copy=False) & ~1).any()
         ):
             raise ValueError(
                 f"action must be an int array of shape ({self.num_envs},) with values in "
                 f"{{0, 1}}; got {action!r}"
             )
-        x, x_dot, theta, theta_dot = self.state
-        force = np.sign(action - 0.5) * self.force_mag
-        costheta = np.cos(theta)
-        sintheta = np.sin(theta)
-        temp = (force + self.polemass_length * np.square(theta_dot) * sintheta) / self.total_mass
-        thetaacc = (self.gravity * sintheta - costheta * temp) / (
-            self.length * (4.0 / 3.0 - self.masspole * np.square(costheta) / self.total_mass)
-        )
-        xacc = temp - self.polemass_length * thetaacc * costheta / self.total_mass
-        x = x + self.tau * x_dot
-        x_dot = x_dot + self.tau * xacc
-        theta = theta + self.tau * theta_dot
-        theta_dot = theta_dot + self.tau * thetaacc
-        self.state = np.stack((x, x_dot, theta, theta_dot))
-
-        terminated = (
-            (x < -self.x_threshold)
-            | (x > self.x_threshold)
-            | (theta < -self.theta_threshold_radians)
-            | (theta > self.theta_threshold_radians)
-        )
-        self.steps += 1
-        truncated = self.steps >= self.limits
-        if self._sutton_barto_reward:
-            reward = -np.array(terminated, dtype=np.float32)
-        else:
-            reward = np.ones(self.num_envs, dtype=np.float32)
-
         prev_done = self.prev_done
-        if prev_done.any():
-            self.state[:, prev_done] = self.np_random.uniform(
-                low=self.low, high=self.high, size=(4, int(prev_done.sum()))
-            )
-            self.steps[prev_done] = 0
-            reward[prev_done] = 0.0
-            terminated[prev_done] = False
-            truncated[prev_done] = False
-
+        fresh = (
+            self.np_random.uniform(low=self.low, high=self.high, size=(4, int(prev_done.sum())))
+            if prev_done.any()
+            else _NO_FRESH_STATES
+        )
+        obs = np.empty((self.num_envs, 4), dtype=np.float32)
+        reward = np.empty(self.num_envs, dtype=np.float32)
+        terminated = np.empty(self.num_envs, dtype=np.bool_)
+        truncated = np.empty(self.num_envs, dtype=np.bool_)
+        _step_cartpoles(
+            self.state,
+            action,
+            self.steps,
+            self.limits,
+            prev_done,
+            fresh,
+            self._sutton_barto_reward,
+            obs,
+            reward,
+            terminated,
+            truncated,
+        )
         done = terminated | truncated
         self.prev_done = done
         info: dict[str, Any] = {}
@@ -170,11 +223,4 @@ class CartPoleVectorEnv(GymCartPoleVectorEnv):
                 "censored": truncated & ~terminated,
             }
             info["_timegen"] = done.copy()
-        return self.state.T.astype(np.float32), reward, terminated, truncated, info
-
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[np.ndarray, dict[str, Any]]:
-        obs, info = super().reset(seed=seed, options=options)
-        self.steps = np.zeros(self.num_envs, dtype=np.int64)
-        return obs, info
+        return obs, reward, terminated, truncated, info

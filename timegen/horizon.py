@@ -18,9 +18,7 @@ DEFAULT_MAX_LIFETIME = 10_000_000
 
 def _check_positive_int(value: object, name: str, allowed: str) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(
-            f"{name} must be {allowed}; got {value!r} of type {type(value).__name__}"
-        )
+        raise TypeError(f"{name} must be {allowed}; got {value!r} of type {type(value).__name__}")
     if value < 1:
         raise ValueError(f"{name} must be {allowed}; got {value!r}")
     return int(value)

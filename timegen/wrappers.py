@@ -146,22 +146,23 @@ class LifetimeRecorder(_TimegenWrapper):
         self._return_at_horizon = 0.0
         self._sample_steps: list[int] = []
         self._sample_returns: list[float] = []
+        self._log_index = 0
+        self._next_log = 1
+        self._multiples = (
+            [] if self.horizon is None else [k * self.horizon for k in RETENTION_MULTIPLES]
+        )
         self._next_sample = 1
-        self._sample_index = 0
 
     def _advance_sample(self) -> None:
         """Move ``_next_sample`` to the next log-spaced or horizon-multiple step."""
-        self._sample_index += 1
-        nxt = int(round(10.0 ** (self._sample_index / self.per_decade)))
-        while nxt <= self._steps:
-            self._sample_index += 1
-            nxt = int(round(10.0 ** (self._sample_index / self.per_decade)))
-        if self.horizon is not None:
-            for k in RETENTION_MULTIPLES:
-                if self._steps < k * self.horizon < nxt:
-                    nxt = k * self.horizon
-                    break
-        self._next_sample = nxt
+        while self._next_log <= self._steps:
+            self._log_index += 1
+            self._next_log = round(10.0 ** (self._log_index / self.per_decade))
+        while self._multiples and self._multiples[0] <= self._steps:
+            self._multiples.pop(0)
+        self._next_sample = (
+            min(self._next_log, self._multiples[0]) if self._multiples else self._next_log
+        )
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)

@@ -1,0 +1,48 @@
+"""Shared reporting for the pytest-benchmark suites.
+
+A benchmark may set in ``benchmark.extra_info``:
+
+- ``items``: work items per round (env steps, agent steps, ...), to report items/s;
+- ``baseline``: the name of another benchmark in the same run (e.g.
+  ``"test_gymnasium_vector_cartpole"``) and ``target``: the minimum speed-up wanted.
+
+At the end of the run a table prints each benchmark's throughput and its speed-up over its
+baseline (baseline median time / this median time), both measured in the same run.
+"""
+
+from __future__ import annotations
+
+
+def _benchmarks(config):
+    session = getattr(config, "_benchmarksession", None)
+    if session is None:
+        return []
+    return [b for b in session.benchmarks if getattr(b, "stats", None) is not None]
+
+
+def _median(bench) -> float:
+    stats = bench.stats
+    return getattr(stats, "stats", stats).median
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    benches = _benchmarks(config)
+    if not benches:
+        return
+    by_name = {b.name: b for b in benches}
+    terminalreporter.section("timegen benchmark ratios (same run)")
+    for bench in benches:
+        extra = bench.extra_info
+        median = _median(bench)
+        line = f"{bench.name:60s} median {median * 1e3:10.3f} ms"
+        if "items" in extra:
+            line += f"  {extra['items'] / median:14,.0f} items/s"
+        base = by_name.get(extra.get("baseline", ""))
+        if base is not None:
+            ratio = _median(base) / median
+            target = extra.get("target")
+            verdict = "" if target is None else ("  OK" if ratio >= target else "  BELOW TARGET")
+            line += f"  x{ratio:7.2f} vs {base.name}"
+            if target is not None:
+                line += f" (target x{target}){verdict}"
+        terminalreporter.write_line(line)
