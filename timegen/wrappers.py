@@ -108,15 +108,23 @@ class Uncapped(_StepLimit):
 def checkpoint_steps(limit: int, horizon: int | None = None, per_decade: int = 10) -> np.ndarray:
     """Steps at which a lifetime's cumulative return is sampled, up to ``limit``.
 
-    Log-spaced: ``round(10 ** (i / per_decade))`` for i = 0, 1, ..., plus ``k * horizon``
-    for k in :data:`RETENTION_MULTIPLES`; sorted, unique, all <= ``limit``. A 10M-step
-    lifetime needs about 70 samples.
+    The union of: log-spaced steps ``round(10 ** (i / per_decade))`` for i = 0, 1, ...;
+    with a training horizon H, the multiples ``k * H`` for k in :data:`RETENTION_MULTIPLES`
+    and a linear grid every ``max(1, H // 10)`` steps up to ``10 * H`` (for reward-over-time
+    metrics). Sorted, unique, all <= ``limit``: a 10M-step lifetime needs under 200 samples.
     """
     count = int(np.floor(np.log10(limit) * per_decade)) + 1
-    steps = np.unique(np.round(10.0 ** (np.arange(count) / per_decade)).astype(np.int64))
+    steps = np.round(10.0 ** (np.arange(count) / per_decade)).astype(np.int64)
     if horizon is not None:
-        steps = np.union1d(steps, np.asarray(RETENTION_MULTIPLES, dtype=np.int64) * horizon)
+        multiples = np.asarray(RETENTION_MULTIPLES, dtype=np.int64) * horizon
+        grid = np.arange(1, 101, dtype=np.int64) * max(1, horizon // 10)
+        steps = np.concatenate([steps, multiples, grid[grid <= 10 * horizon]])
+    steps = np.unique(steps)
     return steps[steps <= limit]
+
+
+_CHECKPOINT_CEILING = 10**15
+"""Largest step the recorder schedules a sample for (far beyond any lifetime)."""
 
 
 class LifetimeRecorder(_TimegenWrapper):
@@ -125,64 +133,61 @@ class LifetimeRecorder(_TimegenWrapper):
     The record holds ``lifespan`` (steps taken), ``terminated`` (ended by the environment),
     ``censored`` (ended by truncation, so the true lifespan is at least ``lifespan``),
     ``total_return``, ``return_within_horizon`` (steps 1..H), ``return_beyond_horizon``
-    (steps after H), ``horizon`` and ``checkpoints``: a dict of int arrays ``step`` and float
-    arrays ``cumulative_return`` (return summed over steps 1..step) at
+    (steps after H), ``horizon``, ``reward_key`` and ``checkpoints``: int array ``step`` and
+    float array ``cumulative_return`` (return summed over steps 1..step) at
     :func:`checkpoint_steps` and at the final step. Memory is O(log lifespan).
 
     ``horizon`` is the training horizon that splits the return; with None the whole return
-    counts as within the horizon.
+    counts as within the horizon. With ``reward_key``, every recorded return sums
+    ``info[reward_key]`` instead of the reward (e.g. Ant's forward progress, without the
+    survival bonus).
     """
 
-    def __init__(self, env: gym.Env, horizon: int | None = None, per_decade: int = 10):
-        gym.utils.RecordConstructorArgs.__init__(self, horizon=horizon, per_decade=per_decade)
+    def __init__(
+        self,
+        env: gym.Env,
+        horizon: int | None = None,
+        per_decade: int = 10,
+        reward_key: str | None = None,
+    ):
+        gym.utils.RecordConstructorArgs.__init__(
+            self, horizon=horizon, per_decade=per_decade, reward_key=reward_key
+        )
         gym.Wrapper.__init__(self, env)
         self.horizon = check_horizon(horizon)
         self.per_decade = per_decade
+        self.reward_key = reward_key
+        self._schedule = checkpoint_steps(_CHECKPOINT_CEILING, self.horizon, per_decade)
         self._reset_counters()
 
     def _reset_counters(self) -> None:
         self._steps = 0
         self._return = 0.0
         self._return_at_horizon = 0.0
-        self._sample_steps: list[int] = []
         self._sample_returns: list[float] = []
-        self._log_index = 0
-        self._next_log = 1
-        self._multiples = (
-            [] if self.horizon is None else [k * self.horizon for k in RETENTION_MULTIPLES]
-        )
-        self._next_sample = 1
-
-    def _advance_sample(self) -> None:
-        """Move ``_next_sample`` to the next log-spaced or horizon-multiple step."""
-        while self._next_log <= self._steps:
-            self._log_index += 1
-            self._next_log = round(10.0 ** (self._log_index / self.per_decade))
-        while self._multiples and self._multiples[0] <= self._steps:
-            self._multiples.pop(0)
-        self._next_sample = (
-            min(self._next_log, self._multiples[0]) if self._multiples else self._next_log
-        )
+        self._next_sample = int(self._schedule[0])
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
         self._steps += 1
-        self._return += float(reward)
+        self._return += float(reward if self.reward_key is None else info[self.reward_key])
         if self._steps == self.horizon:
             self._return_at_horizon = self._return
         if self._steps == self._next_sample:
-            self._sample_steps.append(self._steps)
             self._sample_returns.append(self._return)
-            self._advance_sample()
+            self._next_sample = int(self._schedule[len(self._sample_returns)])
         if terminated or truncated:
             info = dict(info)
             info["timegen"] = self._record(bool(terminated), bool(truncated))
         return obs, reward, terminated, truncated, info
 
     def _record(self, terminated: bool, truncated: bool) -> dict[str, Any]:
-        steps, returns = self._sample_steps, self._sample_returns
-        if not steps or steps[-1] != self._steps:
-            steps, returns = [*steps, self._steps], [*returns, self._return]
+        sampled = len(self._sample_returns)
+        steps = self._schedule[:sampled]
+        returns = np.asarray(self._sample_returns, dtype=np.float64)
+        if sampled == 0 or steps[-1] != self._steps:
+            steps = np.append(steps, self._steps)
+            returns = np.append(returns, self._return)
         within = (
             self._return
             if self.horizon is None or self._steps < self.horizon
@@ -196,10 +201,8 @@ class LifetimeRecorder(_TimegenWrapper):
             "return_within_horizon": within,
             "return_beyond_horizon": self._return - within,
             "horizon": self.horizon,
-            "checkpoints": {
-                "step": np.asarray(steps, dtype=np.int64),
-                "cumulative_return": np.asarray(returns, dtype=np.float64),
-            },
+            "reward_key": self.reward_key,
+            "checkpoints": {"step": steps.astype(np.int64), "cumulative_return": returns},
         }
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
@@ -212,12 +215,13 @@ def apply_horizon(
     horizon: int | None,
     max_lifetime: int = DEFAULT_MAX_LIFETIME,
     training_horizon: int | None = None,
+    reward_key: str | None = None,
 ) -> gym.Env:
     """Wrap ``env`` the way every ``timegen/`` id is wrapped (the id's entry points call this).
 
     ``TrainingHorizon(horizon)`` when ``horizon`` is an int, ``Uncapped(max_lifetime)`` when
     it is None, then ``LifetimeRecorder`` splitting returns at ``training_horizon``
-    (default: ``horizon``).
+    (default: ``horizon``) and summing ``info[reward_key]`` when given.
     """
     horizon = check_horizon(horizon)
     max_lifetime = check_max_lifetime(max_lifetime)
@@ -227,6 +231,6 @@ def apply_horizon(
         if horizon is None
         else TrainingHorizon(env, horizon)
     )
-    recorder = LifetimeRecorder(limited, horizon=training_horizon or horizon)
+    recorder = LifetimeRecorder(limited, horizon=training_horizon or horizon, reward_key=reward_key)
     limited.part_of_registered_id = recorder.part_of_registered_id = True
     return recorder

@@ -1,0 +1,137 @@
+"""The lifetimes table: timegen's single interchange format.
+
+One row per evaluated lifetime (episode). Everything downstream (metrics, plots, the
+leaderboard) reads only this table. Columns:
+
+=====================  ======================================================================
+``agent``              name of the agent (submission name or reference kind)
+``env_id``             registered id, e.g. ``timegen/CartPole-v1``
+``horizon``            training horizon H the agent was trained at (int)
+``run``                which trained agent at that horizon (training seed / checkpoint index)
+``seed``               environment seed of the episode
+``episode``            episode index within the (agent, horizon, run) evaluation
+``max_lifetime``       the cap of the uncapped evaluation
+``lifespan``           steps lived
+``terminated``         the environment ended the lifetime (a failure)
+``censored``           the lifetime reached ``max_lifetime``: true lifespan >= ``lifespan``
+``diverged``           the agent's state became non-finite (a failure at ``diverged_at``)
+``diverged_at``        step of divergence (-1 if none)
+``error``              empty, or why the lifetime was stopped (agent raised, hung, bad action)
+``total_return``       return over the whole lifetime
+``return_within_h``    return over steps 1..H
+``return_beyond_h``    return after step H
+``checkpoint_steps``   JSON list of steps at which the cumulative return was sampled
+``checkpoint_returns`` JSON list of the cumulative return at those steps
+=====================  ======================================================================
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+COLUMNS: tuple[str, ...] = (
+    "agent",
+    "env_id",
+    "horizon",
+    "run",
+    "seed",
+    "episode",
+    "max_lifetime",
+    "lifespan",
+    "terminated",
+    "censored",
+    "diverged",
+    "diverged_at",
+    "error",
+    "total_return",
+    "return_within_h",
+    "return_beyond_h",
+    "checkpoint_steps",
+    "checkpoint_returns",
+)
+
+_DTYPES: dict[str, Any] = {
+    "agent": str,
+    "env_id": str,
+    "horizon": np.int64,
+    "run": np.int64,
+    "seed": np.int64,
+    "episode": np.int64,
+    "max_lifetime": np.int64,
+    "lifespan": np.int64,
+    "terminated": bool,
+    "censored": bool,
+    "diverged": bool,
+    "diverged_at": np.int64,
+    "error": str,
+    "total_return": np.float64,
+    "return_within_h": np.float64,
+    "return_beyond_h": np.float64,
+    "checkpoint_steps": str,
+    "checkpoint_returns": str,
+}
+
+
+def encode_series(values: Iterable[float]) -> str:
+    """A list of numbers as the compact JSON string stored in the table."""
+    return json.dumps([v.item() if isinstance(v, np.generic) else v for v in values])
+
+
+def decode_series(text: str) -> np.ndarray:
+    """The JSON list stored in a checkpoint column as a float array."""
+    return np.asarray(json.loads(text), dtype=np.float64)
+
+
+def make_table(rows: Iterable[Mapping[str, Any]]) -> pd.DataFrame:
+    """Build a lifetimes table from row dicts, checking every column is present."""
+    frame = pd.DataFrame(list(rows))
+    if frame.empty:
+        return pd.DataFrame({c: pd.Series(dtype=_DTYPES[c]) for c in COLUMNS})
+    missing = [c for c in COLUMNS if c not in frame.columns]
+    if missing:
+        raise ValueError(f"lifetimes table rows lack column(s) {missing}")
+    frame = frame[list(COLUMNS)]
+    frame["error"] = frame["error"].fillna("")
+    return frame.astype(_DTYPES)
+
+
+def read_table(path: str | Path) -> pd.DataFrame:
+    """Read a lifetimes table written by :func:`write_table`."""
+    frame = pd.read_csv(path, dtype={"error": str}, keep_default_na=False)
+    missing = [c for c in COLUMNS if c not in frame.columns]
+    if missing:
+        raise ValueError(f"{path}: not a lifetimes table, missing column(s) {missing}")
+    return make_table(frame.to_dict("records"))
+
+
+def write_table(frame: pd.DataFrame, path: str | Path) -> None:
+    """Write a lifetimes table as CSV, atomically (temporary file, then rename)."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    frame.to_csv(tmp, index=False)
+    tmp.replace(path)
+
+
+def row_from_record(record: Mapping[str, Any], **identity: Any) -> dict[str, Any]:
+    """A table row from a :class:`~timegen.wrappers.LifetimeRecorder` record."""
+    checkpoints = record["checkpoints"]
+    return {
+        "diverged": False,
+        "diverged_at": -1,
+        "error": "",
+        **identity,
+        "lifespan": int(record["lifespan"]),
+        "terminated": bool(record["terminated"]),
+        "censored": bool(record["censored"]),
+        "total_return": float(record["total_return"]),
+        "return_within_h": float(record["return_within_horizon"]),
+        "return_beyond_h": float(record["return_beyond_horizon"]),
+        "checkpoint_steps": encode_series(np.asarray(checkpoints["step"]).tolist()),
+        "checkpoint_returns": encode_series(np.asarray(checkpoints["cumulative_return"]).tolist()),
+    }

@@ -1,0 +1,314 @@
+"""Generalisation-to-time metrics: pure functions of the lifetimes table.
+
+Every function reads the table described in :mod:`timegen.lifetimes` (one row per
+lifetime, with ``agent``, ``horizon``, ``lifespan``, ``censored``, ``terminated``,
+``diverged`` and the cumulative-return checkpoints) and returns plain numbers or a small
+DataFrame. Notation: H is the training horizon, L a lifespan, C(t) the cumulative return
+after t steps (constant after the lifetime ended: a dead agent earns nothing).
+
+Confidence intervals are 95% percentile bootstrap intervals over lifetimes (episodes and
+training runs pooled), from ``scipy.stats.bootstrap`` with a fixed seed, in the spirit of
+rliable: one higher-order function, :func:`interval`, turns any statistic into an
+estimate with its interval.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from timegen.lifetimes import decode_series
+
+CONFIDENCE = 0.95
+N_RESAMPLES = 2000
+RETENTION_KS = (2, 5, 10)
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """A point estimate with its bootstrap confidence interval."""
+
+    value: float
+    low: float
+    high: float
+
+    def as_dict(self) -> dict[str, float]:
+        """``{"value", "low", "high"}``, for JSON."""
+        return asdict(self)
+
+
+def interval(
+    statistic: Callable[..., float],
+    *samples: np.ndarray,
+    paired: bool = True,
+    seed: int = 0,
+    n_resamples: int = N_RESAMPLES,
+) -> Estimate:
+    """``statistic(*samples)`` with a 95% percentile bootstrap CI (``scipy.stats.bootstrap``).
+
+    ``paired=True`` resamples rows of equally long samples together (e.g. lifespans with
+    their censoring flags); ``paired=False`` resamples each sample independently
+    (stratified, e.g. one sample per training horizon). With fewer than two observations,
+    or a statistic that is constant, the interval collapses to the value (or NaN).
+    """
+    value = float(statistic(*samples))
+    if min(len(s) for s in samples) < 2:
+        return Estimate(value, math.nan, math.nan)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = stats.bootstrap(
+            samples,
+            statistic,
+            paired=paired,
+            vectorized=False,
+            n_resamples=n_resamples,
+            confidence_level=CONFIDENCE,
+            method="percentile",
+            rng=np.random.default_rng(seed),
+        )
+    low, high = result.confidence_interval
+    return Estimate(value, float(low), float(high))
+
+
+# ---------------------------------------------------------------- lifespan tasks
+
+
+def lifespan_ratio(table: pd.DataFrame) -> pd.Series:
+    """Per lifetime: ``L / H``, the uncapped lifespan over the training horizon."""
+    return table["lifespan"] / table["horizon"]
+
+
+def kaplan_meier(lifespans: np.ndarray, censored: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Kaplan–Meier survival curve ``S(t)`` of lifespans with right-censoring.
+
+    ``S(t) = prod_{t_i <= t} (1 - d_i / n_i)`` over the distinct failure times t_i, with
+    d_i failures at t_i and n_i lifetimes still at risk (censored lifetimes leave the risk
+    set without counting as failures). Computed by ``scipy.stats.ecdf``. Returns the step
+    times and S just after each.
+    """
+    lifespans = np.asarray(lifespans, dtype=np.float64)
+    censored = np.asarray(censored, dtype=bool)
+    data = stats.CensoredData(uncensored=lifespans[~censored], right=lifespans[censored])
+    sf = stats.ecdf(data).sf
+    return np.asarray(sf.quantiles), np.asarray(sf.probabilities)
+
+
+def km_median_lifespan(lifespans: np.ndarray, censored: np.ndarray) -> float:
+    """Kaplan–Meier median lifespan: the first t with ``S(t) <= 0.5``; ``inf`` if S stays above.
+
+    ``inf`` means more than half the lifetimes outlived every failure time observed (for
+    instance all were censored at ``max_lifetime``).
+    """
+    times, survival = kaplan_meier(lifespans, censored)
+    below = np.flatnonzero(survival <= 0.5)
+    return float(times[below[0]]) if below.size else math.inf
+
+
+def indefinite_fraction(censored: np.ndarray) -> float:
+    """Share of lifetimes censored at ``max_lifetime``: ``mean(censored)``."""
+    return float(np.mean(np.asarray(censored, dtype=np.float64)))
+
+
+def failure_fraction(table: pd.DataFrame) -> float:
+    """Share of lifetimes that ended by failing (terminated or diverged)."""
+    return float((table["terminated"] | table["diverged"]).mean())
+
+
+def lifespan_by_horizon(table: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
+    """Per (agent, horizon): lifetimes ``n``, mean and median ``L`` and ``L/H``, the
+    indefinite fraction, and the Kaplan–Meier median ``L`` and ``L/H``, each with a CI.
+
+    Means of censored lifespans are lower bounds of the true means; the Kaplan–Meier median
+    treats censoring correctly.
+    """
+    rows = []
+    for (agent, horizon), group in table.groupby(["agent", "horizon"], sort=True):
+        lifespans = group["lifespan"].to_numpy(np.float64)
+        censored = group["censored"].to_numpy(bool)
+        ratio = lifespans / horizon
+        km = interval(km_median_lifespan, lifespans, censored, seed=seed)
+        row = {"agent": agent, "horizon": int(horizon), "n": len(group)}
+        for name, estimate in (
+            ("mean_lifespan", interval(np.mean, lifespans, seed=seed)),
+            ("median_lifespan", interval(np.median, lifespans, seed=seed)),
+            ("mean_lifespan_ratio", interval(np.mean, ratio, seed=seed)),
+            ("median_lifespan_ratio", interval(np.median, ratio, seed=seed)),
+            ("indefinite_fraction", interval(indefinite_fraction, censored, seed=seed)),
+            ("km_median_lifespan", km),
+            ("km_median_lifespan_ratio", Estimate(*(v / horizon for v in asdict(km).values()))),
+        ):
+            row[name] = estimate.value
+            row[f"{name}_low"] = estimate.low
+            row[f"{name}_high"] = estimate.high
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def fit_line(horizons: Sequence[float], lifespans: Sequence[float]) -> tuple[float, float, float]:
+    """Least-squares ``y = A·x + B`` of mean lifespan y on training horizon x, and its R².
+
+    ``R² = 1 - SS_res / SS_tot``; with a single horizon the slope is undefined (NaN).
+    """
+    x = np.asarray(horizons, dtype=np.float64)
+    y = np.asarray(lifespans, dtype=np.float64)
+    if np.unique(x).size < 2:
+        return math.nan, math.nan, math.nan
+    slope, intercept = np.polyfit(x, y, 1)
+    residual = y - (slope * x + intercept)
+    total = float(np.sum((y - y.mean()) ** 2))
+    r2 = 1.0 - float(np.sum(residual**2)) / total if total > 0 else math.nan
+    return float(slope), float(intercept), r2
+
+
+def horizon_regression(table: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
+    """The paper's horizon regression, per agent: ``mean L = A·H + B`` over the horizons the
+    agent was trained at (A is the paper's "x14.78"), with R² and CIs for A and B.
+
+    The CIs come from a stratified bootstrap: the lifetimes at each horizon are resampled
+    independently and the line refitted. Censored lifespans enter at their censored value,
+    so A is a lower bound when some lifetimes are censored (see ``indefinite_fraction``).
+    """
+    rows = []
+    for agent, group in table.groupby("agent", sort=True):
+        per_h = {h: g["lifespan"].to_numpy(np.float64) for h, g in group.groupby("horizon")}
+        horizons = np.array(sorted(per_h), dtype=np.float64)
+        samples = [per_h[h] for h in sorted(per_h)]
+
+        def slope(*s: np.ndarray, x: np.ndarray = horizons) -> float:
+            return fit_line(x, [np.mean(v) for v in s])[0]
+
+        def intercept(*s: np.ndarray, x: np.ndarray = horizons) -> float:
+            return fit_line(x, [np.mean(v) for v in s])[1]
+
+        a_hat, b_hat, r2 = fit_line(horizons, [np.mean(v) for v in samples])
+        if len(samples) >= 2:
+            a = interval(slope, *samples, paired=False, seed=seed)
+            b = interval(intercept, *samples, paired=False, seed=seed)
+        else:
+            a = b = Estimate(math.nan, math.nan, math.nan)
+        rows.append(
+            {
+                "agent": agent,
+                "horizons": [int(h) for h in horizons],
+                "A": a_hat,
+                "A_low": a.low,
+                "A_high": a.high,
+                "B": b_hat,
+                "B_low": b.low,
+                "B_high": b.high,
+                "r2": r2,
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def survival_curves(table: pd.DataFrame) -> dict[tuple[str, int], tuple[np.ndarray, np.ndarray]]:
+    """Kaplan–Meier curve (times, S) per (agent, horizon)."""
+    return {
+        (agent, int(horizon)): kaplan_meier(group["lifespan"], group["censored"])
+        for (agent, horizon), group in table.groupby(["agent", "horizon"], sort=True)
+    }
+
+
+# ------------------------------------------------------------------ reward tasks
+
+
+def cumulative_return(row: pd.Series | dict, steps: np.ndarray) -> np.ndarray:
+    """``C(t)`` of one lifetime at ``steps``: linear between its checkpoints, ``C(0) = 0``,
+    and constant after the lifetime ended. NaN beyond a *censored* lifetime's end (unknown).
+    """
+    at = np.concatenate([[0.0], decode_series(row["checkpoint_steps"])])
+    returns = np.concatenate([[0.0], decode_series(row["checkpoint_returns"])])
+    steps = np.asarray(steps, dtype=np.float64)
+    values = np.interp(steps, at, returns)
+    if row["censored"]:
+        values = np.where(steps > row["lifespan"], math.nan, values)
+    return values
+
+
+def retention(row: pd.Series | dict, k: int) -> float:
+    """Reward per step in ``[H, k·H]`` over reward per step in ``[0, H]``:
+
+    ``retention_k = ((C(kH) - C(H)) / ((k - 1) H)) / (C(H) / H)``.
+
+    1 means the in-horizon reward rate was kept; 0 that reward stopped at H; negative that
+    it was lost. NaN when ``C(H) <= 0`` (no in-horizon rate to retain) or when the
+    evaluation was censored before ``k·H``.
+    """
+    horizon = int(row["horizon"])
+    c_h, c_kh = cumulative_return(row, np.array([horizon, k * horizon]))
+    if not c_h > 0 or math.isnan(c_kh):
+        return math.nan
+    return float(((c_kh - c_h) / ((k - 1) * horizon)) / (c_h / horizon))
+
+
+def collapse_time(row: pd.Series | dict) -> float:
+    """First step after H at which the windowed reward rate falls below half its in-horizon
+    rate; NaN if it never does within ``min(lifespan, 10·H)``.
+
+    Windows are consecutive blocks of ``w = max(1, H // 10)`` steps starting at H:
+    the collapse time is the first block start ``t = H + j·w`` with
+    ``(C(t + w) - C(t)) / w < 0.5 · C(H) / H``. A lifetime that ended early earns nothing
+    afterwards, so its collapse is at most the block where it died.
+    """
+    horizon = int(row["horizon"])
+    width = max(1, horizon // 10)
+    starts = np.arange(horizon, 10 * horizon, width, dtype=np.float64)
+    ends = starts + width
+    if row["censored"]:
+        keep = ends <= row["lifespan"]
+        starts, ends = starts[keep], ends[keep]
+    c_h = cumulative_return(row, np.array([horizon]))[0]
+    rates = (cumulative_return(row, ends) - cumulative_return(row, starts)) / width
+    below = np.flatnonzero(rates < 0.5 * c_h / horizon)
+    return float(starts[below[0]]) if below.size else math.nan
+
+
+def reward_by_horizon(table: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
+    """Per (agent, horizon): in-horizon reward rate ``C(H)/H``, retention at k = 2, 5, 10 and
+    the collapse time (median over lifetimes; NaN ones excluded), each with a CI."""
+    rows = []
+    for (agent, horizon), group in table.groupby(["agent", "horizon"], sort=True):
+        records = group.to_dict("records")
+        row = {"agent": agent, "horizon": int(horizon), "n": len(group)}
+        rate = np.array([cumulative_return(r, np.array([horizon]))[0] / horizon for r in records])
+        metrics = {"reward_rate_within_h": rate}
+        for k in RETENTION_KS:
+            metrics[f"retention_{k}"] = np.array([retention(r, k) for r in records])
+        collapse = np.array([collapse_time(r) for r in records])
+        metrics["collapse_time"] = collapse
+        for name, values in metrics.items():
+            finite = values[np.isfinite(values)]
+            statistic = np.median if name == "collapse_time" else np.mean
+            estimate = (
+                interval(statistic, finite, seed=seed)
+                if finite.size
+                else Estimate(math.nan, math.nan, math.nan)
+            )
+            row[name] = estimate.value
+            row[f"{name}_low"] = estimate.low
+            row[f"{name}_high"] = estimate.high
+        row["collapsed_fraction"] = float(np.mean(np.isfinite(collapse)))
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def reward_curves(table: pd.DataFrame, steps: np.ndarray) -> pd.DataFrame:
+    """Mean cumulative return ``C(t)`` per (agent, horizon) at ``steps`` (for plots)."""
+    rows = []
+    for (agent, horizon), group in table.groupby(["agent", "horizon"], sort=True):
+        curves = np.array([cumulative_return(r, steps) for r in group.to_dict("records")])
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            mean = np.nanmean(curves, axis=0)
+        rows.extend(
+            {"agent": agent, "horizon": int(horizon), "step": int(s), "cumulative_return": m}
+            for s, m in zip(steps, mean, strict=True)
+        )
+    return pd.DataFrame(rows)
