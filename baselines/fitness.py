@@ -1,0 +1,209 @@
+"""Fitness of ES candidates: lifetimes of plastic agents on a registered env at horizon H.
+
+The ES is OpenAI-ES (Salimans et al. 2017, "Evolution Strategies as a Scalable Alternative
+to Reinforcement Learning"); this module is what it maximises. A fitness function is a
+picklable callable ``fitness(params (n, M) float64, seed) -> (n,) float64`` with a
+``num_params`` attribute; executors ship it to their workers once.
+
+:class:`AgentFitness` evaluates agents from :data:`timegen.baselines.AGENTS` on a
+``timegen/`` id with training horizon ``H``:
+
+- lifespan tasks: the number of steps survived (at most ``H``);
+- reward tasks: the sum over the lifetime of ``info[task.fitness_key]`` (for Ant the
+  forward-progress reward, not the survival bonus), or of the reward when it is None.
+
+An agent whose network diverges (a non-finite plastic state) has failed on that step: its
+lifetime ends there. With several episodes per candidate the fitness is their mean. Every
+candidate of a call sees the same episodes: episode ``e`` starts from ``env.reset(seed=s_e)``
+with ``s_e`` derived from ``seed`` and ``e`` only (common random numbers), so a candidate's
+fitness does not depend on which other candidates share its batch.
+
+Two paths, equal in their results: the CartPole kernel of ``timegen.baselines`` (compiled,
+whole population at once) when the agent and env support it, and the generic Gymnasium path
+(scalar envs stepped in lockstep with the batched agent) for every other env.
+
+:class:`Sphere` is a documented test problem for the ES machinery.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+CARTPOLE_ID = "timegen/CartPole-v1"
+
+
+def episode_seeds(seed: int, episodes: int) -> list[int]:
+    """``s_e`` for episodes ``0 .. episodes-1`` of an evaluation with ``seed``."""
+    ss = np.random.SeedSequence(int(seed))
+    return [int(s) for s in ss.generate_state(episodes, np.uint32)]
+
+
+@dataclass(frozen=True)
+class Sphere:
+    """Test problem: ``f(x) = -Σ_j (x_j - target)²``, maximal (0) at ``x = target · 1``.
+
+    ``delay`` seconds are slept per candidate, to emulate an expensive evaluation when
+    testing executors; the seed is ignored (the problem is deterministic).
+    """
+
+    num_params: int
+    target: float = 1.0
+    delay: float = 0.0
+
+    def __call__(self, params: np.ndarray, seed: int) -> np.ndarray:
+        """``(n,)`` fitnesses of ``params (n, M)``."""
+        if self.delay:
+            time.sleep(self.delay * params.shape[0])
+        return -np.sum((np.asarray(params, np.float64) - self.target) ** 2, axis=1)
+
+
+@dataclass
+class AgentFitness:
+    """Fitness of agents of one architecture on ``env_id`` at training horizon ``horizon``."""
+
+    kind: str
+    """Agent kind, a key of :data:`timegen.baselines.AGENTS`."""
+    env_id: str
+    """A registered ``timegen/`` id."""
+    horizon: int
+    """Training horizon H: every lifetime is truncated at step H."""
+    topology: str = "ff"
+    """``ff`` or ``rnn``."""
+    neuron: str | None = "lif"
+    """``lif`` or ``if`` (SNN agents only)."""
+    episodes: int = 1
+    """Episodes per candidate; the fitness is their mean."""
+    agent_options: dict[str, Any] = field(default_factory=dict)
+    """More keyword arguments of :func:`timegen.baselines.make_agent` (``hidden``, settings)."""
+    use_kernel: bool = True
+    """Use the compiled CartPole kernel when it applies (False forces the generic path)."""
+
+    def __post_init__(self) -> None:
+        from timegen.envs import get_task
+
+        from timegen.horizon import check_horizon
+
+        self.task = get_task(self.env_id)
+        self.horizon = check_horizon(self.horizon)
+        if self.horizon is None:
+            raise ValueError("training needs a finite horizon")
+        if int(self.episodes) != self.episodes or self.episodes < 1:
+            raise ValueError(f"episodes must be a positive int, got {self.episodes!r}")
+        self._cache: dict[str, Any] = {}
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        state["_cache"] = {}
+        return state
+
+    # -- construction -------------------------------------------------------------------
+
+    def _make_env(self) -> Any:
+        import gymnasium as gym
+
+        import timegen  # noqa: F401 (registers the ids)
+
+        return gym.make(self.env_id, horizon=self.horizon)
+
+    def _envs(self, n: int) -> list[Any]:
+        envs = self._cache.setdefault("envs", [])
+        while len(envs) < n:
+            envs.append(self._make_env())
+        return envs[:n]
+
+    @property
+    def agent(self) -> Any:
+        """The batched agent this fitness runs (built on first use)."""
+        if "agent" not in self._cache:
+            from gymnasium import spaces
+            from timegen.baselines import make_agent
+
+            env = self._envs(1)[0]
+            obs_space, act_space = env.observation_space, env.action_space
+            discrete = isinstance(act_space, spaces.Discrete)
+            action_dim = int(act_space.n) if discrete else int(np.prod(act_space.shape))
+            self._cache["agent"] = make_agent(
+                self.kind,
+                obs_dim=int(np.prod(obs_space.shape)),
+                action_dim=action_dim,
+                discrete=discrete,
+                topology=self.topology,
+                neuron=self.neuron,
+                **self.agent_options,
+            )
+            if not discrete:
+                low, high = act_space.low.astype(np.float64), act_space.high.astype(np.float64)
+                self._cache["action_scale"] = (low, high)
+        return self._cache["agent"]
+
+    @property
+    def num_params(self) -> int:
+        """M, evolved parameters per candidate."""
+        return int(self.agent.num_params)
+
+    def init_params(self, rng: np.random.Generator) -> np.ndarray:
+        """θ₀: the agent's random initial individual ``(M,)``."""
+        return np.asarray(self.agent.init_params(rng), dtype=np.float64)
+
+    def warm_up(self) -> None:
+        """Build the agent and envs and run the compiled code once (before timing starts)."""
+        self(np.zeros((1, self.num_params)), 0)
+
+    # -- evaluation ---------------------------------------------------------------------
+
+    def __call__(self, params: np.ndarray, seed: int) -> np.ndarray:
+        """``(n,)`` fitnesses of ``params (n, M)``: mean over episodes of steps or reward."""
+        params = np.asarray(params, dtype=np.float64)
+        if params.ndim != 2 or params.shape[1] != self.num_params:
+            raise ValueError(f"params must be shaped (n, {self.num_params}), got {params.shape}")
+        total = np.zeros(params.shape[0])
+        for s in episode_seeds(seed, self.episodes):
+            total += self.episode(params, s)
+        return total / self.episodes
+
+    def episode(self, params: np.ndarray, seed: int) -> np.ndarray:
+        """One lifetime per candidate, all started from ``reset(seed=seed)``: ``(n,)`` fitnesses."""
+        return self.gym_episode(params, seed)
+
+    def gym_episode(self, params: np.ndarray, seed: int) -> np.ndarray:
+        """The generic path: ``n`` scalar envs stepped in lockstep with the batched agent."""
+        n = params.shape[0]
+        agent, envs = self.agent, self._envs(n)
+        key = self.task.fitness_key
+        lifespan = self.task.kind == "lifespan"
+        obs = np.stack([np.asarray(env.reset(seed=seed)[0], np.float32).ravel() for env in envs])
+        agent.set_params(params)
+        agent.reset(seed)
+        alive = np.ones(n, dtype=bool)
+        fitness = np.zeros(n)
+        scale = self._cache.get("action_scale")
+        while alive.any():
+            actions = np.asarray(agent.act(obs))
+            alive &= np.asarray(agent.diverged_at) < 0
+            for i in np.flatnonzero(alive):
+                a = actions[i]
+                if scale is not None:
+                    low, high = scale
+                    a = (low + (np.asarray(a, np.float64) + 1.0) * 0.5 * (high - low)).astype(
+                        envs[i].action_space.dtype
+                    )
+                else:
+                    a = int(a)
+                o, reward, terminated, truncated, info = envs[i].step(a)
+                gain = 1.0 if lifespan else float(reward if key is None else info[key])
+                o = np.asarray(o, np.float32).ravel()
+                if not (np.isfinite(gain) and np.isfinite(o).all()):
+                    alive[i] = False  # the simulation blew up: the lifetime ends here
+                    continue
+                fitness[i] += gain
+                obs[i] = o
+                if terminated or truncated:
+                    alive[i] = False
+        return fitness
+
+
+__all__ = ["CARTPOLE_ID", "AgentFitness", "Sphere", "episode_seeds"]

@@ -1,0 +1,264 @@
+"""The ES training loop: ask, evaluate, tell, checkpoint, every generation.
+
+The strategy is OpenAI-ES (Salimans et al. 2017, "Evolution Strategies as a Scalable
+Alternative to Reinforcement Learning"; see :mod:`timegen.baselines.es`). A run lives in one
+output directory:
+
+- ``run.json``: what defines the run (problem, hyper-parameters, seed); written once;
+- ``es_state.npz``: the whole ES state and the per-generation history, replaced atomically
+  (temporary file, fsync, ``os.replace``) after every generation;
+- ``log.csv``: one row per generation: ``generation, mean, max, min, sigma, seconds`` (raw
+  fitness of the generation's candidates, the σ they were sampled with, wall seconds of the
+  generation: ask + evaluate + tell), rewritten atomically from the state;
+- ``agent.npz`` (agent runs): the mean θ and the best candidate, in the checkpoint format
+  of :mod:`timegen.baselines`.
+
+Everything a generation needs is derived from the seed and the generation index, and the
+state is saved exactly (float64), so a run killed at any moment (even with SIGKILL) and
+restarted with ``resume=True`` ends with exactly the numbers of an uninterrupted run. Only
+the ``seconds`` column and timing fields differ.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from timegen.baselines.es import ESHyperParams, ESState, EvolvedParams, OpenES
+from timegen.baselines.es import from_arrays as es_from_arrays
+from timegen.baselines.es import to_arrays as es_to_arrays
+from timegen.baselines.executors import Executor, FitnessFunction, SerialExecutor
+
+RUN_FILE = "run.json"
+STATE_FILE = "es_state.npz"
+LOG_FILE = "log.csv"
+AGENT_FILE = "agent.npz"
+LOG_COLUMNS = ("generation", "mean", "max", "min", "sigma", "seconds")
+HISTORY = ("mean", "max", "min", "sigma", "seconds")
+
+
+class RunDirectoryError(ValueError):
+    """The output directory holds a run that this one may not continue or overwrite."""
+
+
+def atomic_write(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` so that readers see the old file or the new one, never a mix."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
+    """``arrays`` serialised with ``np.savez`` (no pickle)."""
+    buffer = io.BytesIO()
+    np.savez(buffer, **arrays)
+    return buffer.getvalue()
+
+
+def load_npz(path: Path) -> dict[str, np.ndarray]:
+    """Every array of an ``.npz`` file (no pickle)."""
+    with np.load(path, allow_pickle=False) as data:
+        return {k: data[k] for k in data.files}
+
+
+def _canonical(obj: Any) -> Any:
+    return json.loads(json.dumps(obj, sort_keys=True))
+
+
+def check_run_directory(out: Path, run: dict[str, Any], resume: bool) -> bool:
+    """Check that ``out`` may hold the run described by ``run``; True if there is state to resume.
+
+    A directory without ``run.json`` starts a new run. One holding the same run continues
+    it with ``resume`` and is refused without; one holding a different run is always refused.
+    """
+    run_file = Path(out) / RUN_FILE
+    if not run_file.exists():
+        return False
+    try:
+        stored = json.loads(run_file.read_text())
+    except (OSError, json.JSONDecodeError) as error:
+        raise RunDirectoryError(f"{out} holds an unreadable {RUN_FILE}: {error}") from None
+    wanted = _canonical(run)
+    if stored != wanted:
+        diffs = _differences(stored, wanted)
+        raise RunDirectoryError(
+            f"{out} holds a different run ({'; '.join(diffs[:5])}); "
+            "choose another output directory (--out)"
+        )
+    if not resume:
+        done = ""
+        state_file = Path(out) / STATE_FILE
+        if state_file.exists():
+            done = f" ({int(load_npz(state_file)['generation'])} generations done)"
+        raise RunDirectoryError(
+            f"{out} already holds this run{done}; pass --resume to continue it, "
+            "or choose another output directory (--out)"
+        )
+    return (Path(out) / STATE_FILE).exists()
+
+
+def _differences(a: Any, b: Any, prefix: str = "") -> list[str]:
+    if isinstance(a, dict) and isinstance(b, dict):
+        out: list[str] = []
+        for key in sorted(set(a) | set(b)):
+            name = f"{prefix}{key}"
+            if key not in a or key not in b:
+                out.append(f"{name} only in {'the stored run' if key in a else 'this run'}")
+            else:
+                out.extend(_differences(a[key], b[key], f"{name}."))
+        return out
+    return [] if a == b else [f"{prefix.rstrip('.')}: stored {a!r}, now {b!r}"]
+
+
+@dataclass
+class TrainResult:
+    """The outcome of :func:`run_es`."""
+
+    params: EvolvedParams
+    """Final mean θ and best candidate."""
+    state: ESState
+    """Final ES state."""
+    history: dict[str, np.ndarray] = field(repr=False)
+    """Per-generation ``mean, max, min, sigma, seconds`` arrays (length = generations)."""
+    out: Path | None = None
+    """The run directory."""
+
+
+def _log_csv(history: dict[str, np.ndarray]) -> bytes:
+    text = io.StringIO()
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow(LOG_COLUMNS)
+    for g in range(len(history["mean"])):
+        writer.writerow(
+            [g, *(repr(float(history[k][g])) for k in HISTORY[:-1]), f"{history['seconds'][g]:.6f}"]
+        )
+    return text.getvalue().encode()
+
+
+def run_es(
+    fitness: FitnessFunction,
+    hyper: ESHyperParams,
+    mean0: np.ndarray | Callable[[], np.ndarray],
+    seed: int,
+    generations: int,
+    out: Path | str | None = None,
+    executor: Executor | None = None,
+    resume: bool = False,
+    run: dict[str, Any] | None = None,
+    on_checkpoint: Callable[[Path, EvolvedParams, ESState], None] | None = None,
+    progress: bool = False,
+) -> TrainResult:
+    """Run OpenAI-ES for ``generations`` generations from θ₀ = ``mean0`` (or ``mean0()``).
+
+    With ``out``, the state is checkpointed there after every generation and ``resume``
+    continues a run found there; ``run`` describes the run (its identity, stored in
+    ``run.json`` and checked on resume; the number of generations is not part of it, so a
+    run can be extended). ``on_checkpoint(out, params, state)`` writes extra files after each
+    generation. ``executor`` defaults to in-process evaluation.
+    """
+    if isinstance(generations, bool) or not isinstance(generations, int) or generations < 0:
+        raise ValueError(f"generations must be an int >= 0, got {generations!r}")
+    strategy = OpenES(fitness.num_params, hyper)
+    identity = {
+        "strategy": OpenES.name,
+        "hyper": asdict(hyper),
+        "seed": int(seed),
+        "num_params": int(fitness.num_params),
+        **({"problem": run} if run is not None else {}),
+    }
+    out_path = Path(out) if out is not None else None
+    found = False
+    if out_path is not None:
+        found = check_run_directory(out_path, identity, resume)
+        out_path.mkdir(parents=True, exist_ok=True)
+        if not (out_path / RUN_FILE).exists():
+            atomic_write(
+                out_path / RUN_FILE, json.dumps(identity, indent=2, sort_keys=True).encode()
+            )
+
+    history: dict[str, list[float]] = {k: [] for k in HISTORY}
+    if found:
+        assert out_path is not None
+        arrays = load_npz(out_path / STATE_FILE)
+        params, state = es_from_arrays(arrays)
+        for k in HISTORY:
+            history[k] = [float(x) for x in arrays[f"history_{k}"]]
+    else:
+        params, state = strategy.init(mean0() if callable(mean0) else mean0, seed)
+
+    def save() -> None:
+        if out_path is None:
+            return
+        arrays = es_to_arrays(params, state)
+        arrays.update({f"history_{k}": np.asarray(v, np.float64) for k, v in history.items()})
+        atomic_write(out_path / STATE_FILE, npz_bytes(arrays))
+        atomic_write(out_path / LOG_FILE, _log_csv({k: np.asarray(v) for k, v in history.items()}))
+        if on_checkpoint is not None:
+            on_checkpoint(out_path, params, state)
+
+    executor = executor or SerialExecutor(fitness)
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=generations, initial=min(state.generation, generations), unit="gen")
+    try:
+        if not found:
+            save()
+        while state.generation < generations:
+            start = time.perf_counter()
+            population = strategy.ask(params, state)
+            values = executor.evaluate(population)
+            params, state = strategy.tell(params, state, population, values)
+            seconds = time.perf_counter() - start
+            for key, value in (
+                ("mean", values.mean()),
+                ("max", values.max()),
+                ("min", values.min()),
+                ("sigma", population.sigma),
+                ("seconds", seconds),
+            ):
+                history[key].append(float(value))
+            save()
+            if bar is not None:
+                bar.set_postfix(
+                    mean=f"{values.mean():.4g}", max=f"{values.max():.4g}", refresh=False
+                )
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+    return TrainResult(
+        params=params,
+        state=state,
+        history={k: np.asarray(v, np.float64) for k, v in history.items()},
+        out=out_path,
+    )
+
+
+__all__ = [
+    "AGENT_FILE",
+    "LOG_COLUMNS",
+    "LOG_FILE",
+    "RUN_FILE",
+    "STATE_FILE",
+    "RunDirectoryError",
+    "TrainResult",
+    "atomic_write",
+    "check_run_directory",
+    "load_npz",
+    "npz_bytes",
+    "run_es",
+]

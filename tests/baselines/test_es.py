@@ -1,0 +1,377 @@
+"""OpenAI-ES (timegen.baselines.es), its executors and its training loop.
+
+Test problem for the machinery: :class:`~timegen.baselines.fitness.Sphere`,
+``f(x) = -Σ_j (x_j - 1)²``; agent-level checks use ``ann-abcd`` on timegen/CartPole-v1.
+Expected values are computed by hand in the tests, from the formulas quoted in es.py.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from timegen.baselines.es import (
+    ESHyperParams,
+    OpenES,
+    Population,
+    centered_ranks,
+    evaluation_seed,
+    from_arrays,
+    perturbation,
+    to_arrays,
+)
+from timegen.baselines.executors import (
+    ProcessExecutor,
+    SerialExecutor,
+    make_executor,
+    split,
+)
+from timegen.baselines.fitness import Sphere
+from timegen.baselines.training import (
+    LOG_COLUMNS,
+    RunDirectoryError,
+    load_npz,
+    run_es,
+)
+
+REPO = Path(__file__).resolve().parents[2]
+
+# --------------------------------------------------------------------------------------
+# the update, by hand
+
+
+def _tiny(**kw):
+    hyper = ESHyperParams(population=4, sigma=0.2, lr=0.1, **kw)
+    strategy = OpenES(3, hyper)
+    params, state = strategy.init(np.array([0.5, -1.0, 2.0]), seed=7)
+    return strategy, params, state
+
+
+def test_defaults_are_the_papers_update():
+    h = ESHyperParams(population=4)
+    assert (h.antithetic, h.shaping, h.optimizer, h.weight_decay) == (False, "none", "sgd", 0.0)
+    assert (h.lr_decay, h.sigma_decay) == (1.0, 1.0)
+
+
+def test_candidates_are_mean_plus_sigma_times_seeded_noise():
+    strategy, params, state = _tiny()
+    pop = strategy.ask(params, state)
+    cands = pop.params()
+    for i in range(4):
+        rng = np.random.default_rng(np.random.SeedSequence(7, spawn_key=(0, 0, i)))
+        eps = rng.standard_normal(3)
+        for j in range(3):
+            assert cands[i, j] == params.mean[j] + 0.2 * eps[j]
+
+
+def test_paper_update_equals_hand_computation():
+    strategy, params, state = _tiny()
+    pop = strategy.ask(params, state)
+    cands = pop.params()
+    r = [1.0, -2.0, 0.5, 3.0]
+    new, new_state = strategy.tell(params, state, pop, np.array(r))
+    # θ_{t+1} = θ_t + α/(Nσ²) Σ_i v_i r_i
+    for j in range(3):
+        v = [cands[i, j] - params.mean[j] for i in range(4)]
+        expected = params.mean[j] + 0.1 / (4 * 0.2**2) * sum(v[i] * r[i] for i in range(4))
+        assert new.mean[j] == pytest.approx(expected, rel=1e-12, abs=1e-15)
+    assert new_state.generation == 1
+    assert new.best_fitness == 3.0
+    np.testing.assert_array_equal(new.best, cands[3])
+    # the input state is not modified
+    assert state.generation == 0
+    np.testing.assert_array_equal(params.mean, [0.5, -1.0, 2.0])
+
+
+def test_antithetic_pairs_mirror_and_update_by_hand():
+    strategy, params, state = _tiny(antithetic=True)
+    pop = strategy.ask(params, state)
+    cands = pop.params()
+    for k in range(2):
+        np.testing.assert_allclose(cands[2 * k] + cands[2 * k + 1], 2 * params.mean, atol=1e-15)
+    eps0 = perturbation(7, 0, 0, 3)
+    np.testing.assert_array_equal(cands[1], params.mean - 0.2 * eps0)
+    r = [4.0, 1.0, -1.0, 2.0]
+    new, _ = strategy.tell(params, state, pop, np.array(r))
+    eps1 = perturbation(7, 0, 1, 3)
+    for j in range(3):
+        # 1/(Nσ) Σ_k (r_{2k} - r_{2k+1}) ε_k
+        g = ((r[0] - r[1]) * eps0[j] + (r[2] - r[3]) * eps1[j]) / (4 * 0.2)
+        assert new.mean[j] == pytest.approx(params.mean[j] + 0.1 * g, rel=1e-12)
+
+
+def test_centered_ranks_by_hand():
+    # sorted: 1 (rank 0), 2, 2 (ranks 1 and 2 -> 1.5 each), 3 (rank 3); then rank/3 - 0.5
+    np.testing.assert_allclose(centered_ranks(np.array([3.0, 1.0, 2.0, 2.0])), [0.5, -0.5, 0, 0])
+    np.testing.assert_allclose(centered_ranks(np.array([10.0, -5.0])), [0.5, -0.5])
+
+
+def test_centered_rank_adam_weight_decay_and_decays_by_hand():
+    strategy, params, state = _tiny(
+        shaping="centered_rank",
+        optimizer="adam",
+        weight_decay=0.05,
+        lr_decay=0.5,
+        lr_min=0.06,
+        sigma_decay=0.9,
+        sigma_min=0.01,
+    )
+    pop = strategy.ask(params, state)
+    cands = pop.params()
+    fitness = [5.0, 7.0, -1.0, 5.0]
+    shaped = [1.5 / 3 - 0.5, 3 / 3 - 0.5, 0 / 3 - 0.5, 1.5 / 3 - 0.5]
+    new, new_state = strategy.tell(params, state, pop, np.array(fitness))
+    b1, b2, eps = 0.9, 0.999, 1e-8
+    for j in range(3):
+        v = [cands[i, j] - params.mean[j] for i in range(4)]
+        g = sum(v[i] * shaped[i] for i in range(4)) / (4 * 0.2**2) - 0.05 * params.mean[j]
+        m, s = (1 - b1) * g, (1 - b2) * g * g
+        step = 0.1 * math.sqrt(1 - b2) / (1 - b1)
+        assert new.mean[j] == pytest.approx(params.mean[j] + step * m / (math.sqrt(s) + eps))
+        assert new_state.m[j] == pytest.approx(m)
+        assert new_state.v[j] == pytest.approx(s)
+    assert new_state.lr == 0.06  # max(0.1 * 0.5, 0.06)
+    assert new_state.sigma == pytest.approx(0.2 * 0.9)
+    # the second generation samples with the decayed σ
+    assert strategy.ask(new, new_state).sigma == new_state.sigma
+
+
+def test_best_keeps_the_earliest_of_ties_across_generations():
+    strategy, params, state = _tiny()
+    pop = strategy.ask(params, state)
+    params1, state1 = strategy.tell(params, state, pop, np.array([2.0, 2.0, 1.0, 0.0]))
+    np.testing.assert_array_equal(params1.best, pop.params(0, 1)[0])
+    pop2 = strategy.ask(params1, state1)
+    params2, _ = strategy.tell(params1, state1, pop2, np.array([2.0, 1.0, 1.0, 1.0]))
+    np.testing.assert_array_equal(params2.best, pop.params(0, 1)[0])
+
+
+@pytest.mark.parametrize(
+    ("kw", "message"),
+    [
+        ({"population": 1}, "at least 2"),
+        ({"population": 5, "antithetic": True}, "even"),
+        ({"population": 4, "sigma": 0.0}, "sigma"),
+        ({"population": 4, "shaping": "rank"}, "shaping"),
+        ({"population": 4, "optimizer": "sgdm"}, "optimizer"),
+        ({"population": 4, "lr_decay": 1.5}, "lr_decay"),
+    ],
+)
+def test_bad_hyper_parameters_are_refused(kw, message):
+    with pytest.raises(ValueError, match=message):
+        ESHyperParams(**kw)
+
+
+def test_tell_refuses_wrong_generation_and_nonfinite_fitness():
+    strategy, params, state = _tiny()
+    pop = strategy.ask(params, state)
+    with pytest.raises(ValueError, match="finite"):
+        strategy.tell(params, state, pop, np.array([1.0, np.nan, 0.0, 0.0]))
+    p1, s1 = strategy.tell(params, state, pop, np.zeros(4))
+    with pytest.raises(ValueError, match="generation"):
+        strategy.tell(p1, s1, pop, np.zeros(4))
+
+
+def test_state_round_trips_exactly():
+    strategy, params, state = _tiny(optimizer="adam")
+    pop = strategy.ask(params, state)
+    params, state = strategy.tell(params, state, pop, np.array([1.0, 2.0, 3.0, 4.0]))
+    p2, s2 = from_arrays(to_arrays(params, state))
+    for a, b in ((p2.mean, params.mean), (p2.best, params.best), (s2.m, state.m), (s2.v, state.v)):
+        np.testing.assert_array_equal(a, b)
+    assert (s2.seed, s2.generation, s2.sigma, s2.lr) == (7, 1, state.sigma, state.lr)
+
+
+def test_population_slices_match_the_whole():
+    pop = Population(np.arange(5.0), 0.3, seed=3, generation=2, size=8, antithetic=True)
+    whole = pop.params()
+    for a, b in [(0, 3), (3, 8), (5, 6)]:
+        np.testing.assert_array_equal(pop.params(a, b), whole[a:b])
+    assert pop.eval_seed == evaluation_seed(3, 2) != evaluation_seed(3, 3)
+
+
+def test_split_keeps_pairs_and_covers_everything():
+    pop = Population(np.zeros(2), 0.1, seed=0, generation=0, size=10, antithetic=True)
+    for chunks in (1, 2, 3, 4, 5, 9):
+        parts = split(pop, chunks)
+        assert parts[0][0] == 0 and parts[-1][1] == 10
+        assert all(b == c for (_, b), (c, _) in itertools.pairwise(parts))
+        assert all(a % 2 == 0 for a, _ in parts)
+        assert len(parts) == min(chunks, 5)
+
+
+def test_es_solves_the_sphere():
+    hyper = ESHyperParams(
+        population=20,
+        sigma=0.1,
+        lr=0.05,
+        antithetic=True,
+        shaping="centered_rank",
+        optimizer="adam",
+    )
+    result = run_es(Sphere(10), hyper, np.zeros(10), seed=0, generations=150)
+    # from f(0) = -10 to within 1% of the optimum 0
+    assert Sphere(10)(result.params.mean[None], 0)[0] > -0.1
+
+
+# --------------------------------------------------------------------------------------
+# executors: same numbers wherever the fitness is computed
+
+HYPER = ESHyperParams(
+    population=12,
+    sigma=0.1,
+    lr=0.05,
+    antithetic=True,
+    shaping="centered_rank",
+    optimizer="adam",
+    weight_decay=0.01,
+)
+
+
+def _assert_same_run(a, b):
+    for x, y in (
+        (a.params.mean, b.params.mean),
+        (a.params.best, b.params.best),
+        (a.state.m, b.state.m),
+        (a.state.v, b.state.v),
+    ):
+        np.testing.assert_array_equal(x, y)
+    assert a.params.best_fitness == b.params.best_fitness
+    for key in ("mean", "max", "min", "sigma"):
+        np.testing.assert_array_equal(a.history[key], b.history[key])
+
+
+def test_process_pool_is_bit_identical_to_serial_for_any_worker_count():
+    fitness = Sphere(6)
+    serial = run_es(fitness, HYPER, np.zeros(6), seed=1, generations=4)
+    for workers, chunks in ((1, 1), (2, 1), (2, 3)):
+        with ProcessExecutor(fitness, workers=workers, chunks_per_worker=chunks) as ex:
+            assert ex.workers == workers
+            other = run_es(fitness, HYPER, np.zeros(6), seed=1, generations=4, executor=ex)
+        _assert_same_run(serial, other)
+
+
+def test_unknown_executor_and_stray_address_are_refused():
+    with pytest.raises(ValueError, match="unknown executor"):
+        make_executor("dask", Sphere(2))
+    with pytest.raises(ValueError, match="address"):
+        make_executor("process", Sphere(2), address="auto")
+
+
+@pytest.fixture(scope="module")
+def ray_local():
+    ray = pytest.importorskip("ray", reason='Ray is not installed (pip install "timegen[ray]")')
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield ray
+    ray.shutdown()
+
+
+def test_ray_is_bit_identical_to_serial_for_any_worker_count(ray_local):
+    fitness = Sphere(6)
+    serial = run_es(fitness, HYPER, np.zeros(6), seed=1, generations=4)
+    for workers in (1, 2):
+        with make_executor("ray", fitness, workers=workers) as ex:
+            assert ex.workers == workers
+            other = run_es(fitness, HYPER, np.zeros(6), seed=1, generations=4, executor=ex)
+        _assert_same_run(serial, other)
+    assert ray_local.is_initialized()  # the executor did not shut down a Ray it did not start
+
+
+# --------------------------------------------------------------------------------------
+# the run directory: checkpoint, log, resume
+
+
+def test_run_directory_files_and_log(tmp_path):
+    result = run_es(Sphere(3), HYPER, np.zeros(3), seed=2, generations=3, out=tmp_path)
+    lines = (tmp_path / "log.csv").read_text().splitlines()
+    assert tuple(lines[0].split(",")) == LOG_COLUMNS
+    assert [int(line.split(",")[0]) for line in lines[1:]] == [0, 1, 2]
+    for g, line in enumerate(lines[1:]):
+        _, mean, mx, mn, sigma, seconds = (float(x) for x in line.split(","))
+        assert (mean, mx, mn, sigma) == tuple(
+            result.history[k][g] for k in ("mean", "max", "min", "sigma")
+        )
+        assert mn <= mean <= mx and seconds >= 0
+    state = load_npz(tmp_path / "es_state.npz")
+    assert int(state["generation"]) == 3
+    np.testing.assert_array_equal(state["mean"], result.params.mean)
+    assert json.loads((tmp_path / "run.json").read_text())["seed"] == 2
+    assert not list(tmp_path.glob(".*.tmp"))
+
+
+def test_run_directory_refuses_other_runs_and_unasked_resume(tmp_path):
+    run_es(Sphere(3), HYPER, np.zeros(3), seed=2, generations=2, out=tmp_path)
+    with pytest.raises(RunDirectoryError, match="--resume"):
+        run_es(Sphere(3), HYPER, np.zeros(3), seed=2, generations=2, out=tmp_path)
+    with pytest.raises(RunDirectoryError, match=r"different run.*seed"):
+        run_es(Sphere(3), HYPER, np.zeros(3), seed=3, generations=2, out=tmp_path, resume=True)
+
+
+def test_resume_extends_a_finished_run_exactly(tmp_path):
+    full = run_es(Sphere(4), HYPER, np.zeros(4), seed=5, generations=6)
+    run_es(Sphere(4), HYPER, np.zeros(4), seed=5, generations=2, out=tmp_path)
+    resumed = run_es(
+        Sphere(4), HYPER, np.zeros(4), seed=5, generations=6, out=tmp_path, resume=True
+    )
+    _assert_same_run(full, resumed)
+
+
+_KILLABLE = """
+import sys
+import numpy as np
+from timegen.baselines.es import ESHyperParams
+from timegen.baselines.fitness import Sphere
+from timegen.baselines.training import run_es
+hyper = ESHyperParams(population=12, sigma=0.1, lr=0.05, antithetic=True,
+                      shaping="centered_rank", optimizer="adam", weight_decay=0.01)
+out, delay, generations = sys.argv[1], float(sys.argv[2]), int(sys.argv[3])
+run_es(Sphere(4, delay=delay), hyper, np.zeros(4), seed=5, generations=generations, out=out,
+       resume=True)
+"""
+
+
+def _generation_on_disk(out: Path) -> int:
+    try:
+        return int(load_npz(out / "es_state.npz")["generation"])
+    except (OSError, KeyError, ValueError):
+        return -1
+
+
+def test_sigkill_and_resume_equals_an_uninterrupted_run(tmp_path):
+    generations = 12
+    proc = subprocess.Popen(
+        [sys.executable, "-c", _KILLABLE, str(tmp_path), "0.01", str(generations)], cwd=REPO
+    )
+    deadline = time.monotonic() + 60
+    while _generation_on_disk(tmp_path) < 4 and time.monotonic() < deadline:
+        time.sleep(0.005)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    killed_at = _generation_on_disk(tmp_path)
+    assert proc.returncode == -signal.SIGKILL and 4 <= killed_at < generations
+    subprocess.run(
+        [sys.executable, "-c", _KILLABLE, str(tmp_path), "0", str(generations)],
+        cwd=REPO,
+        check=True,
+    )
+    resumed = load_npz(tmp_path / "es_state.npz")
+    full = run_es(Sphere(4), HYPER, np.zeros(4), seed=5, generations=generations)
+    np.testing.assert_array_equal(resumed["mean"], full.params.mean)
+    np.testing.assert_array_equal(resumed["best"], full.params.best)
+    np.testing.assert_array_equal(resumed["adam_v"], full.state.v)
+    for key in ("mean", "max", "min", "sigma"):
+        np.testing.assert_array_equal(resumed[f"history_{key}"], full.history[key])
+    assert len((tmp_path / "log.csv").read_text().splitlines()) == generations + 1
+
+
+def test_serial_executor_reports_one_worker():
+    assert SerialExecutor(Sphere(2), workers=8).workers == 1
