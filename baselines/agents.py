@@ -18,6 +18,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
+from timegen.baselines.kernels import KernelPopulation
 from timegen.baselines.networks import (
     ANN_RULES,
     SNN_RULES,
@@ -28,6 +29,9 @@ from timegen.baselines.networks import (
     make_groups,
 )
 from timegen.baselines.neurons import SNNSettings, decode_continuous, decode_discrete
+
+BACKENDS = ("numpy", "numba")
+"""``numpy``: the readable reference; ``numba``: the compiled kernels (same numbers)."""
 
 
 @dataclass(frozen=True)
@@ -65,8 +69,11 @@ class PlasticAgent:
         topology: str = "ff",
         neuron: str | None = "lif",
         hidden: Sequence[int] = (32, 32),
+        backend: str = "numpy",
         **settings: Any,
     ):
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
         if topology not in TOPOLOGIES:
             raise ValueError(f"topology must be one of {TOPOLOGIES}, got {topology!r}")
         self.obs_dim, self.action_dim, self.discrete = int(obs_dim), int(action_dim), bool(discrete)
@@ -84,10 +91,12 @@ class PlasticAgent:
             coefficients = ANN_RULES[self.rule]
         self.sizes = (n_in, *self.hidden, n_out)
         self.layout = Layout(make_groups(self.sizes, topology), coefficients)
-        if self.snn is None:
-            self.net: AnnPopulation | SnnPopulation = AnnPopulation(
-                self.layout, self.rule, self.sizes
-            )
+        self.backend = backend
+        self.net: AnnPopulation | SnnPopulation | KernelPopulation
+        if backend == "numba":
+            self.net = KernelPopulation(self.layout, self.rule, self.sizes, self.snn)
+        elif self.snn is None:
+            self.net = AnnPopulation(self.layout, self.rule, self.sizes)
         else:
             self.net = SnnPopulation(self.layout, self.rule, self.sizes, self.snn)
         self.params: np.ndarray | None = None
@@ -191,13 +200,21 @@ class PlasticAgent:
 
     def _zero_state(self, rows: np.ndarray) -> None:
         """Zero every state array of the individuals in ``rows`` (after divergence)."""
+        kernel = isinstance(self.net, KernelPopulation)
         for arrays in vars(self.net).values():
             if isinstance(arrays, dict):
                 arrays = list(arrays.values())
-            if isinstance(arrays, list):
-                for a in arrays:
-                    if isinstance(a, np.ndarray) and a.shape[:1] == rows.shape:
-                        a[rows] = 0
+            if isinstance(arrays, np.ndarray):
+                arrays = [arrays]
+            if not isinstance(arrays, list | tuple):
+                continue
+            for a in arrays:
+                if not isinstance(a, np.ndarray) or a.dtype != np.float32 or a.ndim == 0:
+                    continue
+                if kernel and a.shape[-1] == rows.shape[0]:
+                    a[..., rows] = 0
+                elif not kernel and a.shape[0] == rows.shape[0]:
+                    a[rows] = 0
 
 
 def _agent_class(kind: str, family: str, rule: str) -> type[PlasticAgent]:
@@ -227,6 +244,7 @@ def make_agent(
     neuron: str | None = "lif",
     hidden: Sequence[int] = (32, 32),
     settings: dict[str, Any] | None = None,
+    backend: str = "numpy",
     **more_settings: Any,
 ) -> PlasticAgent:
     """Build an agent of ``kind`` (a key of :data:`AGENTS`); ``neuron`` is ignored for ANNs."""
@@ -235,4 +253,4 @@ def make_agent(
     s = {**(settings or {}), **more_settings}
     if AGENTS[kind].family == "snn":
         s.pop("neuron", None)
-    return AGENTS[kind](obs_dim, action_dim, discrete, topology, neuron, hidden, **s)
+    return AGENTS[kind](obs_dim, action_dim, discrete, topology, neuron, hidden, backend, **s)
