@@ -1,0 +1,213 @@
+"""timegen's MuJoCo tasks: Gymnasium's envs under timegen horizons, and the batched Ant."""
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.envs.mujoco.ant_v5 import AntEnv
+from gymnasium.utils.env_checker import check_env
+from gymnasium.vector import AutoresetMode, SyncVectorEnv
+from gymnasium.wrappers import TimeLimit
+from timegen.envs import get_task
+from timegen.envs.mujoco import AntVectorEnv
+
+import timegen  # noqa: F401 (registers the ids)
+
+MUJOCO_IDS = [
+    "timegen/Ant-v5",
+    "timegen/InvertedPendulum-v5",
+    "timegen/InvertedDoublePendulum-v5",
+    "timegen/Hopper-v5",
+]
+ANT_STEP_KEYS = {
+    "x_position",
+    "y_position",
+    "distance_from_origin",
+    "x_velocity",
+    "y_velocity",
+    "reward_forward",
+    "reward_ctrl",
+    "reward_contact",
+    "reward_survive",
+}
+
+
+def rollout(env: gym.Env, seed: int, steps: int = 40) -> np.ndarray:
+    """Observations and rewards of a seeded random-action rollout."""
+    env.action_space.seed(seed)
+    obs, _ = env.reset(seed=seed)
+    trace = [obs]
+    for _ in range(steps):
+        obs, reward, terminated, truncated, _ = env.step(env.action_space.sample())
+        trace.append(np.append(obs, [reward, terminated, truncated]))
+        if terminated or truncated:
+            obs, _ = env.reset()
+    return np.concatenate(trace)
+
+
+@pytest.mark.parametrize("env_id", MUJOCO_IDS)
+def test_check_env_and_same_seed_determinism(env_id):
+    env = gym.make(env_id)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        check_env(env.unwrapped, skip_render_check=True)
+    np.testing.assert_array_equal(rollout(env, seed=3), rollout(gym.make(env_id), seed=3))
+
+
+@pytest.mark.parametrize("env_id", MUJOCO_IDS)
+def test_is_gymnasiums_own_class_without_time_limit(env_id):
+    env = gym.make(env_id, horizon=None)
+    assert env.unwrapped.__module__.startswith("gymnasium.envs.mujoco.")
+    layer = env
+    while isinstance(layer, gym.Wrapper):
+        assert not isinstance(layer, TimeLimit)
+        layer = layer.env
+
+
+def test_ant_reports_forward_progress_apart_from_the_survival_bonus():
+    assert get_task("timegen/Ant-v5").fitness_key == "reward_forward"
+    env = gym.make("timegen/Ant-v5", horizon=20)
+    env.action_space.seed(0)
+    env.reset(seed=0)
+    for _ in range(20):
+        _, reward, terminated, _, info = env.step(env.action_space.sample())
+        assert set(info) >= ANT_STEP_KEYS
+        assert info["reward_forward"] == pytest.approx(info["x_velocity"])
+        assert info["reward_survive"] == (0.0 if terminated else 1.0)
+        parts = ("reward_forward", "reward_survive", "reward_ctrl", "reward_contact")
+        assert reward == pytest.approx(sum(info[key] for key in parts))
+
+
+def test_inverted_pendulum_fails_on_its_own_under_a_bad_controller_when_uncapped():
+    env = gym.make("timegen/InvertedPendulum-v5", horizon=None)
+    env.reset(seed=0)
+    for step in range(1, 1000):  # noqa: B007 (read after the loop)
+        _, _, terminated, truncated, info = env.step(np.array([3.0], dtype=np.float32))
+        if terminated or truncated:
+            break
+    assert terminated and not truncated
+    assert step < 100
+    assert info["timegen"] == info["timegen"] | {
+        "lifespan": step,
+        "terminated": True,
+        "censored": False,
+    }
+
+
+def test_hopper_falls_without_control():
+    env = gym.make("timegen/Hopper-v5", horizon=None)
+    env.reset(seed=0)
+    zero = np.zeros(3, dtype=np.float32)
+    for step in range(1, 1000):  # noqa: B007 (read after the loop)
+        _, _, terminated, truncated, info = env.step(zero)
+        if terminated or truncated:
+            break
+    assert terminated and not truncated and step < 1000
+    assert info["timegen"]["lifespan"] == step and not info["timegen"]["censored"]
+
+
+# ------------------------------------------------------------------ AntVectorEnv
+
+
+def gymnasium_ants(horizons, **kwargs) -> SyncVectorEnv:
+    """Gymnasium's own Ant-v5, one per horizon (None: no limit), autoreset NEXT_STEP."""
+
+    def make(horizon):
+        env = AntEnv(**kwargs)
+        return (lambda: env) if horizon is None else (lambda: TimeLimit(env, horizon))
+
+    return SyncVectorEnv([make(h) for h in horizons], autoreset_mode=AutoresetMode.NEXT_STEP)
+
+
+def assert_same_arrays(ours, theirs, t):
+    """Equal values and dtypes: a tuple of arrays, then an info dict (its extra keys are
+    timegen's)."""
+    *arrays, info = ours
+    *ref_arrays, ref_info = theirs
+    for k, (mine, ref) in enumerate(zip(arrays, ref_arrays, strict=True)):
+        assert mine.dtype == ref.dtype, (t, k)
+        np.testing.assert_array_equal(mine, ref, err_msg=f"element {k} at step {t}")
+    assert set(ref_info) <= set(info)
+    for key, ref in ref_info.items():
+        assert info[key].dtype == ref.dtype, (t, key)
+        np.testing.assert_array_equal(info[key], ref, err_msg=f"info[{key!r}] at step {t}")
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_vector_ant_is_bit_identical_to_gymnasium_ant_including_autoresets(dtype):
+    horizons = [60, None, 45, 80]
+    kwargs = {"healthy_z_range": (0.3, 1.0)}  # a stricter health check, so some Ants fall
+    ours = gym.make_vec("timegen/Ant-v5", num_envs=4, horizon=horizons, **kwargs)
+    theirs = gymnasium_ants(horizons, **kwargs)
+    assert_same_arrays(ours.reset(seed=11), theirs.reset(seed=11), "reset")
+    rng = np.random.default_rng(0)
+    ends = {"terminated": 0, "truncated": 0}
+    for t in range(200):
+        actions = rng.uniform(-1, 1, (4, 8)).astype(dtype)
+        step = ours.step(actions)
+        assert_same_arrays(step, theirs.step(actions), t)
+        ends["terminated"] += step[2].sum()
+        ends["truncated"] += step[3].sum()
+    assert ends["terminated"] > 0 and ends["truncated"] > 0  # both kinds of autoreset ran
+
+
+def test_vector_env_i_is_a_scalar_gymnasium_ant_seeded_seed_plus_i():
+    seed, n = 40, 3
+    vec = AntVectorEnv(num_envs=n, horizon=None)
+    obs, _ = vec.reset(seed=seed)
+    scalars = [AntEnv() for _ in range(n)]
+    for i, env in enumerate(scalars):
+        np.testing.assert_array_equal(env.reset(seed=seed + i)[0], obs[i])
+    rng = np.random.default_rng(1)
+    for _ in range(25):
+        actions = rng.uniform(-1, 1, (n, 8))
+        obs, reward, *_ = vec.step(actions)
+        for i, env in enumerate(scalars):
+            ref_obs, ref_reward, *_ = env.step(actions[i])
+            np.testing.assert_array_equal(obs[i], ref_obs)
+            assert reward[i] == ref_reward
+
+
+def test_vector_ant_declares_autoreset_and_records_its_spec():
+    vec = gym.make_vec("timegen/Ant-v5", num_envs=2, horizon=None, max_lifetime=99)
+    assert vec.metadata["autoreset_mode"] is AutoresetMode.NEXT_STEP
+    assert isinstance(vec, AntVectorEnv)
+    assert vec.spec.kwargs["horizon"] is None and vec.spec.kwargs["max_lifetime"] == 99
+    assert vec.observation_space.shape == (2, 105) and vec.action_space.shape == (2, 8)
+
+
+def test_vector_ant_uncapped_is_censored_at_max_lifetime_and_horizons_are_per_env():
+    vec = AntVectorEnv(num_envs=2, horizon=[None, 4], max_lifetime=10)
+    vec.reset(seed=0)
+    zero = np.zeros((2, 8))
+    ended = {}
+    for step in range(1, 12):
+        _, _, terminated, truncated, info = vec.step(zero)
+        assert not terminated.any()  # a motionless Ant stays healthy
+        for i in np.flatnonzero(info.get("_timegen", [])):
+            ended.setdefault(i, (step, info["timegen"]["lifespan"][i], truncated[i]))
+            assert info["timegen"]["censored"][i]
+    assert ended == {1: (4, 4, True), 0: (10, 10, True)}
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"num_envs": 0}, "num_envs"),
+        ({"num_envs": 2, "horizon": [5]}, "horizon"),
+        ({"num_envs": 2, "horizon": 0}, "horizon"),
+        ({"num_envs": 1, "max_lifetime": -1}, "max_lifetime"),
+        ({"num_envs": 1, "render_mode": "rgb_array"}, "render"),
+    ],
+)
+def test_vector_ant_rejects_bad_arguments(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        AntVectorEnv(**kwargs)
+
+
+def test_vector_ant_rejects_actions_of_the_wrong_shape():
+    vec = AntVectorEnv(num_envs=2)
+    vec.reset(seed=0)
+    with pytest.raises(ValueError, match="shape"):
+        vec.step(np.zeros((3, 8)))
