@@ -65,9 +65,9 @@ def make_point_maze(
     ## Rewards
     ``reward_type="sparse"`` (default): 1 on a step that ends within 0.45 of the goal, else
     0; since the goal then moves, the return counts goals reached. ``"dense"``:
-    exp(-distance to goal). ``info["success"]`` is True on a reaching step. The reward and
-    ``success`` refer to the goal *before* it is relabelled; the observation already shows
-    the new ``desired_goal``.
+    exp(-distance to goal). ``info["success"]`` is True on a reaching step. The goal is
+    relabelled at the end of that step: its observation, reward and ``success`` still refer
+    to the goal just reached, and the new ``desired_goal`` appears from the next step on.
 
     ## Episode End
     Never terminated. Truncation is timegen's: at the training horizon, or at
