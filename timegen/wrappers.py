@@ -181,6 +181,10 @@ class LifetimeRecorder(_TimegenWrapper):
             info["timegen"] = self._record(bool(terminated), bool(truncated))
         return obs, reward, terminated, truncated, info
 
+    def current_record(self) -> dict[str, Any]:
+        """The record of the lifetime so far, as if it ended now without failing."""
+        return self._record(terminated=False, truncated=False)
+
     def _record(self, terminated: bool, truncated: bool) -> dict[str, Any]:
         sampled = len(self._sample_returns)
         steps = self._schedule[:sampled]

@@ -1,0 +1,288 @@
+"""Run agents for whole uncapped lifetimes and return the lifetimes table.
+
+:func:`evaluate` picks the fastest path an agent supports; all paths give the same rows:
+
+- a reference agent (:class:`timegen.baselines.PlasticAgent`) on ``timegen/CartPole-v1``:
+  the compiled kernel runs network, plasticity and physics for all episodes at once;
+- a reference agent elsewhere: one scalar env per episode, the agent batched over episodes;
+- any other object with ``reset(seed)`` and ``act(obs)`` (a *Gymnasium-style agent*): a
+  plain loop, one episode after another.
+
+Episode ``e`` of an evaluation with seed ``s`` resets its environment with seed ``s + e``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, Protocol
+
+import gymnasium as gym
+import numpy as np
+import pandas as pd
+
+from timegen.envs import get_task
+from timegen.horizon import DEFAULT_MAX_LIFETIME, check_horizon, check_max_lifetime
+from timegen.lifetimes import encode_series, make_table, row_from_record
+from timegen.wrappers import checkpoint_steps
+
+CARTPOLE_ID = "timegen/CartPole-v1"
+
+
+class Agent(Protocol):
+    """What :func:`evaluate` needs of an agent: one lifetime at a time."""
+
+    def reset(self, seed: int | None = None) -> None: ...
+
+    def act(self, obs: Any) -> Any: ...
+
+
+class AgentError(RuntimeError):
+    """An agent misbehaved (raised, hung, or returned an invalid action).
+
+    ``table`` holds the lifetimes measured before it, and the failing one up to the step.
+    """
+
+    def __init__(self, message: str, table: pd.DataFrame):
+        super().__init__(message)
+        self.table = table
+
+
+def check_action(action: Any, space: gym.Space) -> str | None:
+    """Why ``action`` is not a valid action of ``space`` (None if it is)."""
+    if isinstance(space, gym.spaces.Discrete):
+        if isinstance(action, np.ndarray) and action.shape == ():
+            action = action.item()
+        if isinstance(action, bool) or not isinstance(action, int | np.integer):
+            return f"expected an int in [0, {space.n}), got {action!r}"
+        if not space.contains(int(action)):
+            return f"expected an int in [0, {space.n}), got {action!r}"
+        return None
+    array = np.asarray(action)
+    if array.shape != space.shape:
+        return f"expected shape {space.shape}, got shape {array.shape}"
+    if not np.issubdtype(array.dtype, np.number):
+        return f"expected numbers, got dtype {array.dtype}"
+    if not np.all(np.isfinite(array)):
+        return f"action is not finite: {array!r}"
+    if isinstance(space, gym.spaces.Box) and not space.contains(array.astype(space.dtype)):
+        return f"action outside the action space [{space.low.min()}, {space.high.max()}]"
+    return None
+
+
+def _identity(name: str, env_id: str, horizon: int, run: int, seed: int, episode: int,
+              max_lifetime: int) -> dict[str, Any]:  # fmt: skip
+    return {
+        "agent": name,
+        "env_id": env_id,
+        "horizon": horizon,
+        "run": run,
+        "seed": seed + episode,
+        "episode": episode,
+        "max_lifetime": max_lifetime,
+    }
+
+
+def _make_env(env_id: str, horizon: int, max_lifetime: int) -> gym.Env:
+    return gym.make(
+        get_task(env_id).id, horizon=None, max_lifetime=max_lifetime, training_horizon=horizon
+    )
+
+
+def _is_reference(agent: object) -> bool:
+    try:
+        from timegen.baselines import PlasticAgent
+    except ImportError:  # pragma: no cover
+        return False
+    return isinstance(agent, PlasticAgent)
+
+
+def evaluate(
+    agent: Any,
+    env_id: str,
+    horizon: int,
+    episodes: int = 10,
+    seed: int = 0,
+    max_lifetime: int = DEFAULT_MAX_LIFETIME,
+    *,
+    name: str | None = None,
+    run: int = 0,
+    progress: bool = False,
+) -> pd.DataFrame:
+    """Evaluate ``agent``, trained at ``horizon``, for ``episodes`` uncapped lifetimes.
+
+    Returns the lifetimes table (:mod:`timegen.lifetimes`). A reference agent must have its
+    parameters loaded (``set_params`` with one individual). Raises :class:`AgentError` when
+    a Gymnasium-style agent raises or returns an invalid action; its ``table`` keeps what
+    was measured.
+    """
+    horizon = check_horizon(horizon)
+    if horizon is None:
+        raise ValueError("evaluate needs the training horizon the agent was trained at (an int)")
+    max_lifetime = check_max_lifetime(max_lifetime)
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"episodes must be a positive int, got {episodes!r}")
+    get_task(env_id)
+    name = name or getattr(agent, "kind", type(agent).__name__)
+    ids = [_identity(name, env_id, horizon, run, seed, e, max_lifetime) for e in range(episodes)]
+    if _is_reference(agent):
+        if agent.params is None or agent.params.shape[0] != 1:
+            raise ValueError(
+                f"{name}: load one individual with agent.set_params(params) before evaluating"
+            )
+        if env_id == CARTPOLE_ID:
+            return _cartpole_kernel(agent, ids, max_lifetime)
+        return _batched(agent, env_id, ids, horizon, max_lifetime, progress)
+    return _sequential(agent, env_id, ids, horizon, max_lifetime, progress)
+
+
+def cartpole_row(lifespan: int, terminated: bool, diverged: bool,
+                 identity: dict[str, Any]) -> dict[str, Any]:  # fmt: skip
+    """A CartPole row from its lifespan alone: the reward is 1 per step, so ``C(t) = t``."""
+    horizon = identity["horizon"]
+    steps = checkpoint_steps(lifespan, horizon)
+    if steps.size == 0 or steps[-1] != lifespan:
+        steps = np.append(steps, lifespan)
+    within = min(lifespan, horizon)
+    return {
+        **identity,
+        "lifespan": int(lifespan),
+        "terminated": bool(terminated),
+        "censored": not (terminated or diverged),
+        "diverged": bool(diverged),
+        "diverged_at": int(lifespan) if diverged else -1,
+        "error": "",
+        "total_return": float(lifespan),
+        "return_within_h": float(within),
+        "return_beyond_h": float(lifespan - within),
+        "checkpoint_steps": encode_series(steps.tolist()),
+        "checkpoint_returns": encode_series(steps.astype(float).tolist()),
+    }
+
+
+def _cartpole_kernel(agent: Any, ids: list[dict[str, Any]], max_lifetime: int) -> pd.DataFrame:
+    from timegen.baselines.kernels import cartpole_lifetimes
+
+    params = np.repeat(agent.params, len(ids), axis=0)
+    out = cartpole_lifetimes(agent, params, None, max_lifetime, [i["seed"] for i in ids])
+    return make_table(
+        cartpole_row(int(life), bool(term), bool(div), identity)
+        for identity, life, term, div in zip(
+            ids, out.lifespan, out.terminated, out.diverged, strict=True
+        )
+    )
+
+
+def _diverged_row(env: gym.Env, step: int, identity: dict[str, Any]) -> dict[str, Any]:
+    record = env.get_wrapper_attr("current_record")()
+    row = row_from_record(record, **identity)
+    row.update(terminated=False, censored=False, diverged=True, diverged_at=step)
+    return row
+
+
+def _batched(agent: Any, env_id: str, ids: list[dict[str, Any]], horizon: int,
+             max_lifetime: int, progress: bool) -> pd.DataFrame:  # fmt: skip
+    """Scalar envs, one per episode, stepped in Python; the agent acts for all at once."""
+    single = agent.params
+    agent.set_params(np.repeat(single, len(ids), axis=0))
+    envs = [_make_env(env_id, horizon, max_lifetime) for _ in ids]
+    obs = np.stack([env.reset(seed=i["seed"])[0] for env, i in zip(envs, ids, strict=True)])
+    agent.reset([i["seed"] for i in ids])
+    rows: list[dict[str, Any] | None] = [None] * len(ids)
+    alive = np.ones(len(ids), dtype=bool)
+    bar = _progress_bar(progress, max_lifetime, env_id)
+    step = 0
+    try:
+        while alive.any():
+            actions = agent.act(obs)
+            for e in np.flatnonzero(alive):
+                if agent.diverged_at[e] >= 0:
+                    rows[e] = _diverged_row(envs[e], int(agent.diverged_at[e]), ids[e])
+                    alive[e] = False
+                    continue
+                obs[e], _, terminated, truncated, info = envs[e].step(actions[e])
+                if terminated or truncated:
+                    rows[e] = row_from_record(info["timegen"], **ids[e])
+                    alive[e] = False
+            step += 1
+            if bar is not None:
+                bar.update(1)
+    finally:
+        agent.set_params(single)
+        for env in envs:
+            env.close()
+        if bar is not None:
+            bar.close()
+    return make_table(rows)  # type: ignore[arg-type]
+
+
+def _progress_bar(progress: bool, total: int, label: str) -> Any:
+    if not progress:
+        return None
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, desc=label, unit="step", leave=False)
+
+
+def _sequential(agent: Agent, env_id: str, ids: list[dict[str, Any]], horizon: int,
+                max_lifetime: int, progress: bool) -> pd.DataFrame:  # fmt: skip
+    """One lifetime after another for a Gymnasium-style agent, validating every action."""
+    rows: list[dict[str, Any]] = []
+    env = _make_env(env_id, horizon, max_lifetime)
+    name = ids[0]["agent"]
+    try:
+        for identity in ids:
+            rows.append(run_lifetime(agent, env, identity, name, progress))
+            if rows[-1]["error"]:
+                raise AgentError(rows[-1]["error"], make_table(rows))
+    finally:
+        env.close()
+    return make_table(rows)
+
+
+def run_lifetime(agent: Agent, env: gym.Env, identity: dict[str, Any], name: str,
+                 progress: bool = False, act: Callable[[Any], Any] | None = None,
+                 ) -> dict[str, Any]:  # fmt: skip
+    """One lifetime of ``agent`` on ``env`` (a ``timegen/`` env); a row of the table.
+
+    A failure of the agent (an exception, or an invalid action) ends the lifetime: the row
+    is kept with what was measured and ``error`` says what happened, naming the agent, the
+    episode and the step.
+    """
+    act = act or agent.act
+    episode = identity["episode"]
+    obs, _ = env.reset(seed=identity["seed"])
+    bar = _progress_bar(progress, identity["max_lifetime"], f"{name} episode {episode}")
+    step = 0
+    try:
+        agent.reset(identity["seed"])
+        while True:
+            action = act(obs)
+            problem = check_action(action, env.action_space)
+            if problem is not None:
+                return _error_row(
+                    env,
+                    identity,
+                    f"agent {name!r}, episode {episode}, step {step}: invalid action: {problem}",
+                )
+            obs, _, terminated, truncated, info = env.step(action)
+            step += 1
+            if bar is not None and step % 1000 == 0:
+                bar.update(1000)
+            if terminated or truncated:
+                return row_from_record(info["timegen"], **identity)
+    except Exception as exc:  # the agent's failure is recorded in the row, not raised here
+        return _error_row(
+            env,
+            identity,
+            f"agent {name!r}, episode {episode}, step {step}: raised {type(exc).__name__}: {exc}",
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def _error_row(env: gym.Env, identity: dict[str, Any], message: str) -> dict[str, Any]:
+    record = env.get_wrapper_attr("current_record")()
+    row = row_from_record(record, **identity)
+    row.update(terminated=False, censored=False, error=message)
+    return row
