@@ -8,8 +8,9 @@ from seeds):
 - :class:`ProcessExecutor`: a local pool of worker processes (the default; all cores);
 - :class:`RayExecutor`: Ray actors on a local or remote cluster (``pip install "timegen[ray]"``).
 
-Every worker builds the fitness function once, when it starts. Each generation it then
-receives a :class:`~timegen.baselines.es.Population` (θ, σ and integer seeds) and a slice
+Every worker builds the fitness function once, when it starts, and runs compiled code on one
+thread (a worker is one core; the serial executor lets numba use every core). Each generation
+it then receives a :class:`~timegen.baselines.es.Population` (θ, σ and integer seeds) and a slice
 ``start:stop`` of candidate indices, regenerates those candidates from the seeds and returns
 their fitnesses; no candidate matrix crosses the wire. A candidate's fitness depends only on
 its parameters and the generation's evaluation seed, so the result is bit-identical
@@ -24,6 +25,7 @@ from __future__ import annotations
 import itertools
 import multiprocessing
 import os
+import sys
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any, Protocol
@@ -106,8 +108,12 @@ _WORKER_FITNESS: FitnessFunction | None = None
 
 
 def _init_worker(fitness: FitnessFunction) -> None:
+    """Set up a worker: one core each, so compiled (numba) code runs on one thread."""
     global _WORKER_FITNESS
     _WORKER_FITNESS = fitness
+    numba = sys.modules.get("numba")
+    if numba is not None:
+        numba.set_num_threads(1)
     warm = getattr(fitness, "warm_up", None)
     if callable(warm):
         warm()

@@ -165,9 +165,30 @@ class AgentFitness:
             total += self.episode(params, s)
         return total / self.episodes
 
+    @property
+    def uses_kernel(self) -> bool:
+        """Whether lifetimes run in the compiled CartPole kernel (else the generic path)."""
+        agent = self.agent
+        return (
+            self.use_kernel
+            and self.env_id == CARTPOLE_ID
+            and agent.discrete
+            and (agent.obs_dim, agent.action_dim) == (4, 2)
+            and len(agent.hidden) == 2  # the kernels' network shape
+        )
+
     def episode(self, params: np.ndarray, seed: int) -> np.ndarray:
         """One lifetime per candidate, all started from ``reset(seed=seed)``: ``(n,)`` fitnesses."""
+        if self.uses_kernel:
+            return self.kernel_episode(params, seed)
         return self.gym_episode(params, seed)
+
+    def kernel_episode(self, params: np.ndarray, seed: int) -> np.ndarray:
+        """CartPole lifetimes of the whole batch in compiled code: steps survived, ``(n,)``."""
+        from timegen.baselines.kernels import cartpole_lifetimes
+
+        result = cartpole_lifetimes(self.agent, params, self.horizon, seeds=seed)
+        return result.lifespan.astype(np.float64)
 
     def gym_episode(self, params: np.ndarray, seed: int) -> np.ndarray:
         """The generic path: ``n`` scalar envs stepped in lockstep with the batched agent."""

@@ -36,6 +36,7 @@ from timegen.baselines.es import ESHyperParams, ESState, EvolvedParams, OpenES
 from timegen.baselines.es import from_arrays as es_from_arrays
 from timegen.baselines.es import to_arrays as es_to_arrays
 from timegen.baselines.executors import Executor, FitnessFunction, SerialExecutor
+from timegen.baselines.fitness import AgentFitness
 
 RUN_FILE = "run.json"
 STATE_FILE = "es_state.npz"
@@ -75,6 +76,21 @@ def load_npz(path: Path) -> dict[str, np.ndarray]:
 
 def _canonical(obj: Any) -> Any:
     return json.loads(json.dumps(obj, sort_keys=True))
+
+
+def run_identity(
+    hyper: ESHyperParams, seed: int, num_params: int, problem: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """What defines a run (stored in ``run.json``): strategy, hyper-parameters, seed, problem."""
+    identity = {
+        "strategy": OpenES.name,
+        "hyper": asdict(hyper),
+        "seed": int(seed),
+        "num_params": int(num_params),
+    }
+    if problem is not None:
+        identity["problem"] = problem
+    return identity
 
 
 def check_run_directory(out: Path, run: dict[str, Any], resume: bool) -> bool:
@@ -171,13 +187,7 @@ def run_es(
     if isinstance(generations, bool) or not isinstance(generations, int) or generations < 0:
         raise ValueError(f"generations must be an int >= 0, got {generations!r}")
     strategy = OpenES(fitness.num_params, hyper)
-    identity = {
-        "strategy": OpenES.name,
-        "hyper": asdict(hyper),
-        "seed": int(seed),
-        "num_params": int(fitness.num_params),
-        **({"problem": run} if run is not None else {}),
-    }
+    identity = run_identity(hyper, seed, fitness.num_params, run)
     out_path = Path(out) if out is not None else None
     found = False
     if out_path is not None:
@@ -248,6 +258,156 @@ def run_es(
     )
 
 
+_INIT_STREAM = 2
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One agent training run (what ``timegen train`` takes); defaults are the paper's ES."""
+
+    agent: str
+    """Agent kind, a key of :data:`timegen.baselines.AGENTS`."""
+    env: str = "timegen/CartPole-v1"
+    """A registered ``timegen/`` id."""
+    horizon: int = 200
+    """Training horizon H (lifetimes are truncated at step H)."""
+    topology: str = "ff"
+    """``ff`` or ``rnn``."""
+    neuron: str = "lif"
+    """``lif`` or ``if`` (SNN agents; ignored for ANNs)."""
+    hidden: tuple[int, ...] = (32, 32)
+    """Hidden layer sizes."""
+    population: int = 64
+    """N, candidates per generation."""
+    generations: int = 100
+    """Generations to run (not part of the run's identity: a run can be extended)."""
+    seed: int = 0
+    """Integer seed: θ₀, every perturbation and every episode derive from it."""
+    episodes: int = 1
+    """Episodes per candidate (fitness = their mean)."""
+    sigma: float = 0.1
+    """σ₀."""
+    lr: float = 0.01
+    """α₀."""
+    antithetic: bool = False
+    """Mirrored sampling."""
+    shaping: str = "none"
+    """``none`` (raw fitness) or ``centered_rank``."""
+    optimizer: str = "sgd"
+    """``sgd`` or ``adam``."""
+    weight_decay: float = 0.0
+    """L2 coefficient."""
+    lr_decay: float = 1.0
+    """Learning-rate decay per generation."""
+    lr_min: float = 0.0
+    """Learning-rate floor."""
+    sigma_decay: float = 1.0
+    """σ decay per generation."""
+    sigma_min: float = 0.0
+    """σ floor."""
+
+    def hyper(self) -> ESHyperParams:
+        """The ES hyper-parameters of this run."""
+        return ESHyperParams(
+            population=self.population,
+            sigma=self.sigma,
+            lr=self.lr,
+            antithetic=self.antithetic,
+            shaping=self.shaping,  # type: ignore[arg-type]
+            optimizer=self.optimizer,  # type: ignore[arg-type]
+            weight_decay=self.weight_decay,
+            lr_decay=self.lr_decay,
+            lr_min=self.lr_min,
+            sigma_decay=self.sigma_decay,
+            sigma_min=self.sigma_min,
+        )
+
+    def fitness(self) -> AgentFitness:
+        """The fitness function of this run (agent on env at horizon H)."""
+        return AgentFitness(
+            kind=self.agent,
+            env_id=self.env,
+            horizon=self.horizon,
+            topology=self.topology,
+            neuron=self.neuron,
+            episodes=self.episodes,
+            agent_options={"hidden": tuple(self.hidden)},
+        )
+
+    def problem(self, fitness: AgentFitness) -> dict[str, Any]:
+        """What the run optimises (part of its identity in ``run.json``)."""
+        spec = fitness.agent.spec
+        return {
+            "agent": spec.to_dict(),
+            "env": self.env,
+            "horizon": self.horizon,
+            "episodes": self.episodes,
+            "fitness": fitness.task.kind
+            if fitness.task.kind == "lifespan"
+            else f"sum of info[{fitness.task.fitness_key!r}]",
+        }
+
+
+def save_agent_checkpoint(
+    path: Path, spec: dict[str, Any], params: EvolvedParams, state: ESState, meta: dict[str, Any]
+) -> None:
+    """Write the mean θ and the best candidate of a run to ``path`` (``.npz``, no pickle)."""
+    arrays = {
+        "mean": params.mean.astype(np.float64),
+        "best": params.best.astype(np.float64),
+        "best_fitness": np.float64(params.best_fitness),
+        "generation": np.int64(state.generation),
+        "spec": np.array(json.dumps(spec, sort_keys=True)),
+        "meta": np.array(json.dumps(meta, sort_keys=True)),
+    }
+    atomic_write(path, npz_bytes(arrays))
+
+
+def train_agent(
+    config: TrainConfig,
+    out: Path | str,
+    executor: str = "process",
+    workers: int | None = None,
+    address: str | None = None,
+    resume: bool = False,
+    progress: bool = False,
+    fitness: AgentFitness | None = None,
+) -> TrainResult:
+    """Train ``config.agent`` on ``config.env`` at horizon H; files in ``out`` (see module doc)."""
+    from timegen.baselines.executors import make_executor
+
+    fitness = fitness or config.fitness()
+    hyper = config.hyper()
+    problem = config.problem(fitness)
+    out = Path(out)
+    identity = run_identity(hyper, config.seed, fitness.num_params, problem)
+    check_run_directory(out, identity, resume)  # before any worker starts
+
+    def init() -> np.ndarray:
+        rng = np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(_INIT_STREAM,)))
+        return fitness.init_params(rng)
+
+    meta = {"env": config.env, "horizon": config.horizon, "seed": config.seed}
+
+    def on_checkpoint(path: Path, params: EvolvedParams, state: ESState) -> None:
+        save_agent_checkpoint(path / AGENT_FILE, problem["agent"], params, state, meta)
+
+    with make_executor(executor, fitness, workers=workers, address=address) as ex:
+        return run_es(
+            fitness,
+            hyper,
+            init,
+            config.seed,
+            config.generations,
+            out=out,
+            executor=ex,
+            resume=resume,
+            run=problem,
+            on_checkpoint=on_checkpoint,
+            progress=progress,
+        )
+
+
 __all__ = [
     "AGENT_FILE",
     "LOG_COLUMNS",
@@ -255,10 +415,14 @@ __all__ = [
     "RUN_FILE",
     "STATE_FILE",
     "RunDirectoryError",
+    "TrainConfig",
     "TrainResult",
     "atomic_write",
     "check_run_directory",
     "load_npz",
     "npz_bytes",
     "run_es",
+    "run_identity",
+    "save_agent_checkpoint",
+    "train_agent",
 ]
