@@ -1,0 +1,89 @@
+"""End-to-end scoring of scripted third-party agents with known lifespans."""
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+from gymnasium.envs.classic_control.cartpole import CartPoleEnv
+
+from tests.controllers import WEAK_GAINS, lifespan_on_gymnasium
+from timegen.lifetimes import read_table
+from timegen.protocol import TaskProtocol
+from timegen.scoring import score_submission, write_results
+from timegen.submission import load_submission
+
+SCRIPTED = Path(__file__).parent / "scripted"
+SMALL = TaskProtocol("timegen/CartPole-v1", (100, 200), episodes=3, max_lifetime=3000, seed=50)
+
+
+def submission(tmp_path, entry, checkpoints='"100" = []\n"200" = []', kwargs=""):
+    path = tmp_path / "sub.toml"
+    path.write_text(
+        f'name = "scripted"\nauthors = ["tests"]\nenv_id = "timegen/CartPole-v1"\n\n'
+        f'[agent]\nentry_point = "scripted_agents:{entry}"\npath = "{SCRIPTED}"\n{kwargs}\n'
+        f"[checkpoints]\n{checkpoints}\n"
+    )
+    return load_submission(path)
+
+
+def test_a_controller_that_balances_forever_is_censored_everywhere(tmp_path):
+    result = score_submission(submission(tmp_path, "balancer"), protocol=SMALL)
+    table = result.table
+    assert result.error is None
+    assert len(table) == 6 and set(table["horizon"]) == {100, 200}
+    assert table["censored"].all() and (table["lifespan"] == 3000).all()
+    assert result.summary["headline"]["indefinite_fraction"]["value"] == 1.0
+    assert result.summary["headline"]["km_median_lifespan_ratio"]["value"] is None  # infinite
+    assert table["seed"].tolist() == [50, 51, 52] * 2
+
+
+def test_a_random_agent_gets_cartpoles_known_short_lifespans(tmp_path):
+    protocol = TaskProtocol("timegen/CartPole-v1", (100,), episodes=20, max_lifetime=3000, seed=7)
+    result = score_submission(submission(tmp_path, "random_agent", '"100" = []'), protocol=protocol)
+    expected = []
+    for e in range(20):  # the same policy on Gymnasium's own CartPole
+        env, rng = CartPoleEnv(), np.random.default_rng(7 + e)
+        env.reset(seed=7 + e)
+        steps, terminated = 0, False
+        while not terminated:
+            terminated = env.step(int(rng.integers(2)))[2]
+            steps += 1
+        expected.append(steps)
+    assert result.table["lifespan"].tolist() == expected
+    assert result.table["terminated"].all() and not result.table["censored"].any()
+    assert 10 < np.mean(expected) < 40  # random CartPole lives about 22 steps
+    assert result.summary["headline"]["indefinite_fraction"]["value"] == 0.0
+
+
+def test_a_checkpoint_file_reaches_the_agent(tmp_path):
+    (tmp_path / "weak.txt").write_text("0 0 1 1\n")
+    sub = submission(tmp_path, "from_gains_file", '"100" = ["weak.txt"]')
+    protocol = TaskProtocol("timegen/CartPole-v1", (100,), episodes=2, max_lifetime=3000, seed=1)
+    result = score_submission(sub, protocol=protocol)
+    expected = [lifespan_on_gymnasium(WEAK_GAINS, seed, cap=3000) for seed in (1, 2)]
+    assert result.table["lifespan"].tolist() == expected
+    assert min(expected) < 3000  # the weak gains fail where the default balancer would not
+
+
+@pytest.mark.parametrize(
+    ("what", "message"),
+    [
+        ("raise", "raised .*ValueError: the agent broke on purpose"),
+        ("hang", "did not answer act within 1 s"),
+        ("nan", "invalid action: expected an int"),
+        ("shape", "invalid action: expected an int"),
+    ],
+)
+def test_misbehaving_agents_are_stopped_and_partial_results_kept(tmp_path, what, message):
+    sub = submission(tmp_path, "misbehaving", kwargs=f'kwargs = {{ what = "{what}", at = 2500 }}')
+    protocol = TaskProtocol("timegen/CartPole-v1", (100, 200), 3, max_lifetime=5000, seed=0)
+    result = score_submission(sub, protocol=protocol, step_timeout=1.0)
+    assert result.error is not None
+    assert "agent 'scripted', episode 0, step 2500" in result.error
+    assert re.search(message, result.error)
+    assert len(result.table) == 1
+    row = result.table.iloc[0]
+    assert row["lifespan"] == 2500 and row["error"] and not row["censored"]
+    written = write_results(result, tmp_path / "out", figures=False)
+    assert read_table(written[0]).iloc[0]["lifespan"] == 2500

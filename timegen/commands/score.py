@@ -1,0 +1,84 @@
+"""``timegen score SUBMISSION.toml --out DIR``: score one submission under the protocol."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``timegen score``."""
+    parser.add_argument("submission", type=Path, help="the submission's TOML file")
+    parser.add_argument("--out", type=Path, required=True, help="folder for the results")
+    parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    parser.add_argument(
+        "--step-timeout", type=float, default=10.0,
+        help="seconds a third-party agent may take for one action (default 10)",
+    )  # fmt: skip
+    parser.add_argument("--progress", action="store_true", help="show progress bars")
+
+
+def _fmt(value: Any, spec: str = ",.1f") -> str:
+    return "-" if value is None else format(value, spec)
+
+
+def format_summary(summary: dict[str, Any]) -> str:
+    """A short text table of a summary (what ``timegen score`` prints)."""
+    lines = [
+        f"{summary.get('submission', '?')} on {summary['env_id']} "
+        f"(protocol {summary['protocol']}, {summary['lifetimes']} lifetimes)"
+    ]
+    if summary["kind"] == "lifespan":
+        lines.append(f"{'H':>6} {'n':>4} {'mean lifespan':>14} {'KM median L/H':>14} "
+                     f"{'indefinite':>10}")  # fmt: skip
+        for row in summary.get("by_horizon", []):
+            lines.append(
+                f"{row['horizon']:>6} {row['n']:>4} {_fmt(row['mean_lifespan']):>14} "
+                f"{_fmt(row['km_median_lifespan_ratio'], '.2f') if row['km_median_lifespan_ratio'] is not None else 'inf':>14} "  # noqa: E501
+                f"{_fmt(row['indefinite_fraction'], '.0%'):>10}"
+            )
+        fit = summary.get("horizon_regression") or {}
+        if fit.get("A") is not None:
+            lines.append(
+                f"horizon regression: mean lifespan = {fit['A']:.2f}·H + {fit['B']:.1f} "
+                f"(A 95% CI [{_fmt(fit['A_low'], '.2f')}, {_fmt(fit['A_high'], '.2f')}], "
+                f"R² {_fmt(fit['r2'], '.3f')})"
+            )
+    else:
+        lines.append(f"{'H':>6} {'n':>4} {'rate in H':>10} {'ret. 2H':>8} {'ret. 5H':>8} "
+                     f"{'ret. 10H':>8} {'collapse':>9}")  # fmt: skip
+        for row in summary.get("by_horizon", []):
+            lines.append(
+                f"{row['horizon']:>6} {row['n']:>4} {_fmt(row['reward_rate_within_h'], '.3f'):>10}"
+                f" {_fmt(row['retention_2'], '.2f'):>8} {_fmt(row['retention_5'], '.2f'):>8}"
+                f" {_fmt(row['retention_10'], '.2f'):>8} {_fmt(row['collapse_time'], ',.0f'):>9}"
+            )
+    for name, est in summary.get("headline", {}).items():
+        lines.append(
+            f"headline {name}: {_fmt(est['value'], '.3f')} "
+            f"[{_fmt(est['low'], '.3f')}, {_fmt(est['high'], '.3f')}]"
+        )
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Validate, score, write the results, print the table."""
+    from timegen.scoring import score_submission, write_results
+    from timegen.submission import SubmissionError, load_submission
+
+    try:
+        submission = load_submission(args.submission)
+    except SubmissionError as exc:
+        print(exc, file=sys.stderr)
+        return 2
+    result = score_submission(submission, progress=args.progress, step_timeout=args.step_timeout)
+    written = write_results(result, args.out, figures=not args.no_figures)
+    print(format_summary(result.summary))
+    print("wrote " + ", ".join(str(p) for p in written))
+    if result.error:
+        print(f"error: {result.error}", file=sys.stderr)
+        print("the lifetimes measured before the error were kept", file=sys.stderr)
+        return 1
+    return 0

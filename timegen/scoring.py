@@ -1,0 +1,229 @@
+"""Score a submission under the benchmark protocol: lifetimes table, summary, figures.
+
+:func:`score_submission` evaluates every checkpoint of a submission at its training
+horizon for the protocol's episodes, uncapped up to the protocol's ``max_lifetime``, and
+:func:`summarize` turns the lifetimes table into every metric with its CI. Third-party
+agents run isolated (:mod:`timegen.isolation`); when one misbehaves, scoring stops, the
+lifetimes measured so far are kept and the error names the agent, episode and step.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import pandas as pd
+
+from timegen import metrics
+from timegen.envs import get_task
+from timegen.evaluate import AgentError, evaluate
+from timegen.isolation import IsolatedAgent
+from timegen.lifetimes import make_table, write_table
+from timegen.protocol import VERSION, TaskProtocol, task_protocol
+from timegen.submission import Submission
+
+
+@dataclass
+class ScoreResult:
+    """What scoring produced: the table, the summary and the first error (if any)."""
+
+    table: pd.DataFrame
+    summary: dict[str, Any]
+    error: str | None = None
+
+
+def reference_agent(submission: Submission, checkpoint: Path, horizon: int) -> Any:
+    """Load a reference agent from its checkpoint and check it matches the submission."""
+    from timegen.baselines.checkpoint import load_checkpoint
+
+    agent, meta = load_checkpoint(checkpoint)
+    expected = {
+        "kind": submission.agent["kind"],
+        "env_id": submission.env_id,
+        "topology": submission.agent.get("topology", meta.get("topology")),
+    }
+    for key, want in expected.items():
+        if want is not None and meta.get(key) != want:
+            raise ValueError(
+                f"{checkpoint}: checkpoint {key} is {meta.get(key)!r} but the submission "
+                f"{submission.path.name} says {want!r}"
+            )
+    if meta.get("horizon") not in (None, horizon):
+        raise ValueError(
+            f"{checkpoint}: checkpoint was trained at horizon {meta.get('horizon')} but is "
+            f"listed under horizon {horizon}"
+        )
+    return agent
+
+
+def _agents(submission: Submission, step_timeout: float) -> Iterator[tuple[int, int, Any]]:
+    """(horizon, run, agent) for every checkpoint of the submission."""
+    for horizon in submission.horizons:
+        files = submission.checkpoints[horizon] or (None,)
+        for run, file in enumerate(files):
+            if submission.is_reference:
+                yield horizon, run, reference_agent(submission, file, horizon)
+                continue
+            folder = submission.agent.get("path")
+            paths = [str(submission.path.parent / folder)] if folder else []
+            kwargs = {
+                "env_id": submission.env_id,
+                "horizon": horizon,
+                "checkpoint": None if file is None else str(file),
+                **submission.agent.get("kwargs", {}),
+            }
+            yield (
+                horizon,
+                run,
+                IsolatedAgent(
+                    submission.agent["entry_point"],
+                    kwargs,
+                    name=submission.name,
+                    step_timeout=step_timeout,
+                    paths=paths,
+                ),
+            )
+
+
+def score_submission(
+    submission: Submission,
+    protocol: TaskProtocol | None = None,
+    progress: bool = False,
+    step_timeout: float = 10.0,
+) -> ScoreResult:
+    """Evaluate every checkpoint of ``submission`` under ``protocol`` (default: v1's)."""
+    protocol = protocol or task_protocol(submission.env_id)
+    tables: list[pd.DataFrame] = []
+    error = None
+    for horizon, run, agent in _agents(submission, step_timeout):
+        try:
+            tables.append(
+                evaluate(
+                    agent,
+                    submission.env_id,
+                    horizon,
+                    episodes=protocol.episodes,
+                    seed=protocol.seed,
+                    max_lifetime=protocol.max_lifetime,
+                    name=submission.name,
+                    run=run,
+                    progress=progress,
+                )
+            )
+        except AgentError as exc:
+            tables.append(exc.table)
+            error = str(exc)
+        finally:
+            if isinstance(agent, IsolatedAgent):
+                agent.close()
+        if error:
+            break
+    table = pd.concat(tables, ignore_index=True) if tables else make_table([])
+    summary = summarize(table, submission.env_id, protocol)
+    summary.update(submission=submission.name, authors=list(submission.authors), error=error)
+    return ScoreResult(table, summary, error)
+
+
+def _finite(value: float) -> float | None:
+    return value if isinstance(value, float | int) and math.isfinite(value) else None
+
+
+def _json_ready(obj: Any) -> Any:
+    """Replace non-finite floats by None (JSON has no inf/NaN) and numpy scalars by Python."""
+    if isinstance(obj, dict):
+        return {k: _json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_json_ready(v) for v in obj]
+    if hasattr(obj, "item"):
+        obj = obj.item()
+    if isinstance(obj, float):
+        return _finite(obj)
+    return obj
+
+
+def summarize(table: pd.DataFrame, env_id: str, protocol: TaskProtocol) -> dict[str, Any]:
+    """Every metric of the task's kind, with 95% CIs, plus what produced them.
+
+    Lifespan tasks: per horizon (:func:`metrics.lifespan_by_horizon`), the horizon
+    regression, and the headline pooled over all lifetimes: indefinite fraction and the
+    Kaplan–Meier median of the lifespan ratio L/H. Reward tasks: per horizon
+    (:func:`metrics.reward_by_horizon`) and the headline, mean retention at k = 10.
+    """
+    from timegen import __version__
+
+    task = get_task(env_id)
+    summary: dict[str, Any] = {
+        "env_id": env_id,
+        "kind": task.kind,
+        "protocol": VERSION,
+        "protocol_settings": {
+            "horizons": list(protocol.horizons),
+            "episodes": protocol.episodes,
+            "max_lifetime": protocol.max_lifetime,
+            "seed": protocol.seed,
+        },
+        "timegen_version": __version__,
+        "python": platform.python_version(),
+        "env_spec": json.loads(
+            gym.spec(env_id).to_json()  # the registered spec the lifetimes were run on
+        ),
+        "lifetimes": len(table),
+        "horizons_scored": sorted(int(h) for h in table["horizon"].unique()),
+    }
+    if table.empty:
+        summary["headline"] = {}
+        return _json_ready(summary)
+    summary["failure_fraction"] = metrics.failure_fraction(table)
+    summary["diverged_fraction"] = float(table["diverged"].mean())
+    if task.kind == "lifespan":
+        ratio = metrics.lifespan_ratio(table).to_numpy(float)
+        censored = table["censored"].to_numpy(bool)
+        summary["by_horizon"] = metrics.lifespan_by_horizon(table).to_dict("records")
+        regression = metrics.horizon_regression(table).to_dict("records")
+        summary["horizon_regression"] = regression[0] if regression else {}
+        summary["headline"] = {
+            "indefinite_fraction": metrics.interval(
+                metrics.indefinite_fraction, censored
+            ).as_dict(),
+            "km_median_lifespan_ratio": metrics.interval(
+                metrics.km_median_lifespan, ratio, censored
+            ).as_dict(),
+        }
+    else:
+        summary["by_horizon"] = metrics.reward_by_horizon(table).to_dict("records")
+        retention = [metrics.retention(r, 10) for r in table.to_dict("records")]
+        finite = [r for r in retention if math.isfinite(r)]
+        summary["headline"] = {
+            "retention_10": (
+                metrics.interval(_mean, pd.Series(finite).to_numpy()).as_dict()
+                if finite
+                else {"value": None, "low": None, "high": None}
+            )
+        }
+    return _json_ready(summary)
+
+
+def _mean(values: Any) -> float:
+    return float(sum(values) / len(values))
+
+
+def write_results(result: ScoreResult, out: Path, figures: bool = True) -> list[Path]:
+    """Write ``lifetimes.csv``, ``summary.json`` and the figures into ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    write_table(result.table, out / "lifetimes.csv")
+    summary_path = out / "summary.json"
+    tmp = summary_path.with_name("summary.json.tmp")
+    tmp.write_text(json.dumps(result.summary, indent=2, sort_keys=True) + "\n")
+    tmp.replace(summary_path)
+    written = [out / "lifetimes.csv", summary_path]
+    if figures and not result.table.empty:
+        from timegen import plots
+
+        written += plots.submission_figures(result.table, result.summary["kind"], out)
+    return written
