@@ -63,7 +63,7 @@ def _update(rule, w, c, pre, post, u, p0, p1):
             for j in range(nj):
                 for p in range(p0, p1):
                     a = c[0, i, j, p]
-                    w[i, j, p] = (ONE - a) * w[i, j, p] + a * (post[i, p] * pre[j, p])
+                    w[i, j, p] = _flush((ONE - a) * w[i, j, p] + a * (post[i, p] * pre[j, p]))
     elif rule == OJA:
         for j in range(nj):
             for p in range(p0, p1):
@@ -76,7 +76,8 @@ def _update(rule, w, c, pre, post, u, p0, p1):
             for j in range(nj):
                 for p in range(p0, p1):
                     a = c[0, i, j, p]
-                    w[i, j, p] = (ONE - a) * w[i, j, p] + a * (post[i, p] * (pre[j, p] - u[j, p]))
+                    new = (ONE - a) * w[i, j, p] + a * (post[i, p] * (pre[j, p] - u[j, p]))
+                    w[i, j, p] = _flush(new)
     elif rule == ABCD:
         for i in range(ni):
             for j in range(nj):

@@ -30,8 +30,12 @@ def static(w: np.ndarray, pre: np.ndarray, post: np.ndarray) -> np.ndarray:
 
 
 def hebbian(w: np.ndarray, pre: np.ndarray, post: np.ndarray, alpha: np.ndarray) -> np.ndarray:
-    """Linear Hebbian rule: ``W(t+δτ) = (1 − α) ⊙ W(t) + α ⊙ (x^(l)(t) x^(l-1)(t)ᵀ)``."""
-    return (ONE - alpha) * w + alpha * _outer(post, pre)
+    """Linear Hebbian rule: ``W(t+δτ) = (1 − α) ⊙ W(t) + α ⊙ (x^(l)(t) x^(l-1)(t)ᵀ)``.
+
+    Under the ``(1 − α)`` decay a silent synapse shrinks geometrically; subnormal results are
+    flushed to zero (as for traces and membranes).
+    """
+    return flush_subnormal((ONE - alpha) * w + alpha * _outer(post, pre))
 
 
 def oja(w: np.ndarray, pre: np.ndarray, post: np.ndarray, alpha: np.ndarray) -> np.ndarray:
@@ -40,10 +44,11 @@ def oja(w: np.ndarray, pre: np.ndarray, post: np.ndarray, alpha: np.ndarray) -> 
     The paper writes ``α ⊙ (x^(l-1) − W x^(l))ᵀ × x^(l)``, whose shapes do not line up for
     non-square ``W``; we use the standard subspace form of Oja's rule, where the
     reconstruction ``Wᵀ x^(l)`` of the presynaptic activity is subtracted from it, and keep
-    the paper's ``(1 − α)`` decay.
+    the paper's ``(1 − α)`` decay (subnormal results flushed to zero, as in :func:`hebbian`).
     """
     recon = matvec_t(w, post)
-    return (ONE - alpha) * w + alpha * (post[:, :, None] * (pre[:, None, :] - recon[:, None, :]))
+    new = (ONE - alpha) * w + alpha * (post[:, :, None] * (pre[:, None, :] - recon[:, None, :]))
+    return flush_subnormal(new)
 
 
 def abcd(

@@ -1,0 +1,132 @@
+"""The numba kernels against the numpy reference, and the CartPole kernel against Gymnasium."""
+
+import warnings
+
+import numpy as np
+import pytest
+from gymnasium.envs.classic_control.cartpole import CartPoleEnv
+from timegen.baselines import make_agent
+from timegen.baselines.kernels import (
+    _cartpole_step,
+    cartpole_initial_states,
+    cartpole_lifetimes,
+)
+
+
+def test_kernel_equals_reference_over_1000_steps(agent_config):
+    """Same actions every step and bit-identical weights after 1,000 CartPole steps."""
+    kind, topology, neuron = agent_config
+    ref = make_agent(kind, 4, 2, True, topology, neuron, backend="numpy")
+    fast = make_agent(kind, 4, 2, True, topology, neuron, backend="numba")
+    params = ref.init_population(np.random.default_rng(7), 3)
+    ref.set_params(params)
+    fast.set_params(params)
+    envs = [CartPoleEnv() for _ in range(3)]
+    obs = np.stack([e.reset(seed=10 + i)[0] for i, e in enumerate(envs)])
+    for t in range(1000):
+        a_ref, a_fast = ref.act(obs), fast.act(obs)
+        np.testing.assert_array_equal(a_ref, a_fast, err_msg=f"step {t}")
+        for i, env in enumerate(envs):
+            o, _, terminated, _, _ = env.step(int(a_ref[i]))
+            obs[i] = env.reset()[0] if terminated else o
+    kernel_mats = fast.net.matrices()
+    for name, w in kernel_mats.items():
+        np.testing.assert_array_equal(ref.net.mats[name], w, err_msg=name)
+    if ref.snn is not None:
+        for k, v in enumerate(ref.net.v):
+            np.testing.assert_array_equal(v, fast.net.v[k].T)
+    np.testing.assert_array_equal(ref.diverged_at, fast.diverged_at)
+
+
+def _reference_lifetime(agent, params, cap, seed):
+    """One lifetime with the numpy agent on Gymnasium's CartPoleEnv: (lifespan, outcome)."""
+    env = CartPoleEnv()
+    obs, _ = env.reset(seed=seed)
+    agent.set_params(params)
+    for t in range(cap):
+        action = agent.act(obs)
+        if agent.diverged:
+            return t, "diverged"
+        obs, reward, terminated, _, _ = env.step(action)
+        assert reward == 1.0
+        if terminated:
+            return t + 1, "terminated"
+    return cap, "truncated"
+
+
+def test_cartpole_kernel_equals_gymnasium_lifetimes(agent_config):
+    kind, topology, neuron = agent_config
+    agent = make_agent(kind, 4, 2, True, topology, neuron)
+    params = agent.init_population(np.random.default_rng(8), 4)
+    seeds = [3, 1, 4, 1]
+    res = cartpole_lifetimes(agent, params, horizon=200, seeds=seeds)
+    for i in range(4):
+        life, outcome = _reference_lifetime(agent, params[i], 200, seeds[i])
+        assert res.lifespan[i] == life
+        assert getattr(res, outcome)[i]
+    assert (res.terminated.astype(int) + res.truncated + res.diverged == 1).all()
+
+
+def test_initial_states_are_gymnasiums():
+    states = cartpole_initial_states([0, 1, 12345])
+    for i, seed in enumerate([0, 1, 12345]):
+        env = CartPoleEnv()
+        env.reset(seed=seed)
+        np.testing.assert_array_equal(states[:, i], env.state)
+
+
+def test_physics_equals_gymnasium_for_1000_steps():
+    rng = np.random.default_rng(9)
+    env = CartPoleEnv()
+    env.reset(seed=5)
+    state = np.array(env.state, np.float64).reshape(4, 1)  # a copy
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # stepping past termination is fine for the physics
+        for _ in range(1000):
+            action = int(rng.integers(2))
+            terminated = _cartpole_step(state, 0, action)
+            _, _, gym_terminated, _, _ = env.step(action)
+            np.testing.assert_array_equal(state[:, 0], env.state)
+            assert terminated == gym_terminated
+
+
+def test_horizon_and_max_lifetime_truncate():
+    agent = make_agent("ann-static", 4, 2, True)
+    params = agent.init_population(np.random.default_rng(10), 3)
+    res = cartpole_lifetimes(agent, params, horizon=5, seeds=0)
+    assert res.lifespan.tolist() == [5, 5, 5] and res.truncated.all()  # every start lasts > 5
+    res = cartpole_lifetimes(agent, params, horizon=None, max_lifetime=4, seeds=0)
+    assert res.lifespan.tolist() == [4, 4, 4] and res.truncated.all()
+    uncapped = cartpole_lifetimes(agent, params, horizon=None, seeds=[0, 0, 0])
+    capped = cartpole_lifetimes(agent, params, horizon=10_000, seeds=0)
+    np.testing.assert_array_equal(uncapped.lifespan, capped.lifespan)
+
+
+def test_cartpole_kernel_records_divergence():
+    agent = make_agent("ann-oja", 4, 2, True)
+    params = agent.init_population(np.random.default_rng(11), 2)
+    alpha = np.concatenate(
+        [k.endswith("alpha") * np.ones(r * c) for k, (r, c) in agent.layout.entries]
+    )
+    params[0] = np.where(alpha > 0, 1e12, params[0])
+    res = cartpole_lifetimes(agent, params, horizon=500, seeds=0)
+    life, outcome = _reference_lifetime(agent, params[0], 500, 0)
+    assert outcome == "diverged" and res.diverged[0] and not res.terminated[0]
+    assert res.lifespan[0] == life == res.diverged_at[0]
+    assert res.diverged_at[1] == -1
+
+
+def test_block_size_and_seed_forms_do_not_change_results():
+    agent = make_agent("snn-stdp", 4, 2, True, "rnn")
+    params = agent.init_population(np.random.default_rng(12), 37)
+    a = cartpole_lifetimes(agent, params, horizon=300, seeds=list(range(37)), block=32)
+    b = cartpole_lifetimes(agent.spec, params, horizon=300, seeds=list(range(37)), block=5)
+    np.testing.assert_array_equal(a.lifespan, b.lifespan)
+    one = cartpole_lifetimes(agent, params[3], horizon=300, seeds=[3])
+    assert one.lifespan[0] == a.lifespan[3]
+
+
+def test_cartpole_kernel_rejects_other_envs():
+    agent = make_agent("ann-oja", 5, 2, True)
+    with pytest.raises(ValueError, match="obs_dim=4"):
+        cartpole_lifetimes(agent, agent.init_params(np.random.default_rng(0)), horizon=10)
