@@ -7,6 +7,28 @@ rate ABCD) with IF/LIF neurons, after Schmidgall & Hays, "Stable Lifelong Learni
 Weights are shaped ``(population, post, pre)`` throughout.
 """
 
-from timegen.baselines.agents import AGENTS, AgentSpec, PlasticAgent, make_agent
+from timegen.baselines.agents import AGENTS, BACKENDS, AgentSpec, PlasticAgent, make_agent
+from timegen.baselines.checkpoint import (
+    Checkpoint,
+    CheckpointError,
+    load_checkpoint,
+    save_checkpoint,
+)
+from timegen.baselines.kernels import CartPoleLifetimes, cartpole_initial_states, cartpole_lifetimes
+from timegen.baselines.neurons import SNNSettings
 
-__all__ = ["AGENTS", "AgentSpec", "PlasticAgent", "make_agent"]
+__all__ = [
+    "AGENTS",
+    "BACKENDS",
+    "AgentSpec",
+    "CartPoleLifetimes",
+    "Checkpoint",
+    "CheckpointError",
+    "PlasticAgent",
+    "SNNSettings",
+    "cartpole_initial_states",
+    "cartpole_lifetimes",
+    "load_checkpoint",
+    "make_agent",
+    "save_checkpoint",
+]

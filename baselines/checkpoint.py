@@ -1,0 +1,154 @@
+"""Checkpoints: evolved parameters plus metadata in one ``.npz`` file, no pickle.
+
+A checkpoint holds two arrays: ``params`` (float64, ``(M,)`` for one individual or
+``(P, M)``) and ``metadata``, a JSON string (0-d unicode array) with ``format``, ``kind``,
+``obs_dim``, ``action_dim``, ``discrete``, ``topology``, ``neuron``, ``hidden``, ``settings``
+(the agent spec), ``env_id``, ``horizon`` (training horizon H, or null), ``timegen_version``,
+``params_sha256`` and any ``extra`` the caller adds (e.g. ES generation, fitness). Files
+are read with ``allow_pickle=False``; anything truncated, corrupt or mismatched raises
+:class:`CheckpointError` naming the file and the problem.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from timegen.baselines.agents import AGENTS, AgentSpec, PlasticAgent, make_agent
+
+FORMAT = "timegen-agent-checkpoint/1"
+SPEC_FIELDS = ("kind", "obs_dim", "action_dim", "discrete", "topology", "neuron", "hidden")
+
+
+class CheckpointError(ValueError):
+    """A checkpoint file is unreadable, corrupt, or does not match what was expected."""
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("timegen")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def _sha256(params: np.ndarray) -> str:
+    return hashlib.sha256(np.ascontiguousarray(params, dtype=np.float64).tobytes()).hexdigest()
+
+
+@dataclass(frozen=True)
+class Checkpoint:
+    """A loaded checkpoint: parameters, agent spec and training metadata."""
+
+    path: Path
+    params: np.ndarray
+    spec: AgentSpec
+    env_id: str
+    horizon: int | None
+    timegen_version: str
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def make_agent(self, backend: str = "numpy") -> PlasticAgent:
+        """The agent, with this checkpoint's parameters loaded."""
+        agent = make_agent(**self.spec.to_dict(), backend=backend)
+        agent.set_params(self.params)
+        return agent
+
+
+def save_checkpoint(
+    path: str | Path,
+    agent: PlasticAgent | AgentSpec,
+    params: np.ndarray,
+    env_id: str,
+    horizon: int | None,
+    extra: dict[str, Any] | None = None,
+) -> Path:
+    """Write ``params`` of ``agent`` (or its spec), trained on ``env_id`` at ``horizon``."""
+    path = Path(path)
+    spec = agent if isinstance(agent, AgentSpec) else agent.spec
+    params = np.asarray(params, dtype=np.float64)
+    m = make_agent(**spec.to_dict()).num_params
+    if params.ndim not in (1, 2) or params.shape[-1] != m:
+        raise CheckpointError(f"{path}: params shaped {params.shape}, {spec.kind} needs ({m},)")
+    meta = {
+        "format": FORMAT,
+        **spec.to_dict(),
+        "env_id": str(env_id),
+        "horizon": None if horizon is None else int(horizon),
+        "timegen_version": _version(),
+        "params_sha256": _sha256(params),
+        "extra": extra or {},
+    }
+    try:
+        text = json.dumps(meta, allow_nan=False)
+    except (TypeError, ValueError) as e:
+        raise CheckpointError(f"{path}: metadata is not plain JSON: {e}") from e
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("wb") as f:  # a file object: numpy must not append ".npz"
+        np.savez(f, params=params, metadata=np.array(text))
+    return path
+
+
+def load_checkpoint(path: str | Path, **expect: Any) -> Checkpoint:
+    """Read a checkpoint; ``expect`` (e.g. ``kind="snn-stdp"``, ``env_id=...``) must match."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"{path}: no such checkpoint file")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            missing = {"params", "metadata"} - set(data.files)
+            if missing:
+                raise CheckpointError(f"{path}: missing array(s) {sorted(missing)}")
+            params, text = data["params"], data["metadata"]
+    except CheckpointError:
+        raise
+    except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError) as e:
+        msg = f"{path}: not a readable .npz checkpoint (truncated or corrupt?): {e}"
+        raise CheckpointError(msg) from e
+    try:
+        meta = json.loads(str(text))
+    except json.JSONDecodeError as e:
+        raise CheckpointError(f"{path}: metadata is not valid JSON: {e}") from e
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        found = meta.get("format") if isinstance(meta, dict) else type(meta).__name__
+        raise CheckpointError(f"{path}: format is {found!r}, expected {FORMAT!r}")
+    lacking = [k for k in (*SPEC_FIELDS, "env_id", "horizon", "params_sha256") if k not in meta]
+    if lacking:
+        raise CheckpointError(f"{path}: metadata lacks {lacking}")
+    if meta["kind"] not in AGENTS:
+        raise CheckpointError(f"{path}: unknown agent kind {meta['kind']!r}")
+    spec = AgentSpec(
+        **{k: meta[k] for k in SPEC_FIELDS if k != "hidden"},
+        hidden=tuple(meta["hidden"]),
+        settings=meta.get("settings", {}),
+    )
+    try:
+        m = make_agent(**spec.to_dict()).num_params
+    except (TypeError, ValueError) as e:
+        raise CheckpointError(f"{path}: metadata does not describe a valid agent: {e}") from e
+    if params.dtype != np.float64 or params.ndim not in (1, 2) or params.shape[-1] != m:
+        raise CheckpointError(
+            f"{path}: params are {params.dtype} {params.shape}, {spec.kind} needs float64 ({m},)"
+        )
+    if _sha256(params) != meta["params_sha256"]:
+        raise CheckpointError(f"{path}: params do not match their checksum (corrupt file)")
+    found = {**meta, "spec": spec}
+    for key, want in expect.items():
+        have = found.get(key, meta.get("extra", {}).get(key))
+        if have != want:
+            raise CheckpointError(f"{path}: {key} is {have!r}, expected {want!r}")
+    return Checkpoint(
+        path=path,
+        params=params,
+        spec=spec,
+        env_id=meta["env_id"],
+        horizon=meta["horizon"],
+        timegen_version=meta.get("timegen_version", "unknown"),
+        extra=meta.get("extra", {}),
+    )
