@@ -227,6 +227,11 @@ class AntVectorEnv(VectorEnv):
     torso's ``xpos`` the batch copies out after every call: like ``data.body().xpos``
     after ``mj_step`` it holds the kinematics of the last RK4 stage, not of the new state.
 
+    (``mujoco.rollout`` cannot be exact here: its state rows, ``mjSTATE_FULLPHYSICS``,
+    omit ``qacc_warmstart``, so the solver's warm start is lost between calls and the
+    trajectories drift from Gymnasium's by ~1e-5 within 100 steps. ``mujoco.batch`` is a
+    submodule of mujoco 4: ``import mujoco.batch``.)
+
     **Seeding.** Each environment has its own generator. ``reset(seed=s)`` seeds
     environment i with ``s + i`` (a list seeds each one), so environment i draws exactly
     the reset noise of ``AntEnv().reset(seed=s + i)`` and of its later resets.
@@ -241,8 +246,10 @@ class AntVectorEnv(VectorEnv):
     ``info["timegen"]`` holds arrays ``lifespan``, ``terminated`` and ``censored``, valid
     where the mask ``info["_timegen"]`` is True.
 
-    ``nthread`` threads (including the caller's; 0: one per CPU) run the simulations. Other
-    keywords go to Gymnasium's ``AntEnv`` (``ctrl_cost_weight``, ``healthy_z_range``, ...).
+    ``nthread`` threads (including the caller's; 0: one per CPU) run the simulations.
+    ``training_horizon`` is recorded for the scorer, as on the scalar id. Other keywords go
+    to Gymnasium's ``AntEnv`` (``ctrl_cost_weight``, ``healthy_z_range``, ...); rendering
+    is not supported. ``reset`` takes no options.
     """
 
     metadata = {  # noqa: RUF012 (Gymnasium's convention: a class-level dict)
@@ -315,6 +322,8 @@ class AntVectorEnv(VectorEnv):
         self, *, seed: SeedArg = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Reset every environment; ``seed=s`` seeds environment i with ``s + i``."""
+        if options:
+            raise ValueError(f"AntVectorEnv.reset takes no options; got {options!r}")
         for i, env_seed in enumerate(per_env_seeds(seed, self.num_envs)):
             if env_seed is not None:  # None keeps the generator, as Env.reset does
                 self._generators[i] = seeding.np_random(env_seed)[0]
