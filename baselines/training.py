@@ -9,9 +9,11 @@ output directory:
   (temporary file, fsync, ``os.replace``) after every generation;
 - ``log.csv``: one row per generation: ``generation, mean, max, min, sigma, seconds`` (raw
   fitness of the generation's candidates, the σ they were sampled with, wall seconds of the
-  generation: ask + evaluate + tell), rewritten atomically from the state;
-- ``agent.npz`` (agent runs): the mean θ and the best candidate, in the checkpoint format
-  of :mod:`timegen.baselines`.
+  generation: ask + evaluate + tell), rewritten atomically from the state after it;
+- ``agent.npz`` (agent runs): the mean θ and the best candidate with the agent's spec,
+  rewritten atomically after the state.
+
+``log.csv`` and ``agent.npz`` are derived from ``es_state.npz`` and rebuilt from it on resume.
 
 Everything a generation needs is derived from the seed and the generation index, and the
 state is saved exactly (float64), so a run killed at any moment (even with SIGKILL) and
@@ -50,14 +52,20 @@ class RunDirectoryError(ValueError):
     """The output directory holds a run that this one may not continue or overwrite."""
 
 
-def atomic_write(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` so that readers see the old file or the new one, never a mix."""
+def atomic_write(path: Path, data: bytes, durable: bool = True) -> None:
+    """Write ``data`` to ``path`` so that readers see the old file or the new one, never a mix.
+
+    A temporary file in the same directory is written, then renamed over ``path``. With
+    ``durable`` it is fsynced first, so the new file also survives a crash of the machine
+    (a killed process never loses a completed rename either way).
+    """
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp")
     with open(tmp, "wb") as f:
         f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
+        if durable:
+            f.flush()
+            os.fsync(f.fileno())
     os.replace(tmp, path)
 
 
@@ -208,15 +216,21 @@ def run_es(
     else:
         params, state = strategy.init(mean0() if callable(mean0) else mean0, seed)
 
+    def save_derived() -> None:
+        """The files rebuilt from the state: log.csv and the ``on_checkpoint`` files."""
+        assert out_path is not None
+        log = _log_csv({k: np.asarray(v) for k, v in history.items()})
+        atomic_write(out_path / LOG_FILE, log, durable=False)
+        if on_checkpoint is not None:
+            on_checkpoint(out_path, params, state)
+
     def save() -> None:
         if out_path is None:
             return
         arrays = es_to_arrays(params, state)
         arrays.update({f"history_{k}": np.asarray(v, np.float64) for k, v in history.items()})
         atomic_write(out_path / STATE_FILE, npz_bytes(arrays))
-        atomic_write(out_path / LOG_FILE, _log_csv({k: np.asarray(v) for k, v in history.items()}))
-        if on_checkpoint is not None:
-            on_checkpoint(out_path, params, state)
+        save_derived()
 
     executor = executor or SerialExecutor(fitness)
     bar = None
@@ -227,6 +241,8 @@ def run_es(
     try:
         if not found:
             save()
+        elif out_path is not None:
+            save_derived()  # in case the run was killed between the state and these files
         while state.generation < generations:
             start = time.perf_counter()
             population = strategy.ask(params, state)
@@ -360,7 +376,7 @@ def save_agent_checkpoint(
         "spec": np.array(json.dumps(spec, sort_keys=True)),
         "meta": np.array(json.dumps(meta, sort_keys=True)),
     }
-    atomic_write(path, npz_bytes(arrays))
+    atomic_write(path, npz_bytes(arrays), durable=False)
 
 
 def train_agent(

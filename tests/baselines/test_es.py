@@ -375,3 +375,80 @@ def test_sigkill_and_resume_equals_an_uninterrupted_run(tmp_path):
 
 def test_serial_executor_reports_one_worker():
     assert SerialExecutor(Sphere(2), workers=8).workers == 1
+
+
+# --------------------------------------------------------------------------------------
+# agent fitness: steps survived / summed info[fitness_key], computed here by hand
+
+
+def _by_hand(kind, env_id, horizon, params, seed, hidden=(8, 8)):
+    """One lifetime of one candidate, stepped here with Gymnasium and the single-form agent."""
+    import gymnasium as gym
+    from gymnasium import spaces
+    from timegen.baselines import make_agent
+
+    import timegen
+
+    task = timegen.get_task(env_id)
+    env = gym.make(env_id, horizon=horizon)
+    discrete = isinstance(env.action_space, spaces.Discrete)
+    agent = make_agent(kind, int(np.prod(env.observation_space.shape)),
+                       int(env.action_space.n) if discrete else env.action_space.shape[0],
+                       discrete, hidden=hidden)  # fmt: skip
+    agent.set_params(params)
+    agent.reset(seed)
+    obs, _ = env.reset(seed=seed)
+    total = 0.0
+    while True:
+        action = agent.act(obs)
+        if agent.diverged:
+            return total
+        if not discrete:  # agent actions are in [-1, 1]; Ant's box is [-1, 1] too
+            action = np.asarray(action, env.action_space.dtype)
+        obs, _, terminated, truncated, info = env.step(action)
+        total += 1.0 if task.kind == "lifespan" else info[task.fitness_key]
+        if terminated or truncated:
+            return total
+
+
+@pytest.mark.parametrize("kind", ["ann-abcd", "snn-stdp"])
+def test_cartpole_fitness_is_steps_survived_on_both_paths(kind):
+    from timegen.baselines.fitness import AgentFitness, episode_seeds
+
+    kernel = AgentFitness(kind, "timegen/CartPole-v1", 60, agent_options={"hidden": (8, 8)})
+    generic = AgentFitness(kind, "timegen/CartPole-v1", 60, agent_options={"hidden": (8, 8)},
+                           use_kernel=False)  # fmt: skip
+    assert kernel.uses_kernel and not generic.uses_kernel
+    rng = np.random.default_rng(3)
+    params = np.stack([kernel.init_params(rng) for _ in range(6)])
+    a, b = kernel(params, 11), generic(params, 11)
+    (s,) = episode_seeds(11, 1)
+    expected = [_by_hand(kind, "timegen/CartPole-v1", 60, p, s) for p in params]
+    np.testing.assert_array_equal(a, expected)
+    np.testing.assert_array_equal(b, expected)
+    assert len(set(expected)) > 1  # candidates differ
+    np.testing.assert_array_equal(kernel(params[2:4], 11), a[2:4])  # batch-independent
+
+
+def test_several_episodes_average_their_lifetimes():
+    from timegen.baselines.fitness import AgentFitness, episode_seeds
+
+    f = AgentFitness("ann-abcd", "timegen/CartPole-v1", 60, episodes=3,
+                     agent_options={"hidden": (8, 8)})  # fmt: skip
+    params = np.stack([f.init_params(np.random.default_rng(i)) for i in range(3)])
+    per_episode = [
+        [_by_hand("ann-abcd", "timegen/CartPole-v1", 60, p, s) for s in episode_seeds(5, 3)]
+        for p in params
+    ]
+    np.testing.assert_array_equal(f(params, 5), [sum(e) / 3 for e in per_episode])
+
+
+def test_ant_fitness_is_the_forward_reward_not_the_survival_bonus():
+    from timegen.baselines.fitness import AgentFitness, episode_seeds
+
+    f = AgentFitness("ann-hebbian", "timegen/Ant-v5", 8, agent_options={"hidden": (4, 4)})
+    assert f.task.fitness_key == "reward_forward"
+    params = np.stack([f.init_params(np.random.default_rng(i)) for i in range(2)])
+    (s,) = episode_seeds(2, 1)
+    expected = [_by_hand("ann-hebbian", "timegen/Ant-v5", 8, p, s, hidden=(4, 4)) for p in params]
+    np.testing.assert_allclose(f(params, 2), expected, rtol=1e-12)

@@ -1,0 +1,114 @@
+"""ES trainer throughput: generations/s on CartPole H=400, P=64, 1 vs 2 workers, pool and Ray.
+
+Run: ``pytest benchmarks/test_es.py --benchmark-enable -s`` (figures in BENCHMARKS.md, "ES
+trainer"). The agent is ``ann-abcd`` ff (32, 32), whose lifetimes run in the compiled CartPole
+kernel. To time real work, θ is first trained at H=400 (serial, seed 0, 60 generations) until
+the population mostly survives; each round then resumes a copy of that run directory and runs
+``GENERATIONS`` more generations of the real training loop (ask, evaluate, tell, and the
+per-generation checkpoint: es_state.npz, log.csv, agent.npz). Worker start-up is excluded
+(done once per executor).
+
+``test_executor_overhead`` reports, per generation, the executor's ``evaluate`` wall time
+minus the ideal time (the same fitness call made in-process on one thread, divided by the
+number of workers), relative to that ideal time: start-up excluded, it is what the executor
+costs per generation (transfer, scheduling, and with 2 workers also load imbalance).
+"""
+
+from __future__ import annotations
+
+import shutil
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+import pytest
+from timegen.baselines.es import ESHyperParams, OpenES
+from timegen.baselines.executors import make_executor
+from timegen.baselines.fitness import AgentFitness
+from timegen.baselines.training import AGENT_FILE, run_es, save_agent_checkpoint
+
+HORIZON, POPULATION, GENERATIONS, TRAINED = 400, 64, 4, 60
+HYPER = ESHyperParams(population=POPULATION, sigma=0.05, lr=0.01, antithetic=True,
+                      shaping="centered_rank", optimizer="adam")  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def problem(tmp_path_factory):
+    fitness = AgentFitness("ann-abcd", "timegen/CartPole-v1", HORIZON)
+    theta0 = fitness.init_params(np.random.default_rng(0))
+    run_dir = tmp_path_factory.mktemp("trained")
+    result = run_es(fitness, HYPER, theta0, 0, TRAINED, out=run_dir, on_checkpoint=_agent_file)
+    mean_fitness = result.history["mean"][-1]
+    print(f"\nbenchmark θ: generation-{TRAINED} mean fitness {mean_fitness} at H={HORIZON}")
+    return fitness, result, run_dir
+
+
+def _agent_file(out: Path, params, state) -> None:
+    save_agent_checkpoint(out / AGENT_FILE, {"kind": "ann-abcd"}, params, state, {})
+
+
+def _train_more(fitness, executor, run_dir: Path, generations: int):
+    return run_es(fitness, HYPER, np.zeros(0), 0, generations, out=run_dir, executor=executor,
+                  resume=True, on_checkpoint=_agent_file)  # fmt: skip
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+@pytest.mark.parametrize("kind", ["process", "ray"])
+@pytest.mark.benchmark(group="es-executors")
+def test_generations_per_second(benchmark, problem, kind, workers):
+    if kind == "ray":
+        pytest.importorskip("ray", reason='Ray is not installed (pip install "timegen[ray]")')
+    fitness, _, trained_dir = problem
+    copies = iter(range(1000))
+
+    def fresh_copy():
+        target = trained_dir.parent / f"{trained_dir.name}-{kind}-{workers}-{next(copies)}"
+        shutil.copytree(trained_dir, target)
+        return (fitness, executor, target, TRAINED + GENERATIONS), {}
+
+    with make_executor(kind, fitness, workers=workers) as executor:
+        _train_more(*fresh_copy()[0][:3], TRAINED + 1)  # warm up the workers
+        benchmark.extra_info["items"] = GENERATIONS
+        if workers == 2:
+            benchmark.extra_info.update(
+                baseline=f"test_generations_per_second[{kind}-1]", target=1.7
+            )
+        benchmark.pedantic(_train_more, setup=fresh_copy, rounds=5, iterations=1)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+@pytest.mark.parametrize("kind", ["process", "ray"])
+def test_executor_overhead(problem, kind, workers):
+    if kind == "ray":
+        pytest.importorskip("ray", reason='Ray is not installed (pip install "timegen[ray]")')
+    fitness, trained, _ = problem
+    strategy = OpenES(fitness.num_params, HYPER)
+    population = strategy.ask(trained.params, trained.state)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        fitness(population.params(), population.eval_seed)  # warm
+        start = time.perf_counter()
+        for _ in range(5):
+            fitness(population.params(), population.eval_seed)
+        compute = (time.perf_counter() - start) / 5
+    finally:
+        numba.set_num_threads(threads)
+    with make_executor(kind, fitness, workers=workers) as executor:
+        executor.evaluate(population)
+        start = time.perf_counter()
+        for _ in range(5):
+            executor.evaluate(population)
+        wall = (time.perf_counter() - start) / 5
+    start = time.perf_counter()
+    strategy.tell(trained.params, trained.state, population, np.zeros(POPULATION))
+    tell = time.perf_counter() - start
+    ideal = compute / workers
+    overhead = (wall - ideal) / ideal
+    print(
+        f"\n{kind}, {workers} worker(s): evaluate {wall * 1e3:.1f} ms, compute / workers "
+        f"{ideal * 1e3:.1f} ms, executor overhead {overhead:+.1%} of evaluation; ask+tell in "
+        f"the driver {tell * 1e3:.1f} ms"
+    )
+    print("  target <= 10%:", "OK" if overhead <= 0.10 else "ABOVE TARGET")
