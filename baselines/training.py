@@ -10,10 +10,11 @@ output directory:
 - ``log.csv``: one row per generation: ``generation, mean, max, min, sigma, seconds`` (raw
   fitness of the generation's candidates, the σ they were sampled with, wall seconds of the
   generation: ask + evaluate + tell), rewritten atomically from the state after it;
-- ``agent.npz`` (agent runs): the mean θ and the best candidate with the agent's spec,
-  rewritten atomically after the state.
+- ``agent_mean.npz`` and ``agent_best.npz`` (agent runs): the mean θ and the best candidate
+  so far, as :func:`timegen.baselines.save_checkpoint` files (load them with
+  :func:`timegen.baselines.load_checkpoint`), rewritten atomically after the state.
 
-``log.csv`` and ``agent.npz`` are derived from ``es_state.npz`` and rebuilt from it on resume.
+``log.csv`` and the agent checkpoints are derived from ``es_state.npz``; resuming rebuilds them.
 
 Everything a generation needs is derived from the seed and the generation index, and the
 state is saved exactly (float64), so a run killed at any moment (even with SIGKILL) and
@@ -34,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from timegen.baselines.agents import AgentSpec
 from timegen.baselines.es import ESHyperParams, ESState, EvolvedParams, OpenES
 from timegen.baselines.es import from_arrays as es_from_arrays
 from timegen.baselines.es import to_arrays as es_to_arrays
@@ -43,7 +45,7 @@ from timegen.baselines.fitness import AgentFitness
 RUN_FILE = "run.json"
 STATE_FILE = "es_state.npz"
 LOG_FILE = "log.csv"
-AGENT_FILE = "agent.npz"
+AGENT_FILES = {"mean": "agent_mean.npz", "best": "agent_best.npz"}
 LOG_COLUMNS = ("generation", "mean", "max", "min", "sigma", "seconds")
 HISTORY = ("mean", "max", "min", "sigma", "seconds")
 
@@ -364,19 +366,29 @@ class TrainConfig:
         }
 
 
-def save_agent_checkpoint(
-    path: Path, spec: dict[str, Any], params: EvolvedParams, state: ESState, meta: dict[str, Any]
+def save_agent_checkpoints(
+    out: Path,
+    spec: AgentSpec,
+    params: EvolvedParams,
+    state: ESState,
+    env_id: str,
+    horizon: int,
+    extra: dict[str, Any] | None = None,
 ) -> None:
-    """Write the mean θ and the best candidate of a run to ``path`` (``.npz``, no pickle)."""
-    arrays = {
-        "mean": params.mean.astype(np.float64),
-        "best": params.best.astype(np.float64),
-        "best_fitness": np.float64(params.best_fitness),
-        "generation": np.int64(state.generation),
-        "spec": np.array(json.dumps(spec, sort_keys=True)),
-        "meta": np.array(json.dumps(meta, sort_keys=True)),
-    }
-    atomic_write(path, npz_bytes(arrays), durable=False)
+    """Write ``agent_mean.npz`` (θ) and ``agent_best.npz`` (best candidate) to ``out``.
+
+    Both are :func:`timegen.baselines.save_checkpoint` files, each replaced atomically; their
+    ``extra`` holds the ES generation, which parameters they are and the best fitness.
+    """
+    from timegen.baselines.checkpoint import save_checkpoint
+
+    best = params.best_fitness if np.isfinite(params.best_fitness) else None
+    for which, values in (("mean", params.mean), ("best", params.best)):
+        path = Path(out) / AGENT_FILES[which]
+        tmp = path.with_name(f".{path.name}.tmp")
+        info = {"es_generation": state.generation, "es_params": which, "best_fitness": best}
+        save_checkpoint(tmp, spec, values, env_id, horizon, extra={**(extra or {}), **info})
+        os.replace(tmp, path)
 
 
 def train_agent(
@@ -403,10 +415,11 @@ def train_agent(
         rng = np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(_INIT_STREAM,)))
         return fitness.init_params(rng)
 
-    meta = {"env": config.env, "horizon": config.horizon, "seed": config.seed}
+    spec = fitness.agent.spec
+    extra = {"es_seed": config.seed, "es_population": config.population}
 
     def on_checkpoint(path: Path, params: EvolvedParams, state: ESState) -> None:
-        save_agent_checkpoint(path / AGENT_FILE, problem["agent"], params, state, meta)
+        save_agent_checkpoints(path, spec, params, state, config.env, config.horizon, extra)
 
     with make_executor(executor, fitness, workers=workers, address=address) as ex:
         return run_es(
@@ -425,7 +438,7 @@ def train_agent(
 
 
 __all__ = [
-    "AGENT_FILE",
+    "AGENT_FILES",
     "LOG_COLUMNS",
     "LOG_FILE",
     "RUN_FILE",
@@ -439,6 +452,6 @@ __all__ = [
     "npz_bytes",
     "run_es",
     "run_identity",
-    "save_agent_checkpoint",
+    "save_agent_checkpoints",
     "train_agent",
 ]

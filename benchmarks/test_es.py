@@ -5,8 +5,8 @@ trainer"). The agent is ``ann-abcd`` ff (32, 32), whose lifetimes run in the com
 kernel. To time real work, θ is first trained at H=400 (serial, seed 0, 60 generations) until
 the population mostly survives; each round then resumes a copy of that run directory and runs
 ``GENERATIONS`` more generations of the real training loop (ask, evaluate, tell, and the
-per-generation checkpoint: es_state.npz, log.csv, agent.npz). Worker start-up is excluded
-(done once per executor).
+per-generation checkpoint: es_state.npz, log.csv, agent_mean.npz, agent_best.npz). Worker
+start-up is excluded (done once per executor).
 
 ``test_executor_overhead`` reports, per generation, the executor's ``evaluate`` wall time
 minus the ideal time (the same fitness call made in-process on one thread, divided by the
@@ -26,7 +26,7 @@ import pytest
 from timegen.baselines.es import ESHyperParams, OpenES
 from timegen.baselines.executors import make_executor
 from timegen.baselines.fitness import AgentFitness
-from timegen.baselines.training import AGENT_FILE, run_es, save_agent_checkpoint
+from timegen.baselines.training import run_es, save_agent_checkpoints
 
 HORIZON, POPULATION, GENERATIONS, TRAINED = 400, 64, 4, 60
 HYPER = ESHyperParams(population=POPULATION, sigma=0.05, lr=0.01, antithetic=True,
@@ -45,7 +45,8 @@ def problem(tmp_path_factory):
 
 
 def _agent_file(out: Path, params, state) -> None:
-    save_agent_checkpoint(out / AGENT_FILE, {"kind": "ann-abcd"}, params, state, {})
+    spec = AgentFitness("ann-abcd", "timegen/CartPole-v1", HORIZON).agent.spec
+    save_agent_checkpoints(out, spec, params, state, "timegen/CartPole-v1", HORIZON)
 
 
 def _train_more(fitness, executor, run_dir: Path, generations: int):

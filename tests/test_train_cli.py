@@ -7,7 +7,6 @@ The slow learning test (``pytest -m slow tests/test_train_cli.py``) trains ``ann
 from __future__ import annotations
 
 import csv
-import json
 import os
 import signal
 import subprocess
@@ -17,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from timegen.baselines import AGENTS
+from timegen.baselines import AGENTS, load_checkpoint
 from timegen.baselines.training import load_npz
 
 from timegen.cli import main
@@ -49,11 +48,14 @@ def test_smoke_training_run_for_every_agent_kind(kind, tmp_path, capsys):
     for r in rows:
         assert 1 <= float(r["min"]) <= float(r["mean"]) <= float(r["max"]) <= 20
         assert float(r["sigma"]) == 0.1
-    agent = load_npz(tmp_path / "agent.npz")
     state = load_npz(tmp_path / "es_state.npz")
-    np.testing.assert_array_equal(agent["mean"], state["mean"])
-    assert float(agent["best_fitness"]) == max(float(r["max"]) for r in rows)
-    assert json.loads(str(agent["spec"]))["kind"] == kind
+    mean = load_checkpoint(tmp_path / "agent_mean.npz", kind=kind, horizon=20, env_id=CARTPOLE)
+    best = load_checkpoint(tmp_path / "agent_best.npz", kind=kind, es_params="best")
+    np.testing.assert_array_equal(mean.params, state["mean"])
+    np.testing.assert_array_equal(best.params, state["best"])
+    assert best.extra["best_fitness"] == max(float(r["max"]) for r in rows)
+    assert mean.extra["es_generation"] == 2
+    assert best.make_agent().num_params == mean.params.shape[0]
     assert f"{kind} on {CARTPOLE} at H=20: 2 generations" in capsys.readouterr().out
 
 
@@ -100,12 +102,11 @@ def test_out_dir_with_a_run_needs_resume_and_the_same_settings(tmp_path, capsys)
 
 
 def _arrays(out: Path) -> dict[str, np.ndarray]:
-    agent = load_npz(out / "agent.npz")
     state = load_npz(out / "es_state.npz")
     return {
-        "mean": agent["mean"],
-        "best": agent["best"],
-        "best_fitness": agent["best_fitness"],
+        "mean": load_checkpoint(out / "agent_mean.npz").params,
+        "best": load_checkpoint(out / "agent_best.npz").params,
+        "best_fitness": state["best_fitness"],
         **{k: state[k] for k in ("adam_m", "adam_v", "sigma", "lr", "generation")},
         **{f"history_{k}": state[f"history_{k}"] for k in ("mean", "max", "min", "sigma")},
     }

@@ -3,7 +3,8 @@
 OpenAI-ES is Salimans et al. 2017, "Evolution Strategies as a Scalable Alternative to
 Reinforcement Learning"; the defaults are the paper's plain update (raw fitness, SGD), the
 options switch on Salimans et al.'s antithetic sampling, centred ranks, Adam and decays.
-Writes ``run.json``, ``es_state.npz``, ``log.csv`` and ``agent.npz`` to ``--out`` (see
+Writes ``run.json``, ``es_state.npz``, ``log.csv``, ``agent_mean.npz`` and ``agent_best.npz``
+(checkpoints of the mean θ and of the best candidate) to ``--out`` (see
 :mod:`timegen.baselines.training`). Every argument is checked before any work starts.
 """
 
@@ -143,7 +144,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         required=True,
         type=Path,
         metavar="DIR",
-        help="run directory (checkpoint, log.csv, agent.npz)",
+        help="run directory (ES state, log.csv, agent_mean.npz, agent_best.npz)",
     )
     where.add_argument(
         "--resume",
