@@ -18,6 +18,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "timegen.commands.train",
         "train a reference plastic agent with evolution strategies",
     ),
+    "leaderboard": (
+        "timegen.commands.leaderboard",
+        "validate submissions and build the leaderboard",
+    ),
 }
 """Subcommand name -> (module, one-line help)."""
 

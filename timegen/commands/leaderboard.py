@@ -1,0 +1,100 @@
+"""``timegen leaderboard``: validate submissions and build the leaderboard.
+
+- ``timegen leaderboard validate FILE... [--root DIR]``: check submission files without
+  scoring them (exit 2 when any is invalid); with ``--root``, a name already used on that
+  board is an error too.
+- ``timegen leaderboard build [--root leaderboard]``: score missing or stale entries under
+  protocol v1 and write the board (exit 1 when a problem was found; the board is still
+  written).
+- ``timegen leaderboard requirements FILE...``: the extra pip requirements of submissions,
+  one per line (for CI to install before scoring).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Subcommands of ``timegen leaderboard``."""
+    sub = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
+    validate = sub.add_parser("validate", help="check submission files without scoring them")
+    validate.add_argument("files", type=Path, nargs="+", metavar="FILE")
+    validate.add_argument(
+        "--root",
+        type=Path,
+        default=None,
+        help="a board folder whose other submissions' names must not be reused",
+    )
+    build = sub.add_parser("build", help="score missing or stale entries and write the board")
+    build.add_argument(
+        "--root",
+        type=Path,
+        default=Path("leaderboard"),
+        help="the board folder holding submissions/ (default: leaderboard)",
+    )
+    build.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    build.add_argument(
+        "--step-timeout",
+        type=float,
+        default=10.0,
+        help="seconds a third-party agent may take for one action (default 10)",
+    )
+    reqs = sub.add_parser("requirements", help="print the extra pip requirements of submissions")
+    reqs.add_argument("files", type=Path, nargs="+", metavar="FILE")
+
+
+def _validate(args: argparse.Namespace) -> int:
+    from timegen.leaderboard import validate
+
+    problems = validate(args.files, root=args.root)
+    for problem in problems:
+        print(problem, file=sys.stderr)
+    if problems:
+        print(f"{len(problems)} problem(s) in {len(args.files)} file(s)", file=sys.stderr)
+        return 2
+    print(f"{len(args.files)} submission(s) valid")
+    return 0
+
+
+def _build(args: argparse.Namespace) -> int:
+    from timegen.leaderboard import build
+
+    if not (args.root / "submissions").is_dir():
+        print(f"error: {args.root / 'submissions'} is not a folder", file=sys.stderr)
+        return 2
+    report = build(
+        args.root,
+        figures=not args.no_figures,
+        step_timeout=args.step_timeout,
+        log=lambda message: print(message, file=sys.stderr, flush=True),
+    )
+    print(
+        f"{len(report.names('scored'))} scored, {len(report.names('cached'))} cached, "
+        f"{len(report.names('failed'))} failed; wrote {len(report.written)} files in {args.root}"
+    )
+    if report.problems:
+        print(
+            f"\n{len(report.problems)} problem(s); the rest of the board was built:",
+            file=sys.stderr,
+        )
+        for problem in report.problems:
+            print(f"  {problem}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _requirements(args: argparse.Namespace) -> int:
+    from timegen.leaderboard import requirements
+
+    for requirement in requirements(args.files):
+        print(requirement)
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    """Dispatch to the chosen action."""
+    actions = {"validate": _validate, "build": _build, "requirements": _requirements}
+    return actions[args.action](args)
