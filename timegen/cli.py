@@ -18,6 +18,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "timegen.commands.train",
         "train a reference plastic agent with evolution strategies",
     ),
+    "score": ("timegen.commands.score", "score a submission for generalisation to time"),
     "leaderboard": (
         "timegen.commands.leaderboard",
         "validate submissions and build the leaderboard",

@@ -40,26 +40,23 @@ class ScoreResult:
 
 def reference_agent(submission: Submission, checkpoint: Path, horizon: int) -> Any:
     """Load a reference agent from its checkpoint and check it matches the submission."""
-    from timegen.baselines.checkpoint import load_checkpoint
+    from timegen.baselines.checkpoint import CheckpointError, load_checkpoint
 
-    agent, meta = load_checkpoint(checkpoint)
-    expected = {
-        "kind": submission.agent["kind"],
-        "env_id": submission.env_id,
-        "topology": submission.agent.get("topology", meta.get("topology")),
-    }
-    for key, want in expected.items():
-        if want is not None and meta.get(key) != want:
-            raise ValueError(
-                f"{checkpoint}: checkpoint {key} is {meta.get(key)!r} but the submission "
-                f"{submission.path.name} says {want!r}"
+    loaded = load_checkpoint(checkpoint, kind=submission.agent["kind"], env_id=submission.env_id)
+    for key in ("topology", "neuron"):
+        want = submission.agent.get(key)
+        have = getattr(loaded.spec, key)
+        if want is not None and have is not None and want != have:
+            raise CheckpointError(
+                f"{checkpoint}: checkpoint {key} is {have!r} but {submission.path.name} says "
+                f"{want!r}"
             )
-    if meta.get("horizon") not in (None, horizon):
-        raise ValueError(
-            f"{checkpoint}: checkpoint was trained at horizon {meta.get('horizon')} but is "
-            f"listed under horizon {horizon}"
+    if loaded.horizon not in (None, horizon):
+        raise CheckpointError(
+            f"{checkpoint}: trained at horizon {loaded.horizon} but listed under horizon "
+            f"{horizon} in {submission.path.name}"
         )
-    return agent
+    return loaded.make_agent()
 
 
 def _agents(submission: Submission, step_timeout: float) -> Iterator[tuple[int, int, Any]]:
