@@ -142,14 +142,15 @@ def test_vector_ant_is_bit_identical_to_gymnasium_ant_including_autoresets(dtype
     theirs = gymnasium_ants(horizons, **kwargs)
     assert_same_arrays(ours.reset(seed=11), theirs.reset(seed=11), "reset")
     rng = np.random.default_rng(0)
-    ends = {"terminated": 0, "truncated": 0}
+    seen = {"terminated": 0, "truncated": 0, "contact": 0}
     for t in range(200):
         actions = rng.uniform(-1, 1, (4, 8)).astype(dtype)
         step = ours.step(actions)
         assert_same_arrays(step, theirs.step(actions), t)
-        ends["terminated"] += step[2].sum()
-        ends["truncated"] += step[3].sum()
-    assert ends["terminated"] > 0 and ends["truncated"] > 0  # both kinds of autoreset ran
+        seen["terminated"] += step[2].sum()
+        seen["truncated"] += step[3].sum()
+        seen["contact"] += (step[0][:, 27:] != 0).any(axis=1).sum()  # cfrc_ext part
+    assert min(seen.values()) > 0  # both kinds of autoreset ran, and contact forces
 
 
 def test_vector_env_i_is_a_scalar_gymnasium_ant_seeded_seed_plus_i():
