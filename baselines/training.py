@@ -18,7 +18,9 @@ output directory:
 
 Everything a generation needs is derived from the seed and the generation index, and the
 state is saved exactly (float64), so a run killed at any moment (even with SIGKILL) and
-restarted with ``resume=True`` ends with exactly the numbers of an uninterrupted run. Only
+restarted with ``resume=True`` ends with exactly the numbers of an uninterrupted run. The
+files are written by a background thread while the next generation is evaluated (at most
+one generation behind; :func:`run_es` returns only when they are all on disk). Only
 the ``seconds`` column and timing fields differ.
 """
 
@@ -162,6 +164,36 @@ class TrainResult:
     """The run directory."""
 
 
+class _Writer:
+    """Writes checkpoints in one background thread, in order, at most one write pending.
+
+    ``submit`` first waits for the previous write (and re-raises its error), so the files on
+    disk are at most one generation behind the loop; a run killed in between simply
+    recomputes that generation on resume, with the same numbers.
+    """
+
+    def __init__(self) -> None:
+        from concurrent.futures import Future, ThreadPoolExecutor
+
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="timegen-checkpoint")
+        self._pending: Future[None] | None = None
+
+    def submit(self, fn: Callable[..., None], *args: Any) -> None:
+        self.flush()
+        self._pending = self._pool.submit(fn, *args)
+
+    def flush(self) -> None:
+        if self._pending is not None:
+            pending, self._pending = self._pending, None
+            pending.result()
+
+    def close(self) -> None:
+        try:
+            self.flush()
+        finally:
+            self._pool.shutdown(wait=True)
+
+
 def _log_csv(history: dict[str, np.ndarray]) -> bytes:
     text = io.StringIO()
     writer = csv.writer(text, lineterminator="\n")
@@ -192,7 +224,8 @@ def run_es(
     continues a run found there; ``run`` describes the run (its identity, stored in
     ``run.json`` and checked on resume; the number of generations is not part of it, so a
     run can be extended). ``on_checkpoint(out, params, state)`` writes extra files after each
-    generation. ``executor`` defaults to in-process evaluation.
+    generation (called in the checkpoint thread, after the state is on disk). ``executor``
+    defaults to in-process evaluation.
     """
     if isinstance(generations, bool) or not isinstance(generations, int) or generations < 0:
         raise ValueError(f"generations must be an int >= 0, got {generations!r}")
@@ -218,33 +251,34 @@ def run_es(
     else:
         params, state = strategy.init(mean0() if callable(mean0) else mean0, seed)
 
-    def save_derived() -> None:
+    def save_derived(params: EvolvedParams, state: ESState, hist: dict[str, np.ndarray]) -> None:
         """The files rebuilt from the state: log.csv and the ``on_checkpoint`` files."""
         assert out_path is not None
-        log = _log_csv({k: np.asarray(v) for k, v in history.items()})
-        atomic_write(out_path / LOG_FILE, log, durable=False)
+        atomic_write(out_path / LOG_FILE, _log_csv(hist), durable=False)
         if on_checkpoint is not None:
             on_checkpoint(out_path, params, state)
 
-    def save() -> None:
-        if out_path is None:
-            return
+    def save(params: EvolvedParams, state: ESState, hist: dict[str, np.ndarray]) -> None:
+        assert out_path is not None
         arrays = es_to_arrays(params, state)
-        arrays.update({f"history_{k}": np.asarray(v, np.float64) for k, v in history.items()})
+        arrays.update({f"history_{k}": v for k, v in hist.items()})
         atomic_write(out_path / STATE_FILE, npz_bytes(arrays))
-        save_derived()
+        save_derived(params, state, hist)
+
+    def snapshot() -> tuple[EvolvedParams, ESState, dict[str, np.ndarray]]:
+        return params, state, {k: np.asarray(v, np.float64) for k, v in history.items()}
 
     executor = executor or SerialExecutor(fitness)
+    writer = _Writer() if out_path is not None else None
     bar = None
     if progress:
         from tqdm.auto import tqdm
 
         bar = tqdm(total=generations, initial=min(state.generation, generations), unit="gen")
     try:
-        if not found:
-            save()
-        elif out_path is not None:
-            save_derived()  # in case the run was killed between the state and these files
+        if writer is not None:
+            # when resuming, rebuild the derived files in case the run was killed between them
+            writer.submit(save_derived if found else save, *snapshot())
         while state.generation < generations:
             start = time.perf_counter()
             population = strategy.ask(params, state)
@@ -259,13 +293,16 @@ def run_es(
                 ("seconds", seconds),
             ):
                 history[key].append(float(value))
-            save()
+            if writer is not None:
+                writer.submit(save, *snapshot())  # written while the next generation runs
             if bar is not None:
                 bar.set_postfix(
                     mean=f"{values.mean():.4g}", max=f"{values.max():.4g}", refresh=False
                 )
                 bar.update(1)
     finally:
+        if writer is not None:
+            writer.close()
         if bar is not None:
             bar.close()
     return TrainResult(

@@ -33,6 +33,31 @@ HYPER = ESHyperParams(population=POPULATION, sigma=0.05, lr=0.01, antithetic=Tru
                       shaping="centered_rank", optimizer="adam")  # fmt: skip
 
 
+def _cpu_idle(seconds: float = 2.0) -> float:
+    """Fraction of all CPUs' time that was idle over the next ``seconds`` (Linux)."""
+
+    def snap() -> tuple[int, int]:
+        with open("/proc/stat") as f:
+            values = [int(x) for x in f.readline().split()[1:]]
+        return values[3] + values[4], sum(values)
+
+    idle0, total0 = snap()
+    time.sleep(seconds)
+    idle1, total1 = snap()
+    return (idle1 - idle0) / max(1, total1 - total0)
+
+
+@pytest.fixture(autouse=True)
+def quiet_cpus():
+    """Wait (up to 2 minutes) until the CPUs are >= 95% idle: other jobs skew the ratios."""
+    deadline = time.monotonic() + 120
+    try:
+        while _cpu_idle() < 0.95 and time.monotonic() < deadline:
+            pass
+    except OSError:  # no /proc/stat
+        pass
+
+
 @pytest.fixture(scope="module")
 def problem(tmp_path_factory):
     fitness = AgentFitness("ann-abcd", "timegen/CartPole-v1", HORIZON)
