@@ -26,31 +26,6 @@ REFERENCES = {"ref-ann-oja": "ann-oja", "ref-snn-stdp": "snn-stdp"}
 THIRD_PARTY = "scripted-balancer"
 
 
-def pair_checkpoints(mp: pytest.MonkeyPatch) -> None:
-    """Adapt ``load_checkpoint``'s :class:`Checkpoint` to the ``(agent, metadata)`` pair
-    that ``timegen.scoring.reference_agent`` unpacks (a no-op once the two agree)."""
-    original = checkpoint.load_checkpoint
-
-    def load(path, **expect):
-        loaded = original(path, **expect)
-        if not isinstance(loaded, checkpoint.Checkpoint):
-            return loaded
-        meta = {
-            "kind": loaded.spec.kind,
-            "env_id": loaded.env_id,
-            "topology": loaded.spec.topology,
-            "horizon": loaded.horizon,
-        }
-        return loaded.make_agent(), meta
-
-    mp.setattr(checkpoint, "load_checkpoint", load)
-
-
-@pytest.fixture(autouse=True)
-def _pairs(monkeypatch):
-    pair_checkpoints(monkeypatch)
-
-
 def save_reference(folder: Path, kind: str, horizon: int, seed: int) -> Path:
     """A checkpoint of a small reference agent with random parameters."""
     agent = make_agent(kind, 4, 2, True, hidden=(8, 8))
@@ -98,10 +73,8 @@ def make_board(root: Path) -> Path:
 @pytest.fixture(scope="module")
 def board(tmp_path_factory):
     """A board built once: ``(root, report)``."""
-    with pytest.MonkeyPatch.context() as mp:
-        pair_checkpoints(mp)
-        root = make_board(tmp_path_factory.mktemp("board"))
-        return root, build(root, protocols=TINY)
+    root = make_board(tmp_path_factory.mktemp("board"))
+    return root, build(root, protocols=TINY)
 
 
 def table_names(markdown: str) -> list[str]:
@@ -147,7 +120,7 @@ def test_results_csv_has_one_row_per_submission_with_the_headline_cis(board):
         assert (row.indefinite_fraction, row.indefinite_fraction_low) == (est["value"], est["low"])
         assert row.km_median_lifespan_ratio_low <= row.km_median_lifespan_ratio
         assert row.km_median_lifespan_ratio <= row.km_median_lifespan_ratio_high
-        assert row.status == "scored" and not isinstance(row.error, str)
+        assert row.status == "ok" and not isinstance(row.error, str)
 
 
 def test_the_board_files_are_written(board):
@@ -220,7 +193,7 @@ def test_duplicates_unknown_tasks_and_failed_scorings_are_reported_and_the_rest_
     assert table_names(readme) == ["good"] and "## Not ranked" in readme
     assert "submissions/twin-b.toml" in readme and str(tmp_path) not in readme
     csv = read_results(tmp_path / "results.csv")
-    assert csv.set_index("submission")["status"].to_dict() == {"good": "scored", "broken": "failed"}
+    assert csv.set_index("submission")["status"].to_dict() == {"good": "ok", "broken": "failed"}
     assert (tmp_path / "results" / "broken" / "lifetimes.csv").is_file()  # partial, kept
     assert build(tmp_path, protocols=TINY, figures=False).names("failed") == [
         "broken"

@@ -332,7 +332,7 @@ def result_row(entry: Entry, position: int | None) -> dict[str, Any]:
         "agent": _agent_label(sub),
         "horizons": " ".join(map(str, sub.horizons)),
         "lifetimes": summary.get("lifetimes"),
-        "status": entry.status,
+        "status": "ok" if entry.ranked else "failed",
         "protocol": summary.get("protocol", VERSION),
         "timegen_version": summary.get("timegen_version"),
         "scored_at": summary.get("leaderboard", {}).get("scored_at"),
@@ -535,6 +535,18 @@ def _md_cell(text: str) -> str:
     return text.replace("|", "\\|").replace("\n", " ")
 
 
+HOW_TO_SUBMIT = (
+    "## How to submit",
+    "",
+    "Add one TOML file to `submissions/` (the format is documented in "
+    "`timegen/submission.py`; `submissions/example-linear-controller.toml` with its agent "
+    "in `agents/` is a third-party template), check it with "
+    "`timegen leaderboard validate submissions/NAME.toml --root .` and open a pull request. "
+    "CI scores the new entry under the protocol (no secrets, read-only token) and uploads "
+    "a preview of the board; after the merge the board is rebuilt and committed.",
+)
+
+
 def render_markdown(
     root: Path,
     board: Mapping[str, list[tuple[int, Entry]]],
@@ -576,7 +588,7 @@ def render_markdown(
     if problems:
         lines += ["", "## Not ranked", ""]
         lines += [f"- {_md_cell(_relative(p, root))}" for p in problems]
-    return "\n".join(lines) + "\n"
+    return "\n".join([*lines, "", *HOW_TO_SUBMIT]) + "\n"
 
 
 def _relative(problem: str, root: Path) -> str:
