@@ -15,7 +15,6 @@ from typing import Any
 
 import gymnasium as gym
 import mujoco
-import mujoco.batch
 import numpy as np
 from gymnasium.envs.mujoco.ant_v5 import AntEnv
 from gymnasium.envs.mujoco.hopper_v5 import HopperEnv
@@ -211,6 +210,18 @@ def per_env_seeds(seed: SeedArg, num_envs: int) -> list[int | None]:
     return seeds
 
 
+def _batch_class() -> type:
+    """``mujoco.batch.Batch`` (mujoco >= 4), with an error that says so on older versions."""
+    try:
+        from mujoco.batch import Batch
+    except ImportError as err:
+        raise ImportError(
+            f"AntVectorEnv needs mujoco >= 4 (mujoco.batch); found mujoco {mujoco.__version__}:"
+            ' pip install "mujoco>=4"'
+        ) from err
+    return Batch
+
+
 class AntVectorEnv(VectorEnv):
     """``num_envs`` Gymnasium Ant-v5 simulations stepped in one ``mujoco.batch.Batch`` call.
 
@@ -284,7 +295,7 @@ class AntVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.render_mode = None
 
-        self._batch = mujoco.batch.Batch(self.model, num_envs, nthread=nthread, persistent=True)
+        self._batch = _batch_class()(self.model, num_envs, nthread=nthread, persistent=True)
         self._qpos = self._batch.bind("qpos")
         self._qvel = self._batch.bind("qvel")
         self._ctrl = self._batch.bind("ctrl")

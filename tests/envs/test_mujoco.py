@@ -1,5 +1,6 @@
 """timegen's MuJoCo tasks: Gymnasium's envs under timegen horizons, and the batched Ant."""
 
+import sys
 import warnings
 
 import gymnasium as gym
@@ -212,3 +213,9 @@ def test_vector_ant_rejects_actions_of_the_wrong_shape():
     vec.reset(seed=0)
     with pytest.raises(ValueError, match="shape"):
         vec.step(np.zeros((3, 8)))
+
+
+def test_vector_ant_without_mujoco_batch_names_the_version_needed(monkeypatch):
+    monkeypatch.setitem(sys.modules, "mujoco.batch", None)  # as on mujoco < 4
+    with pytest.raises(ImportError, match="mujoco >= 4"):
+        AntVectorEnv(num_envs=1)
