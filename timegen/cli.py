@@ -19,6 +19,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "train a reference plastic agent with evolution strategies",
     ),
     "score": ("timegen.commands.score", "score a submission for generalisation to time"),
+    "reproduce": ("timegen.commands.reproduce", "reproduce the paper's experiments"),
     "leaderboard": (
         "timegen.commands.leaderboard",
         "validate submissions and build the leaderboard",

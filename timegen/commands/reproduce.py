@@ -1,0 +1,40 @@
+"""``timegen reproduce cartpole|ant [--quick]``: the paper's experiments end to end."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``timegen reproduce``."""
+    parser.add_argument("experiment", choices=["cartpole", "ant"], help="which experiment")
+    parser.add_argument(
+        "--quick", action="store_true",
+        help="a reduced grid that runs end to end in a few minutes on 2 cores",
+    )  # fmt: skip
+    parser.add_argument(
+        "--out", type=Path, default=None,
+        help="output folder (default: reproduce-<experiment>[-quick])",
+    )  # fmt: skip
+    parser.add_argument(
+        "--executor", choices=["serial", "process", "ray"], default="process",
+        help="where cells run (default: a local process pool on all cores)",
+    )  # fmt: skip
+    parser.add_argument("--workers", type=int, default=None, help="worker count (default: cores)")
+    parser.add_argument("--address", default=None, help="Ray cluster address (--executor ray)")
+    parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the experiment and print its results table."""
+    from timegen.reproduce import EXPERIMENTS, format_report, run_experiment
+
+    experiment = EXPERIMENTS[(args.experiment, args.quick)]
+    out = args.out or Path(f"reproduce-{args.experiment}{'-quick' if args.quick else ''}")
+    report = run_experiment(
+        experiment, out, args.executor, args.workers, args.address, not args.no_progress
+    )
+    print(format_report(report))
+    print(f"results in {out}/: lifetimes.csv, results_by_horizon.csv, report.json, figures")
+    return 0

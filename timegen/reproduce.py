@@ -1,0 +1,293 @@
+"""Reproduce the paper's experiments end to end: train at many horizons, evaluate uncapped.
+
+Schmidgall & Hays train plastic ANNs (Oja, ABCD) and plastic SNNs (rate Oja, STDP) on
+CartPole at horizons 100 ... 3000 and report the mean uncapped lifespan against the
+horizon (Figures 2-3, A = 14.78 for feedforward ABCD); and ABCD ANN / rate-ABCD SNN on the
+Ant at horizons 250, 500, 1000 (Figures 6-7, cumulative reward over time).
+
+A *cell* is one (agent kind, topology, horizon, training seed): train with ES
+(:func:`timegen.baselines.training.train_agent`, in-process), then evaluate the trained
+mean parameters θ for ``episodes`` uncapped lifetimes. Cells are independent jobs spread
+over the executor (:mod:`timegen.jobs`); a finished cell leaves ``cells/<cell>.csv`` and is
+skipped when the command is run again, an interrupted one resumes its ES run.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import shutil
+import time
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from timegen import metrics
+from timegen.lifetimes import make_table, read_table, write_table
+from timegen.protocol import EVAL_SEED
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One experiment grid and its ES and evaluation settings."""
+
+    name: str
+    env_id: str
+    kinds: tuple[str, ...]
+    topologies: tuple[str, ...]
+    horizons: tuple[int, ...]
+    seeds: tuple[int, ...]
+    population: int
+    generations: int
+    episodes: int
+    """Uncapped lifetimes per trained agent."""
+    max_lifetime: int
+    sigma: float = 0.1
+    lr: float = 0.01
+    optimizer: str = "adam"
+    shaping: str = "centered_rank"
+    antithetic: bool = True
+    neuron: str = "lif"
+    train_episodes: int = 1
+
+    def cells(self) -> list[Cell]:
+        """Every (kind, topology, horizon, seed) of the grid."""
+        return [
+            Cell(self, kind, topology, horizon, seed)
+            for kind in self.kinds
+            for topology in self.topologies
+            for horizon in self.horizons
+            for seed in self.seeds
+        ]
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One training run and its evaluation."""
+
+    experiment: Experiment
+    kind: str
+    topology: str
+    horizon: int
+    seed: int
+
+    @property
+    def agent(self) -> str:
+        """The agent's name in the lifetimes table, e.g. ``ann-oja-ff``."""
+        return f"{self.kind}-{self.topology}"
+
+    @property
+    def name(self) -> str:
+        """The cell's file stem, e.g. ``ann-oja-ff-h400-s1``."""
+        return f"{self.agent}-h{self.horizon}-s{self.seed}"
+
+
+CARTPOLE = Experiment(
+    name="cartpole",
+    env_id="timegen/CartPole-v1",
+    kinds=("ann-oja", "ann-abcd", "snn-oja", "snn-stdp"),
+    topologies=("ff", "rnn"),
+    horizons=(100, 200, 400, 800, 1600, 3000),
+    seeds=(0, 1, 2),
+    population=64,
+    generations=60,
+    episodes=3,
+    max_lifetime=10_000_000,
+)
+CARTPOLE_QUICK = replace(
+    CARTPOLE,
+    topologies=("ff",),
+    horizons=(100, 400),
+    seeds=(0,),
+    population=32,
+    generations=10,
+    episodes=2,
+    max_lifetime=100_000,
+)
+ANT = Experiment(
+    name="ant",
+    env_id="timegen/Ant-v5",
+    kinds=("ann-abcd", "snn-abcd"),
+    topologies=("ff",),
+    horizons=(250, 500, 1000),
+    seeds=(0,),
+    population=32,
+    generations=12,
+    episodes=1,
+    max_lifetime=10_000,
+    sigma=0.05,
+)
+ANT_QUICK = replace(
+    ANT, horizons=(20, 40), population=8, generations=2, episodes=1, max_lifetime=200
+)
+EXPERIMENTS = {
+    ("cartpole", False): CARTPOLE,
+    ("cartpole", True): CARTPOLE_QUICK,
+    ("ant", False): ANT,
+    ("ant", True): ANT_QUICK,
+}
+
+RULE_PANELS = {
+    "cartpole": {
+        "fig_ann_ff.png": {"ANN Oja (ff)": ["ann-oja-ff"], "ANN ABCD (ff)": ["ann-abcd-ff"]},
+        "fig_ann_rnn.png": {"ANN Oja (rnn)": ["ann-oja-rnn"], "ANN ABCD (rnn)": ["ann-abcd-rnn"]},
+        "fig_snn_ff.png": {"SNN Oja (ff)": ["snn-oja-ff"], "SNN STDP (ff)": ["snn-stdp-ff"]},
+        "fig_snn_rnn.png": {"SNN Oja (rnn)": ["snn-oja-rnn"], "SNN STDP (rnn)": ["snn-stdp-rnn"]},
+    },
+    "ant": {
+        "fig_ant.png": {"ANN ABCD (ff)": ["ann-abcd-ff"], "SNN rate-ABCD (ff)": ["snn-abcd-ff"]},
+    },
+}
+
+
+def run_cell(job: tuple[Cell, str]) -> dict[str, Any]:
+    """Train one cell (resuming an interrupted run) and evaluate it; returns its timings."""
+    from timegen.baselines.checkpoint import load_checkpoint
+    from timegen.baselines.training import TrainConfig, train_agent
+    from timegen.evaluate import evaluate
+
+    cell, out_text = job
+    out = Path(out_text)
+    exp = cell.experiment
+    run_dir = out / "runs" / cell.name
+    config = TrainConfig(
+        agent=cell.kind,
+        env=exp.env_id,
+        horizon=cell.horizon,
+        topology=cell.topology,
+        neuron=exp.neuron,
+        population=exp.population,
+        generations=exp.generations,
+        seed=cell.seed,
+        episodes=exp.train_episodes,
+        sigma=exp.sigma,
+        lr=exp.lr,
+        antithetic=exp.antithetic,
+        shaping=exp.shaping,
+        optimizer=exp.optimizer,
+    )
+    start = time.perf_counter()
+    resume = (run_dir / "run.json").exists()
+    train_agent(config, run_dir, executor="serial", resume=resume)
+    trained = time.perf_counter()
+    checkpoint = out / "checkpoints" / f"{cell.name}.npz"
+    checkpoint.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(run_dir / "agent_mean.npz", checkpoint)
+    agent = load_checkpoint(checkpoint).make_agent()
+    table = evaluate(
+        agent,
+        exp.env_id,
+        cell.horizon,
+        episodes=exp.episodes,
+        seed=EVAL_SEED,
+        max_lifetime=exp.max_lifetime,
+        name=cell.agent,
+        run=cell.seed,
+    )
+    write_table(table, out / "cells" / f"{cell.name}.csv")
+    timing = {
+        "cell": cell.name,
+        "train_seconds": trained - start,
+        "eval_seconds": time.perf_counter() - trained,
+        "final_mean_fitness": float(pd.read_csv(run_dir / "log.csv")["mean"].iloc[-1]),
+    }
+    (out / "cells" / f"{cell.name}.json").write_text(json.dumps(timing))
+    return timing
+
+
+def run_experiment(
+    exp: Experiment,
+    out: Path,
+    executor: str = "process",
+    workers: int | None = None,
+    address: str | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Run every unfinished cell, then write tables and figures; returns the report dict."""
+    from timegen.jobs import iter_jobs
+
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "cells").mkdir(exist_ok=True)
+    settings = {k: v for k, v in asdict(exp).items()}
+    (out / "experiment.json").write_text(json.dumps(settings, indent=2) + "\n")
+    todo = [c for c in exp.cells() if not (out / "cells" / f"{c.name}.csv").exists()]
+    start = time.perf_counter()
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(exp.cells()), initial=len(exp.cells()) - len(todo), unit="cell")
+    jobs = [(cell, str(out)) for cell in todo]
+    for _, timing in iter_jobs(executor, run_cell, jobs, workers, address):
+        if bar is not None:
+            bar.set_postfix_str(f"{timing['cell']} fitness {timing['final_mean_fitness']:.0f}")
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    wall = time.perf_counter() - start
+    return write_outputs(exp, out, wall)
+
+
+def write_outputs(exp: Experiment, out: Path, wall_seconds: float) -> dict[str, Any]:
+    """Gather the cells into the lifetimes table, results tables, figures and report."""
+    from timegen import plots
+
+    tables = [read_table(out / "cells" / f"{c.name}.csv") for c in exp.cells()]
+    table = pd.concat(tables, ignore_index=True) if tables else make_table([])
+    write_table(table, out / "lifetimes.csv")
+    timings = [json.loads((out / "cells" / f"{c.name}.json").read_text()) for c in exp.cells()]
+    report: dict[str, Any] = {
+        "experiment": exp.name,
+        "settings": asdict(exp),
+        "wall_seconds_this_invocation": wall_seconds,
+        "cpu_seconds_train": sum(t["train_seconds"] for t in timings),
+        "cpu_seconds_eval": sum(t["eval_seconds"] for t in timings),
+        "python": platform.python_version(),
+    }
+    if exp.env_id.endswith("CartPole-v1"):
+        by_h = metrics.lifespan_by_horizon(table)
+        regression = metrics.horizon_regression(table)
+        by_h.to_csv(out / "results_by_horizon.csv", index=False)
+        regression.to_csv(out / "regression.csv", index=False)
+        kind = "lifespan"
+        report["regression"] = regression.to_dict("records")
+    else:
+        by_h = metrics.reward_by_horizon(table)
+        by_h.to_csv(out / "results_by_horizon.csv", index=False)
+        kind = "reward"
+    report["by_horizon"] = by_h.to_dict("records")
+    for filename, groups in RULE_PANELS[exp.name].items():
+        plots.panels(table, groups, out / filename, kind)
+    (out / "report.json").write_text(json.dumps(report, indent=2, default=str) + "\n")
+    return report
+
+
+def format_report(report: dict[str, Any]) -> str:
+    """The results as a short text table."""
+    lines = []
+    for row in report["by_horizon"]:
+        if "mean_lifespan" in row:
+            lines.append(
+                f"{row['agent']:>14} H={row['horizon']:>5}  mean uncapped lifespan "
+                f"{row['mean_lifespan']:>12,.0f} [{row['mean_lifespan_low']:,.0f}, "
+                f"{row['mean_lifespan_high']:,.0f}]  indefinite {row['indefinite_fraction']:.0%}"
+            )
+        else:
+            lines.append(
+                f"{row['agent']:>14} H={row['horizon']:>5}  reward/step in H "
+                f"{row['reward_rate_within_h']:8.3f}  retention 2H {row['retention_2']:6.2f}"
+                f"  5H {row['retention_5']:6.2f}  10H {row['retention_10']:6.2f}"
+            )
+    for fit in report.get("regression", []):
+        lines.append(
+            f"{fit['agent']:>14} mean lifespan = {fit['A']:.2f}·H + {fit['B']:.0f}  "
+            f"(A 95% CI [{fit['A_low']:.2f}, {fit['A_high']:.2f}], R² {fit['r2']:.2f})"
+        )
+    lines.append(
+        f"wall time {report['wall_seconds_this_invocation']:.0f} s "
+        f"(train {report['cpu_seconds_train']:.0f} s, evaluate {report['cpu_seconds_eval']:.0f} s"
+        " summed over cells)"
+    )
+    return "\n".join(lines)
