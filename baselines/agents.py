@@ -200,7 +200,9 @@ class PlasticAgent:
 
     def _zero_state(self, rows: np.ndarray) -> None:
         """Zero every state array of the individuals in ``rows`` (after divergence)."""
-        kernel = isinstance(self.net, KernelPopulation)
+        if isinstance(self.net, KernelPopulation):
+            self.net.zero(rows)
+            return
         for arrays in vars(self.net).values():
             if isinstance(arrays, dict):
                 arrays = list(arrays.values())
@@ -211,9 +213,7 @@ class PlasticAgent:
             for a in arrays:
                 if not isinstance(a, np.ndarray) or a.dtype != np.float32 or a.ndim == 0:
                     continue
-                if kernel and a.shape[-1] == rows.shape[0]:
-                    a[..., rows] = 0
-                elif not kernel and a.shape[0] == rows.shape[0]:
+                if a.shape[0] == rows.shape[0]:
                     a[rows] = 0
 
 

@@ -2,9 +2,11 @@
 
 The numba kernels compute exactly what the numpy reference in ``networks.py`` computes,
 operation for operation in float32 (tests hold them equal), with a different memory layout:
-the population is the last, contiguous axis (``(post, pre, P)`` weights, ``(n, P)``
-activities), so the innermost loops run over individuals and vectorise. The population is
-cut into blocks of ``block`` individuals; blocks run in parallel (``prange``) on all cores.
+the population is cut into blocks of ``block`` individuals, and within a block the
+individual is the last, contiguous axis (weights ``(n_blocks, post, pre, block)``,
+activities ``(n_blocks, n, block)``), so the innermost loops run over individuals, start at
+0 and vectorise. Blocks run in parallel (``prange``) on all cores; a population that is not
+a multiple of ``block`` is padded with idle individuals.
 
 :func:`cartpole_lifetimes` runs whole CartPole lifetimes (Gymnasium's ``CartPoleEnv``
 physics and initial states, bit for bit) inside compiled code. :class:`KernelPopulation` is
@@ -38,13 +40,14 @@ _tanh = njit(cache=True, inline="always")(fast_tanh)
 
 
 @njit(cache=True)
-def _matvec(w, x, out, p0, p1):
+def _matvec(w, x, out):
     """``out[i] = Σ_j w[i, j] x[j]`` summed over j in increasing order (as ``numerics.matvec``)."""
+    nb = w.shape[2]
     for i in range(w.shape[0]):
-        for p in range(p0, p1):
+        for p in range(nb):
             out[i, p] = ZERO
         for j in range(w.shape[1]):
-            for p in range(p0, p1):
+            for p in range(nb):
                 out[i, p] += w[i, j, p] * x[j, p]
 
 
@@ -55,44 +58,45 @@ def _flush(x):
 
 
 @njit(cache=True)
-def _update(rule, w, c, pre, post, u, p0, p1):
-    """One step of a rate/activity rule (hebbian, oja, abcd) on weights ``w`` (as ``rules``)."""
-    ni, nj = w.shape[0], w.shape[1]
+def _update(rule, w, c, pre, post, u):
+    """One step of an activity/rate rule (hebbian, oja, abcd) on weights ``w`` (as ``rules``)."""
+    ni, nj, nb = w.shape[0], w.shape[1], w.shape[2]
     if rule == HEBBIAN:
         for i in range(ni):
             for j in range(nj):
-                for p in range(p0, p1):
+                for p in range(nb):
                     a = c[0, i, j, p]
                     w[i, j, p] = _flush((ONE - a) * w[i, j, p] + a * (post[i, p] * pre[j, p]))
     elif rule == OJA:
         for j in range(nj):
-            for p in range(p0, p1):
+            for p in range(nb):
                 u[j, p] = ZERO
         for i in range(ni):
             for j in range(nj):
-                for p in range(p0, p1):
+                for p in range(nb):
                     u[j, p] += w[i, j, p] * post[i, p]
         for i in range(ni):
             for j in range(nj):
-                for p in range(p0, p1):
+                for p in range(nb):
                     a = c[0, i, j, p]
                     new = (ONE - a) * w[i, j, p] + a * (post[i, p] * (pre[j, p] - u[j, p]))
                     w[i, j, p] = _flush(new)
     elif rule == ABCD:
         for i in range(ni):
             for j in range(nj):
-                for p in range(p0, p1):
+                for p in range(nb):
                     y, x = post[i, p], pre[j, p]
                     delta = c[0, i, j, p] * (y * x) + c[1, i, j, p] * y + c[2, i, j, p] * x
                     w[i, j, p] = w[i, j, p] + c[4, i, j, p] * (delta + c[3, i, j, p])
 
 
 @njit(cache=True)
-def _stdp(w, c, pre_s, post_s, pre_x, post_y, p0, p1):
+def _stdp(w, c, pre_s, post_s, pre_x, post_y):
     """``W += A₊ (s_post x_preᵀ) − A₋ (y_post s_preᵀ)`` (as ``rules.stdp``)."""
+    nb = w.shape[2]
     for i in range(w.shape[0]):
         for j in range(w.shape[1]):
-            for p in range(p0, p1):
+            for p in range(nb):
                 w[i, j, p] = (
                     w[i, j, p]
                     + c[0, i, j, p] * (post_s[i, p] * pre_x[j, p])
@@ -101,41 +105,45 @@ def _stdp(w, c, pre_s, post_s, pre_x, post_y, p0, p1):
 
 
 @njit(cache=True)
-def _ann_step(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk, p0, p1):
-    """One env step of the ANN for individuals ``p0:p1``; ``xs[0]`` holds the observation.
+def _ann_step(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk, b):
+    """One env step of the ANN for block ``b``; ``xs[0][b]`` holds the observation.
 
-    Leaves activities in ``xs``; ``chk[p]`` becomes NaN when a non-finite input sum is met.
+    Leaves activities in ``xs``; ``chk[b, p]`` becomes NaN when a non-finite input sum is met.
     """
     n_layers = len(ws)
-    for p in range(p0, p1):
-        chk[p] = ZERO
+    ac, ac2, ub, ck = acc[b], acc2[b], u[b], chk[b]
+    nb = ck.shape[0]
+    for p in range(nb):
+        ck[p] = ZERO
     for k in range(n_layers):
-        _matvec(ws[k], xs[k], acc, p0, p1)
+        _matvec(ws[k][b], xs[k][b], ac)
         if rec:
-            _matvec(rs[k], prev[k + 1], acc2, p0, p1)
-        x = xs[k + 1]
+            _matvec(rs[k][b], prev[k + 1][b], ac2)
+        x = xs[k + 1][b]
         for i in range(x.shape[0]):
-            for p in range(p0, p1):
-                a = acc[i, p] + acc2[i, p] if rec else acc[i, p]
-                chk[p] += a - a
+            for p in range(nb):
+                a = ac[i, p] + ac2[i, p] if rec else ac[i, p]
+                ck[p] += a - a
                 x[i, p] = _tanh(a)
     for k in range(n_layers):
-        _update(rule, ws[k], cw[k], xs[k], xs[k + 1], u, p0, p1)
+        _update(rule, ws[k][b], cw[k][b], xs[k][b], xs[k + 1][b], ub)
         if rec:
-            _update(rule, rs[k], cr[k], prev[k + 1], xs[k + 1], u, p0, p1)
+            _update(rule, rs[k][b], cr[k][b], prev[k + 1][b], xs[k + 1][b], ub)
     if rec:
         for k in range(1, n_layers + 1):
-            for i in range(xs[k].shape[0]):
-                for p in range(p0, p1):
-                    prev[k][i, p] = xs[k][i, p]
+            x, xp = xs[k][b], prev[k][b]
+            for i in range(x.shape[0]):
+                for p in range(nb):
+                    xp[i, p] = x[i, p]
 
 
 @njit(cache=True)
-def _fire(v, cur, new, consts, p0, p1):
+def _fire(v, cur, new, consts):
     """Membrane step ``V = decay V + gain I + bias`` (flushed), spike where ``V > V_th``, reset."""
     decay, gain, bias, v_th, v_rest = consts[0], consts[1], consts[2], consts[3], consts[4]
+    nb = v.shape[1]
     for i in range(v.shape[0]):
-        for p in range(p0, p1):
+        for p in range(nb):
             vv = _flush(decay * v[i, p] + gain * cur[i, p] + bias)
             spike = vv > v_th
             new[i, p] = ONE if spike else ZERO
@@ -143,73 +151,97 @@ def _fire(v, cur, new, consts, p0, p1):
 
 
 @njit(cache=True)
-def _trace(x, s, d, p0, p1):
+def _trace(x, s, d):
     """``x = flush(d x + s)`` (as ``rules.stdp_trace``)."""
+    nb = x.shape[1]
     for i in range(x.shape[0]):
-        for p in range(p0, p1):
+        for p in range(nb):
             x[i, p] = _flush(d * x[i, p] + s[i, p])
 
 
 @njit(cache=True)
 def _snn_step(
     rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv, rt, acc, acc2, ydec, u,
-    chk, substeps, consts, p0, p1,
+    chk, substeps, consts, b,
 ):  # fmt: skip
-    """One env step (``substeps`` sub-steps) of the SNN for individuals ``p0:p1``.
+    """One env step (``substeps`` sub-steps) of the SNN for block ``b``.
 
-    ``cur0`` holds the input currents; leaves spike counts in ``cnt`` (and, for the rate
+    ``cur0[b]`` holds the input currents; leaves spike counts in ``cnt`` (and, for the rate
     rules, rates in ``rt`` and delivered recurrent rates in ``dlv``).
     ``consts`` = (decay, gain, bias, v_th, v_rest, d_plus, d_minus, 1/N, input gain).
     """
     n_layers = len(ws)
     d_plus, d_minus, inv_n = consts[5], consts[6], consts[7]
-    for p in range(p0, p1):
-        chk[p] = ZERO
+    ac, ac2, yd, ub, ck = acc[b], acc2[b], ydec[b], u[b], chk[b]
+    nb = ck.shape[0]
+    for p in range(nb):
+        ck[p] = ZERO
     for k in range(n_layers + 1):
-        for i in range(cnt[k].shape[0]):
-            for p in range(p0, p1):
-                cnt[k][i, p] = ZERO
-                dlv[k][i, p] = ZERO
+        c, d = cnt[k][b], dlv[k][b]
+        for i in range(c.shape[0]):
+            for p in range(nb):
+                c[i, p] = ZERO
+                d[i, p] = ZERO
     for _ in range(substeps):
-        _fire(v[0], cur0, new[0], consts, p0, p1)
+        _fire(v[0][b], cur0[b], new[0][b], consts)
         if rule == STDP:
-            _trace(xp[0], new[0], d_plus, p0, p1)
+            _trace(xp[0][b], new[0][b], d_plus)
         for k in range(1, n_layers + 1):
-            _matvec(ws[k - 1], new[k - 1], acc, p0, p1)
+            _matvec(ws[k - 1][b], new[k - 1][b], ac)
             if rec:
-                _matvec(rs[k - 1], spk[k], acc2, p0, p1)
-            n = v[k].shape[0]
+                _matvec(rs[k - 1][b], spk[k][b], ac2)
+            n = v[k].shape[1]
             for i in range(n):
-                for p in range(p0, p1):
-                    a = acc[i, p] + acc2[i, p] if rec else acc[i, p]
-                    chk[p] += a - a
-                    acc[i, p] = a
-            _fire(v[k], acc, new[k], consts, p0, p1)
+                for p in range(nb):
+                    a = ac[i, p] + ac2[i, p] if rec else ac[i, p]
+                    ck[p] += a - a
+                    ac[i, p] = a
+            _fire(v[k][b], ac, new[k][b], consts)
             if rule == STDP:
+                y = ym[k][b]
                 for i in range(n):
-                    for p in range(p0, p1):
-                        ydec[i, p] = _flush(d_minus * ym[k][i, p] + ZERO)
-                _stdp(ws[k - 1], cw[k - 1], new[k - 1], new[k], xp[k - 1], ydec, p0, p1)
+                    for p in range(nb):
+                        yd[i, p] = _flush(d_minus * y[i, p] + ZERO)
+                s_pre, s_post = new[k - 1][b], new[k][b]
+                _stdp(ws[k - 1][b], cw[k - 1][b], s_pre, s_post, xp[k - 1][b], yd)
                 if rec:
-                    _stdp(rs[k - 1], cr[k - 1], spk[k], new[k], xp[k], ydec, p0, p1)
-                _trace(xp[k], new[k], d_plus, p0, p1)
-                _trace(ym[k], new[k], d_minus, p0, p1)
+                    _stdp(rs[k - 1][b], cr[k - 1][b], spk[k][b], s_post, xp[k][b], yd)
+                _trace(xp[k][b], s_post, d_plus)
+                _trace(y, s_post, d_minus)
         for k in range(n_layers + 1):
-            for i in range(cnt[k].shape[0]):
-                for p in range(p0, p1):
-                    cnt[k][i, p] += new[k][i, p]
-                    dlv[k][i, p] += spk[k][i, p]
-                    spk[k][i, p] = new[k][i, p]
+            c, d, s_old, s_new = cnt[k][b], dlv[k][b], spk[k][b], new[k][b]
+            for i in range(c.shape[0]):
+                for p in range(nb):
+                    c[i, p] += s_new[i, p]
+                    d[i, p] += s_old[i, p]
+                    s_old[i, p] = s_new[i, p]
     if rule in (OJA, ABCD):
         for k in range(n_layers + 1):
-            for i in range(cnt[k].shape[0]):
-                for p in range(p0, p1):
-                    rt[k][i, p] = cnt[k][i, p] * inv_n
-                    dlv[k][i, p] = dlv[k][i, p] * inv_n
+            c, d, r = cnt[k][b], dlv[k][b], rt[k][b]
+            for i in range(c.shape[0]):
+                for p in range(nb):
+                    r[i, p] = c[i, p] * inv_n
+                    d[i, p] = d[i, p] * inv_n
         for k in range(n_layers):
-            _update(rule, ws[k], cw[k], rt[k], rt[k + 1], u, p0, p1)
+            _update(rule, ws[k][b], cw[k][b], rt[k][b], rt[k + 1][b], ub)
             if rec:
-                _update(rule, rs[k], cr[k], dlv[k + 1], rt[k + 1], u, p0, p1)
+                _update(rule, rs[k][b], cr[k][b], dlv[k + 1][b], rt[k + 1][b], ub)
+
+
+@njit(parallel=True, cache=True)
+def _ann_step_all(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk):
+    """One env step of the ANN for every block (in parallel)."""
+    for b in prange(chk.shape[0]):
+        _ann_step(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk, b)
+
+
+@njit(parallel=True, cache=True)
+def _snn_step_all(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv, rt, acc, acc2,
+                  ydec, u, chk, substeps, consts):  # fmt: skip
+    """One env step of the SNN for every block (in parallel)."""
+    for b in prange(chk.shape[0]):
+        _snn_step(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv, rt, acc, acc2,
+                  ydec, u, chk, substeps, consts, b)  # fmt: skip
 
 
 # ---------------------------------------------------------------- CartPole (Gymnasium physics)
@@ -253,78 +285,92 @@ def _argmax(x, p):
     return arg
 
 
+@njit(cache=True)
+def _cartpole_env_step(state, out, ck, life, term, div, t):
+    """Act on the network output for one block: step, or end lifetimes; returns #ended."""
+    ended = 0
+    for p in range(ck.shape[0]):
+        if life[p] >= 0:
+            continue
+        if ck[p] != ck[p]:
+            div[p], life[p] = True, t
+            ended += 1
+        elif _cartpole_step(state, p, _argmax(out, p)):
+            term[p], life[p] = True, t + 1
+            ended += 1
+    return ended
+
+
 @njit(parallel=True, cache=True)
-def _ann_cartpole(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk, state, cap, block,
+def _ann_cartpole(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk, state, cap,
                   life, term, div):  # fmt: skip
     """Whole CartPole lifetimes of an ANN population (see :func:`cartpole_lifetimes`)."""
-    n_pop = state.shape[1]
-    n_blocks = (n_pop + block - 1) // block
-    out = xs[len(xs) - 1]
-    for b in prange(n_blocks):
-        p0, p1 = b * block, min(n_pop, (b + 1) * block)
-        alive = p1 - p0
+    n_out = len(xs) - 1
+    for b in prange(chk.shape[0]):
+        st, lf, obs, out = state[b], life[b], xs[0][b], xs[n_out][b]
+        nb = lf.shape[0]
+        alive = 0
+        for p in range(nb):
+            alive += lf[p] < 0
         t = 0
         while t < cap and alive > 0:
-            for p in range(p0, p1):
-                for k in range(4):
-                    xs[0][k, p] = np.float32(state[k, p])
-            _ann_step(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk, p0, p1)
-            for p in range(p0, p1):
-                if life[p] >= 0:
-                    continue
-                if chk[p] != chk[p]:
-                    div[p], life[p] = True, t
-                    alive -= 1
-                elif _cartpole_step(state, p, _argmax(out, p)):
-                    term[p], life[p] = True, t + 1
-                    alive -= 1
+            for k in range(4):
+                for p in range(nb):
+                    obs[k, p] = np.float32(st[k, p])
+            _ann_step(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk, b)
+            alive -= _cartpole_env_step(st, out, chk[b], lf, term[b], div[b], t)
             t += 1
-        for p in range(p0, p1):
-            if life[p] < 0:
-                life[p] = t
+        for p in range(nb):
+            if lf[p] < 0:
+                lf[p] = t
 
 
 @njit(parallel=True, cache=True)
 def _snn_cartpole(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv, rt, acc, acc2,
-                  ydec, u, chk, substeps, consts, state, cap, block, life, term, div):  # fmt: skip
+                  ydec, u, chk, substeps, consts, state, cap, life, term, div):  # fmt: skip
     """Whole CartPole lifetimes of an SNN population (see :func:`cartpole_lifetimes`)."""
-    n_pop = state.shape[1]
-    n_blocks = (n_pop + block - 1) // block
     gain = consts[8]
-    out = cnt[len(cnt) - 1]
-    for b in prange(n_blocks):
-        p0, p1 = b * block, min(n_pop, (b + 1) * block)
-        alive = p1 - p0
+    n_out = len(cnt) - 1
+    for b in prange(chk.shape[0]):
+        st, lf, cur, out = state[b], life[b], cur0[b], cnt[n_out][b]
+        nb = lf.shape[0]
+        alive = 0
+        for p in range(nb):
+            alive += lf[p] < 0
         t = 0
         while t < cap and alive > 0:
-            for p in range(p0, p1):
-                for k in range(4):
-                    o = np.float32(state[k, p])
-                    cur0[k, p] = max(o, ZERO) * gain
-                    cur0[k + 4, p] = max(-o, ZERO) * gain
+            for k in range(4):
+                for p in range(nb):
+                    o = np.float32(st[k, p])
+                    cur[k, p] = max(o, ZERO) * gain
+                    cur[k + 4, p] = max(-o, ZERO) * gain
             _snn_step(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv, rt, acc,
-                      acc2, ydec, u, chk, substeps, consts, p0, p1)  # fmt: skip
-            for p in range(p0, p1):
-                if life[p] >= 0:
-                    continue
-                if chk[p] != chk[p]:
-                    div[p], life[p] = True, t
-                    alive -= 1
-                elif _cartpole_step(state, p, _argmax(out, p)):
-                    term[p], life[p] = True, t + 1
-                    alive -= 1
+                      acc2, ydec, u, chk, substeps, consts, b)  # fmt: skip
+            alive -= _cartpole_env_step(st, out, chk[b], lf, term[b], div[b], t)
             t += 1
-        for p in range(p0, p1):
-            if life[p] < 0:
-                life[p] = t
+        for p in range(nb):
+            if lf[p] < 0:
+                lf[p] = t
 
 
 # ---------------------------------------------------------------- Python side
 
 
-def _soa(a: np.ndarray) -> np.ndarray:
-    """``(P, post, pre)`` -> contiguous ``(post, pre, P)``."""
-    return np.ascontiguousarray(np.moveaxis(a, 0, -1), dtype=DTYPE)
+def to_blocks(a: np.ndarray, block: int) -> np.ndarray:
+    """``(P, *rest)`` -> contiguous ``(n_blocks, *rest, block)``, zero-padded past ``P``."""
+    n_pop = a.shape[0]
+    n_blocks = -(-n_pop // block)
+    pad = n_blocks * block - n_pop
+    if pad:
+        a = np.concatenate([a, np.zeros((pad, *a.shape[1:]), a.dtype)])
+    a = a.reshape(n_blocks, block, *a.shape[1:])
+    return np.ascontiguousarray(np.moveaxis(a, 1, -1))
+
+
+def from_blocks(a: np.ndarray, n_pop: int) -> np.ndarray:
+    """Inverse of :func:`to_blocks`: ``(n_blocks, *rest, block)`` -> ``(P, *rest)``."""
+    a = np.moveaxis(a, -1, 1)
+    return a.reshape(-1, *a.shape[2:])[:n_pop]
 
 
 class KernelPopulation:
@@ -334,45 +380,57 @@ class KernelPopulation:
     ``networks.AnnPopulation`` / ``SnnPopulation``, and the same numbers.
     """
 
-    def __init__(self, layout: Layout, rule: str, sizes: tuple[int, ...], snn: SNNSettings | None):
+    def __init__(
+        self,
+        layout: Layout,
+        rule: str,
+        sizes: tuple[int, ...],
+        snn: SNNSettings | None,
+        block: int = 16,
+    ):
         if len(sizes) != 4:
             raise ValueError(f"the numba kernels support two hidden layers, got sizes {sizes}")
         self.layout, self.rule, self.sizes, self.snn = layout, rule, sizes, snn
         self.code = RULE_CODES[rule]
         self.rec = any(g.recurrent for g in layout.groups)
+        self.block = int(block)
 
-    def reset(self, params: np.ndarray, block: int = 32) -> None:
+    def reset(self, params: np.ndarray) -> None:
         """Load ``params (P, M)`` and zero the dynamic state."""
         mats = self.layout.unflatten(params)
-        n_pop = params.shape[0]
-        self.n_pop, self.block = n_pop, block
-        groups = self.layout.groups
+        n_pop, block = params.shape[0], self.block
+        self.n_pop = n_pop
+        nbk = -(-n_pop // block)
         coef = self.layout.coefficients
         n = self.sizes
 
-        def stack(name: str, shape: tuple[int, int]) -> np.ndarray:
-            if not coef:
-                return np.zeros((0, *shape, n_pop), DTYPE)
-            return np.ascontiguousarray(np.stack([_soa(mats[f"{name}.{c}"]) for c in coef]))
+        def weights(g) -> np.ndarray:
+            return to_blocks(mats[g.name], block)
 
-        ff = [g for g in groups if not g.recurrent]
-        rc = [g for g in groups if g.recurrent]
-        self.ws = tuple(_soa(mats[g.name]) for g in ff)
-        self.cw = tuple(stack(g.name, g.shape) for g in ff)
+        def coefficients(g) -> np.ndarray:
+            if not coef:
+                return np.zeros((nbk, 0, *g.shape, block), DTYPE)
+            return to_blocks(np.stack([mats[f"{g.name}.{c}"] for c in coef], axis=1), block)
+
+        ff = [g for g in self.layout.groups if not g.recurrent]
+        rc = [g for g in self.layout.groups if g.recurrent]
+        self.ws = tuple(weights(g) for g in ff)
+        self.cw = tuple(coefficients(g) for g in ff)
         if rc:
-            self.rs = tuple(_soa(mats[g.name]) for g in rc)
-            self.cr = tuple(stack(g.name, g.shape) for g in rc)
+            self.rs = tuple(weights(g) for g in rc)
+            self.cr = tuple(coefficients(g) for g in rc)
         else:
-            self.rs = tuple(np.zeros((0, 0, n_pop), DTYPE) for _ in ff)
-            self.cr = tuple(np.zeros((0, 0, 0, n_pop), DTYPE) for _ in ff)
+            self.rs = tuple(np.zeros((nbk, 0, 0, block), DTYPE) for _ in ff)
+            self.cr = tuple(np.zeros((nbk, 0, 0, 0, block), DTYPE) for _ in ff)
         wide = max(n)
 
         def layers() -> tuple[np.ndarray, ...]:
-            return tuple(np.zeros((k, n_pop), DTYPE) for k in n)
+            return tuple(np.zeros((nbk, k, block), DTYPE) for k in n)
 
-        self.acc, self.acc2 = np.zeros((wide, n_pop), DTYPE), np.zeros((wide, n_pop), DTYPE)
-        self.u = np.zeros((wide, n_pop), DTYPE)
-        self.chk = np.zeros(n_pop, DTYPE)
+        self.acc = np.zeros((nbk, wide, block), DTYPE)
+        self.acc2 = np.zeros((nbk, wide, block), DTYPE)
+        self.u = np.zeros((nbk, wide, block), DTYPE)
+        self.chk = np.zeros((nbk, block), DTYPE)
         if self.snn is None:
             self.xs, self.prev = layers(), layers()
             return
@@ -384,17 +442,17 @@ class KernelPopulation:
              trace_decay(s.tau_minus, s.dt), 1.0 / s.substeps, s.input_gain],
             dtype=DTYPE,
         )  # fmt: skip
-        self.cur0 = np.zeros((n[0], n_pop), DTYPE)
-        self.v = tuple(np.full((k, n_pop), s.v_rest, DTYPE) for k in n)
+        self.cur0 = np.zeros((nbk, n[0], block), DTYPE)
+        self.v = tuple(np.full((nbk, k, block), s.v_rest, DTYPE) for k in n)
         self.spk, self.new, self.xp, self.ym = layers(), layers(), layers(), layers()
         self.cnt, self.dlv, self.rt = layers(), layers(), layers()
-        self.ydec = np.zeros((wide, n_pop), DTYPE)
+        self.ydec = np.zeros((nbk, wide, block), DTYPE)
 
     def _snn_args(self) -> tuple:
         return (
             self.code, self.rec, self.ws, self.rs, self.cw, self.cr, self.cur0, self.v, self.spk,
-            self.new, self.xp, self.ym, self.cnt, self.dlv, self.rt, self.acc, self.acc2, self.ydec,
-            self.u, self.chk, self.substeps, self.consts,
+            self.new, self.xp, self.ym, self.cnt, self.dlv, self.rt, self.acc, self.acc2,
+            self.ydec, self.u, self.chk, self.substeps, self.consts,
         )  # fmt: skip
 
     def _ann_args(self) -> tuple:
@@ -407,25 +465,37 @@ class KernelPopulation:
         """One env step for all individuals: ``(output (P, n_L), bad (P,))``."""
         obs = np.asarray(obs, dtype=DTYPE)
         if self.snn is None:
-            self.xs[0][:] = obs.T
-            _ann_step(*self._ann_args(), 0, self.n_pop)
+            self.xs[0][:] = to_blocks(obs, self.block)
+            _ann_step_all(*self._ann_args())
             out = self.xs[-1]
         else:
-            self.cur0[:] = encode_observation(obs, self.snn.input_gain).T
-            _snn_step(*self._snn_args(), 0, self.n_pop)
+            self.cur0[:] = to_blocks(encode_observation(obs, self.snn.input_gain), self.block)
+            _snn_step_all(*self._snn_args())
             out = self.cnt[-1]
-        return np.ascontiguousarray(out.T), np.isnan(self.chk)
+        bad = np.isnan(from_blocks(self.chk, self.n_pop))
+        return np.ascontiguousarray(from_blocks(out, self.n_pop)), bad
+
+    def zero(self, rows: np.ndarray) -> None:
+        """Zero every state array of the individuals ``rows`` (bool ``(P,)``)."""
+        idx = [divmod(int(r), self.block) for r in np.flatnonzero(rows)]
+        for value in vars(self).values():
+            arrays = value if isinstance(value, tuple) else (value,)
+            for a in arrays:
+                if isinstance(a, np.ndarray) and a.ndim >= 2 and a.shape[-1] == self.block:
+                    for b, q in idx:
+                        a[b, ..., q] = 0
 
     def matrices(self) -> dict[str, np.ndarray]:
         """Current weights in the reference layout ``{"W1": (P, post, pre), ...}``."""
-        out = {}
         ff = [g for g in self.layout.groups if not g.recurrent]
         rc = [g for g in self.layout.groups if g.recurrent]
-        for g, w in zip(ff, self.ws, strict=True):
-            out[g.name] = np.moveaxis(w, -1, 0)
-        for g, w in zip(rc, self.rs[: len(rc)], strict=True):
-            out[g.name] = np.moveaxis(w, -1, 0)
+        out = {g.name: from_blocks(w, self.n_pop) for g, w in zip(ff, self.ws, strict=True)}
+        out.update({g.name: from_blocks(w, self.n_pop) for g, w in zip(rc, self.rs, strict=False)})
         return out
+
+    def membranes(self) -> list[np.ndarray]:
+        """SNN membrane potentials per layer in the reference layout ``(P, n)``."""
+        return [from_blocks(v, self.n_pop) for v in self.v]
 
 
 @dataclass(frozen=True)
@@ -464,7 +534,7 @@ def cartpole_lifetimes(
     horizon: int | None,
     max_lifetime: int = 10_000_000,
     seeds: int | Sequence[int] = 0,
-    block: int = 32,
+    block: int = 16,
 ) -> CartPoleLifetimes:
     """Run one CartPole lifetime per row of ``params`` entirely in compiled code.
 
@@ -488,15 +558,17 @@ def cartpole_lifetimes(
     if len(seeds) != n_pop:
         raise ValueError(f"got {len(seeds)} seeds for {n_pop} individuals")
     cap = int(max_lifetime if horizon is None else min(horizon, max_lifetime))
-    net = KernelPopulation(agent.layout, agent.rule, agent.sizes, agent.snn)
-    net.reset(params, block)
-    state = cartpole_initial_states(seeds)
-    life = np.full(n_pop, -1, np.int64)
-    term, div = np.zeros(n_pop, np.bool_), np.zeros(n_pop, np.bool_)
+    net = KernelPopulation(agent.layout, agent.rule, agent.sizes, agent.snn, block)
+    net.reset(params)
+    state = to_blocks(cartpole_initial_states(seeds).T, block)
+    life = to_blocks(np.full(n_pop, -1, np.int64), block)  # padding gets 0: idle, never run
+    term = np.zeros(life.shape, np.bool_)
+    div = np.zeros(life.shape, np.bool_)
     if agent.snn is None:
-        _ann_cartpole(*net._ann_args(), state, cap, block, life, term, div)
+        _ann_cartpole(*net._ann_args(), state, cap, life, term, div)
     else:
-        _snn_cartpole(*net._snn_args(), state, cap, block, life, term, div)
+        _snn_cartpole(*net._snn_args(), state, cap, life, term, div)
+    life, term, div = (from_blocks(a, n_pop) for a in (life, term, div))
     return CartPoleLifetimes(life, term, ~(term | div), div)
 
 

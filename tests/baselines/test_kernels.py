@@ -33,8 +33,8 @@ def test_kernel_equals_reference_over_1000_steps(agent_config):
     for name, w in kernel_mats.items():
         np.testing.assert_array_equal(ref.net.mats[name], w, err_msg=name)
     if ref.snn is not None:
-        for k, v in enumerate(ref.net.v):
-            np.testing.assert_array_equal(v, fast.net.v[k].T)
+        for v_ref, v_fast in zip(ref.net.v, fast.net.membranes(), strict=True):
+            np.testing.assert_array_equal(v_ref, v_fast)
     np.testing.assert_array_equal(ref.diverged_at, fast.diverged_at)
 
 
