@@ -65,8 +65,8 @@ def _update(rule, w, c, pre, post, u):
         for i in range(ni):
             for j in range(nj):
                 for p in range(nb):
-                    a = c[0, i, j, p]
-                    w[i, j, p] = _flush((ONE - a) * w[i, j, p] + a * (post[i, p] * pre[j, p]))
+                    wij = w[i, j, p]
+                    w[i, j, p] = _flush(wij + c[0, i, j, p] * (post[i, p] * pre[j, p] - wij))
     elif rule == OJA:
         for j in range(nj):
             for p in range(nb):
@@ -75,12 +75,14 @@ def _update(rule, w, c, pre, post, u):
             for j in range(nj):
                 for p in range(nb):
                     u[j, p] += w[i, j, p] * post[i, p]
+        for j in range(nj):
+            for p in range(nb):
+                u[j, p] = pre[j, p] - u[j, p]  # v = x^(l-1) − Wᵀ x^(l)
         for i in range(ni):
             for j in range(nj):
                 for p in range(nb):
-                    a = c[0, i, j, p]
-                    new = (ONE - a) * w[i, j, p] + a * (post[i, p] * (pre[j, p] - u[j, p]))
-                    w[i, j, p] = _flush(new)
+                    wij = w[i, j, p]
+                    w[i, j, p] = _flush(wij + c[0, i, j, p] * (post[i, p] * u[j, p] - wij))
     elif rule == ABCD:
         for i in range(ni):
             for j in range(nj):
@@ -356,6 +358,12 @@ def _snn_cartpole(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv
 # ---------------------------------------------------------------- Python side
 
 
+def auto_block(n_pop: int) -> int:
+    """Block width: the population split over the threads, a multiple of 8 in [8, 64]."""
+    per_thread = -(-n_pop // numba.get_num_threads())
+    return int(min(64, max(8, -(-per_thread // 8) * 8)))
+
+
 def to_blocks(a: np.ndarray, block: int) -> np.ndarray:
     """``(P, *rest)`` -> contiguous ``(n_blocks, *rest, block)``, zero-padded past ``P``."""
     n_pop = a.shape[0]
@@ -386,19 +394,20 @@ class KernelPopulation:
         rule: str,
         sizes: tuple[int, ...],
         snn: SNNSettings | None,
-        block: int = 16,
+        block: int | None = None,
     ):
         if len(sizes) != 4:
             raise ValueError(f"the numba kernels support two hidden layers, got sizes {sizes}")
         self.layout, self.rule, self.sizes, self.snn = layout, rule, sizes, snn
         self.code = RULE_CODES[rule]
         self.rec = any(g.recurrent for g in layout.groups)
-        self.block = int(block)
+        self.fixed_block = block
 
     def reset(self, params: np.ndarray) -> None:
         """Load ``params (P, M)`` and zero the dynamic state."""
         mats = self.layout.unflatten(params)
-        n_pop, block = params.shape[0], self.block
+        n_pop = params.shape[0]
+        self.block = block = self.fixed_block or auto_block(n_pop)
         self.n_pop = n_pop
         nbk = -(-n_pop // block)
         coef = self.layout.coefficients
@@ -534,7 +543,7 @@ def cartpole_lifetimes(
     horizon: int | None,
     max_lifetime: int = 10_000_000,
     seeds: int | Sequence[int] = 0,
-    block: int = 16,
+    block: int | None = None,
 ) -> CartPoleLifetimes:
     """Run one CartPole lifetime per row of ``params`` entirely in compiled code.
 
@@ -544,7 +553,7 @@ def cartpole_lifetimes(
     ``max_lifetime``. ``seeds``: one int for every individual (common random numbers) or one
     per individual; the initial states are those of ``gymnasium``'s ``CartPoleEnv`` reset with
     that seed, and the physics is ``CartPoleEnv.step``'s. ``block``: individuals per
-    vectorised block (blocks run in parallel on all cores).
+    vectorised block (blocks run in parallel on all cores); default :func:`auto_block`.
     """
     from timegen.baselines.agents import AgentSpec, make_agent
 
@@ -560,6 +569,7 @@ def cartpole_lifetimes(
     cap = int(max_lifetime if horizon is None else min(horizon, max_lifetime))
     net = KernelPopulation(agent.layout, agent.rule, agent.sizes, agent.snn, block)
     net.reset(params)
+    block = net.block
     state = to_blocks(cartpole_initial_states(seeds).T, block)
     life = to_blocks(np.full(n_pop, -1, np.int64), block)  # padding gets 0: idle, never run
     term = np.zeros(life.shape, np.bool_)

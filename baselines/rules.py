@@ -16,8 +16,6 @@ from __future__ import annotations
 import numpy as np
 from timegen.baselines.numerics import flush_subnormal, matvec_t
 
-ONE = np.float32(1.0)
-
 
 def _outer(post: np.ndarray, pre: np.ndarray) -> np.ndarray:
     """Co-activation ``post · preᵀ``: ``(P, post)``, ``(P, pre)`` -> ``(P, post, pre)``."""
@@ -32,10 +30,11 @@ def static(w: np.ndarray, pre: np.ndarray, post: np.ndarray) -> np.ndarray:
 def hebbian(w: np.ndarray, pre: np.ndarray, post: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     """Linear Hebbian rule: ``W(t+δτ) = (1 − α) ⊙ W(t) + α ⊙ (x^(l)(t) x^(l-1)(t)ᵀ)``.
 
+    Computed as the equal ``W + α ⊙ (x^(l) x^(l-1)ᵀ − W)`` (one operation fewer per synapse).
     Under the ``(1 − α)`` decay a silent synapse shrinks geometrically; subnormal results are
     flushed to zero (as for traces and membranes).
     """
-    return flush_subnormal((ONE - alpha) * w + alpha * _outer(post, pre))
+    return flush_subnormal(w + alpha * (_outer(post, pre) - w))
 
 
 def oja(w: np.ndarray, pre: np.ndarray, post: np.ndarray, alpha: np.ndarray) -> np.ndarray:
@@ -44,11 +43,11 @@ def oja(w: np.ndarray, pre: np.ndarray, post: np.ndarray, alpha: np.ndarray) -> 
     The paper writes ``α ⊙ (x^(l-1) − W x^(l))ᵀ × x^(l)``, whose shapes do not line up for
     non-square ``W``; we use the standard subspace form of Oja's rule, where the
     reconstruction ``Wᵀ x^(l)`` of the presynaptic activity is subtracted from it, and keep
-    the paper's ``(1 − α)`` decay (subnormal results flushed to zero, as in :func:`hebbian`).
+    the paper's ``(1 − α)`` decay. Computed as the equal ``W + α ⊙ (x^(l) vᵀ − W)`` with
+    ``v = x^(l-1) − Wᵀ x^(l)``; subnormal results are flushed to zero, as in :func:`hebbian`.
     """
-    recon = matvec_t(w, post)
-    new = (ONE - alpha) * w + alpha * (post[:, :, None] * (pre[:, None, :] - recon[:, None, :]))
-    return flush_subnormal(new)
+    v = pre - matvec_t(w, post)
+    return flush_subnormal(w + alpha * (post[:, :, None] * v[:, None, :] - w))
 
 
 def abcd(
