@@ -35,7 +35,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=Path("leaderboard"),
         help="the board folder holding submissions/ (default: leaderboard)",
     )
-    build.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    build.add_argument(
+        "--no-figures", action="store_true", help="skip the PNG figures (existing plots are kept)"
+    )
     build.add_argument(
         "--step-timeout",
         type=float,
