@@ -358,10 +358,17 @@ def _snn_cartpole(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv
 # ---------------------------------------------------------------- Python side
 
 
-def auto_block(n_pop: int) -> int:
-    """Block width: the population split over the threads, a multiple of 8 in [8, 64]."""
+BLOCK_BYTES = 1 << 20
+"""Working set (weights + coefficients) of one block the auto width aims at: half an L2."""
+
+
+def auto_block(n_pop: int, bytes_per_individual: int = 0) -> int:
+    """Block width: the population split over the threads, capped so a block's weights and
+    coefficients stay near :data:`BLOCK_BYTES`; a multiple of 8 in ``[8, 64]``."""
     per_thread = -(-n_pop // numba.get_num_threads())
-    return int(min(64, max(8, -(-per_thread // 8) * 8)))
+    cap = BLOCK_BYTES // max(1, bytes_per_individual)
+    width = min(64, cap, -(-per_thread // 8) * 8)
+    return int(max(8, width // 8 * 8))
 
 
 def to_blocks(a: np.ndarray, block: int) -> np.ndarray:
@@ -407,7 +414,8 @@ class KernelPopulation:
         """Load ``params (P, M)`` and zero the dynamic state."""
         mats = self.layout.unflatten(params)
         n_pop = params.shape[0]
-        self.block = block = self.fixed_block or auto_block(n_pop)
+        per_individual = 4 * self.layout.size
+        self.block = block = self.fixed_block or auto_block(n_pop, per_individual)
         self.n_pop = n_pop
         nbk = -(-n_pop // block)
         coef = self.layout.coefficients

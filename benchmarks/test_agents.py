@@ -1,0 +1,174 @@
+"""Plastic agent + CartPole steps per second: the numba kernel against a naive Python loop.
+
+Run: ``pytest benchmarks/test_agents.py --benchmark-enable``
+
+- ``test_naive_loop_ann_oja``: one Gymnasium ``CartPoleEnv`` stepped in Python with one
+  textbook numpy Oja 4-32-32-2 ANN (``np.tanh(W @ x)``, ``np.outer``), the loop a user
+  would write first; the baseline of every ratio (targets: ``ann-oja`` ff x100,
+  ``snn-stdp`` ff 1M agent-steps/s).
+- ``test_numpy_reference_batched``: timegen's numpy reference agent batched over 64.
+- ``test_kernel[...]``: :func:`timegen.baselines.cartpole_lifetimes`, whole lifetimes of a
+  population in compiled code on all cores. Individuals are the hand-wired balancers of
+  ``timegen.baselines.controllers`` (rule coefficients zero: plasticity is computed but
+  changes nothing), so every lifetime lasts the horizon and the step count is exact.
+- ``test_float32_gemm``: the machine's float32 matrix-multiply rate (numpy/BLAS, all cores),
+  the peak against which each kernel's FLOP rate is reported.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from gymnasium.envs.classic_control.cartpole import CartPoleEnv
+from timegen.baselines import cartpole_lifetimes, make_agent
+from timegen.baselines.controllers import balancing_params
+
+NAIVE_STEPS = 3_000
+NAIVE = "test_naive_loop_ann_oja"
+GEMM = "test_float32_gemm"
+GEMM_N = 1024
+
+
+def _rates(config) -> dict[str, tuple[float, float | None]]:
+    """Benchmark name -> (items/s, FLOP/s or None) from this run's medians."""
+    session = getattr(config, "_benchmarksession", None)
+    out = {}
+    for bench in getattr(session, "benchmarks", []):
+        stats = getattr(bench, "stats", None)
+        if stats is None or "items" not in bench.extra_info:
+            continue
+        median = getattr(stats, "stats", stats).median
+        items = bench.extra_info["items"] / median
+        flops = bench.extra_info.get("flops_per_item")
+        out[bench.name] = (items, None if flops is None else items * flops)
+    return out
+
+
+def pytest_terminal_summary_lines(config) -> list[str]:
+    """The agents table: steps/s, speed-up over the naive loop, FLOP rate vs GEMM."""
+    rates = _rates(config)
+    if NAIVE not in rates or GEMM not in rates:
+        return []
+    naive, peak = rates[NAIVE][0], rates[GEMM][1]
+    lines = [f"float32 GEMM ({GEMM_N}^3, numpy/BLAS): {peak / 1e9:.1f} GFLOP/s"]
+    for name, (items, flops) in rates.items():
+        if name == GEMM:
+            continue
+        line = f"{name:36s} {items:12,.0f} agent-steps/s  x{items / naive:7.1f} vs naive"
+        if flops is not None:
+            line += f"  {flops / 1e9:6.2f} GFLOP/s = {flops / peak:5.1%} of GEMM"
+        lines.append(line)
+    return lines
+
+
+class _AgentsTable:
+    """A plugin printing the agents table at the end of the run (after all medians exist)."""
+
+    def pytest_terminal_summary(self, terminalreporter, exitstatus, config):
+        lines = pytest_terminal_summary_lines(config)
+        if lines:
+            terminalreporter.section("timegen agents (same run)")
+            for line in lines:
+                terminalreporter.write_line(line)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def agents_table(request):
+    """Register :class:`_AgentsTable` once for this run."""
+    manager = request.config.pluginmanager
+    if not manager.has_plugin("timegen-agents-table"):
+        manager.register(_AgentsTable(), "timegen-agents-table")
+
+
+class NaiveOjaAgent:
+    """A textbook numpy Oja ANN, one individual: the peer of the naive loop."""
+
+    def __init__(self, rng: np.random.Generator, sizes=(4, 32, 32, 2), alpha=0.01):
+        self.w = [rng.normal(0, 1 / np.sqrt(a), (b, a)) for a, b in itertools.pairwise(sizes)]
+        self.alpha = alpha
+
+    def act(self, obs: np.ndarray) -> int:
+        x = obs
+        for k, w in enumerate(self.w):
+            y = np.tanh(w @ x)
+            self.w[k] = (1 - self.alpha) * w + self.alpha * np.outer(y, x - w.T @ y)
+            x = y
+        return int(np.argmax(x))
+
+
+def _naive_loop(steps: int) -> None:
+    env = CartPoleEnv()
+    agent = NaiveOjaAgent(np.random.default_rng(0))
+    obs, _ = env.reset(seed=0)
+    for _ in range(steps):
+        obs, _, terminated, _, _ = env.step(agent.act(obs))
+        if terminated:
+            obs, _ = env.reset()
+
+
+@pytest.mark.benchmark(group="agents-cartpole")
+def test_naive_loop_ann_oja(benchmark):
+    benchmark.extra_info["items"] = NAIVE_STEPS
+    benchmark.pedantic(_naive_loop, args=(NAIVE_STEPS,), rounds=3, iterations=1)
+
+
+@pytest.mark.benchmark(group="agents-cartpole")
+def test_numpy_reference_batched(benchmark):
+    agent = make_agent("ann-oja", 4, 2, True)
+    params = np.tile(balancing_params(agent), (64, 1))
+    obs = np.zeros((64, 4), np.float32)
+
+    def run():
+        agent.set_params(params)
+        for _ in range(100):
+            agent.act(obs)
+
+    benchmark.extra_info["items"] = 64 * 100
+    benchmark.pedantic(run, rounds=3, iterations=1)
+
+
+def flops_per_step(agent) -> int:
+    """Floating point operations of one agent step (forward + rule), counted per synapse."""
+    n_syn = sum(r * c for r, c in (g.shape for g in agent.layout.groups))
+    rule = {"static": 0, "hebbian": 4, "oja": 7, "abcd": 9, "stdp": 6}[agent.rule]
+    if agent.snn is None:
+        return n_syn * (2 + rule)
+    k = agent.snn.substeps
+    if agent.rule == "stdp":
+        return n_syn * (2 + rule) * k
+    return n_syn * (2 * k + rule)
+
+
+KERNEL_CASES = [
+    (kind, topology, pop)
+    for kind in ("ann-oja", "ann-abcd", "snn-stdp", "snn-oja")
+    for topology in ("ff", "rnn")
+    for pop in (64, 256)
+]
+
+
+@pytest.mark.benchmark(group="agents-cartpole")
+@pytest.mark.parametrize(("kind", "topology", "pop"), KERNEL_CASES)
+def test_kernel(benchmark, kind, topology, pop):
+    agent = make_agent(kind, 4, 2, True, topology)  # SNNs: LIF, 4 sub-steps (defaults)
+    params = np.tile(balancing_params(agent), (pop, 1))
+    horizon = 2_000 if agent.snn is None else 1_000
+    cartpole_lifetimes(agent, params[:2], horizon=10)  # compile / load the cache
+
+    def run():
+        res = cartpole_lifetimes(agent, params, horizon=horizon, seeds=list(range(pop)))
+        assert (res.lifespan == horizon).all()
+
+    benchmark.extra_info.update(items=pop * horizon, flops_per_item=flops_per_step(agent))
+    benchmark.pedantic(run, rounds=3, iterations=1)
+
+
+@pytest.mark.benchmark(group="agents-cartpole")
+def test_float32_gemm(benchmark):
+    rng = np.random.default_rng(0)
+    a = rng.random((GEMM_N, GEMM_N), dtype=np.float32)
+    b = rng.random((GEMM_N, GEMM_N), dtype=np.float32)
+    benchmark.extra_info.update(items=1, flops_per_item=2 * GEMM_N**3)
+    benchmark.pedantic(np.dot, args=(a, b), rounds=10, iterations=1, warmup_rounds=1)
