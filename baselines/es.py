@@ -18,14 +18,16 @@ Ask/tell, as in evosax. The three kinds of data are separate dataclasses:
 - :class:`ESState`: the live state of the strategy (generation, σ, α, Adam moments).
 
 Candidates are never stored: candidate ``i`` of generation ``g`` is regenerated from the
-integer seed of the run, ``g`` and ``i`` (see :func:`perturbation`), so a worker that knows
-``θ``, ``σ`` and the seed rebuilds any slice of the population, and only seeds and fitnesses
-need to travel. All arithmetic is float64 and in a fixed order, so the same seed gives the
-same numbers bit for bit whatever evaluates the fitness.
+integer seed of the run, ``g`` and ``i`` (see :func:`perturbation`: an offset into a shared
+table of Gaussian noise, as in Salimans et al.), so a worker that knows ``θ``, ``σ`` and the
+seed rebuilds any slice of the population, and only seeds and fitnesses need to travel. All
+arithmetic is float64 and in a fixed order, so the same seed gives the same numbers bit for
+bit whatever evaluates the fitness.
 """
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field, replace
 from typing import Literal
 
@@ -129,10 +131,42 @@ def _seed_sequence(seed: int, *key: int) -> np.random.SeedSequence:
     return np.random.SeedSequence(int(seed), spawn_key=tuple(int(k) for k in key))
 
 
+NOISE_TABLE_SIZE = 2**23
+"""Entries of the shared noise table (float32, 32 MiB per process)."""
+NOISE_TABLE_SEED = 20170310
+"""Seed of the shared noise table (the same table for every run)."""
+
+
+@functools.cache
+def noise_table() -> np.ndarray:
+    """The shared noise table: ``NOISE_TABLE_SIZE`` N(0, 1) float32 draws, built once per process.
+
+    Salimans et al.'s workers share one table of Gaussian noise and exchange only offsets into
+    it, so a perturbation is a slice instead of M fresh draws (about 50x cheaper to rebuild).
+    """
+    rng = np.random.default_rng(NOISE_TABLE_SEED)
+    table = rng.standard_normal(NOISE_TABLE_SIZE, dtype=np.float32)
+    table.flags.writeable = False
+    return table
+
+
+def noise_offset(seed: int, generation: int, index: int, num_params: int) -> int:
+    """Where ε of noise index ``index`` of ``generation`` starts in :func:`noise_table`."""
+    lo, hi = _seed_sequence(seed, _NOISE_STREAM, generation, index).generate_state(2, np.uint32)
+    return int((int(hi) << 32 | int(lo)) % (NOISE_TABLE_SIZE - num_params + 1))
+
+
 def perturbation(seed: int, generation: int, index: int, num_params: int) -> np.ndarray:
-    """ε for noise index ``index`` of ``generation``: ``(M,)`` draws of N(0, 1), from seeds only."""
-    rng = np.random.default_rng(_seed_sequence(seed, _NOISE_STREAM, generation, index))
-    return rng.standard_normal(num_params)
+    """ε for noise index ``index`` of ``generation``: ``(M,)`` N(0, 1) values, from seeds only.
+
+    ``ε = table[o : o + M]`` (as float64) with ``o = noise_offset(...)``. When M exceeds a
+    quarter of the table, ε is drawn afresh from a generator seeded the same way instead.
+    """
+    if num_params > NOISE_TABLE_SIZE // 4:
+        rng = np.random.default_rng(_seed_sequence(seed, _NOISE_STREAM, generation, index))
+        return rng.standard_normal(num_params)
+    start = noise_offset(seed, generation, index, num_params)
+    return noise_table()[start : start + num_params].astype(np.float64)
 
 
 def evaluation_seed(seed: int, generation: int) -> int:
@@ -186,7 +220,8 @@ class Population:
             k, sign = self.noise_index(i)
             if k != last:
                 eps, last = perturbation(self.seed, self.generation, k, self.num_params), k
-            out[row] = self.mean + (sign * self.sigma) * eps
+            np.multiply(eps, sign * self.sigma, out=out[row])
+            out[row] += self.mean  # θ + s σ ε (IEEE addition is commutative)
         return out
 
 
@@ -360,6 +395,8 @@ def from_arrays(arrays: dict[str, np.ndarray]) -> tuple[EvolvedParams, ESState]:
 
 
 __all__ = [
+    "NOISE_TABLE_SEED",
+    "NOISE_TABLE_SIZE",
     "OPTIMIZERS",
     "SHAPINGS",
     "STRATEGIES",
@@ -372,6 +409,8 @@ __all__ = [
     "evaluation_seed",
     "from_arrays",
     "gradient_estimate",
+    "noise_offset",
+    "noise_table",
     "perturbation",
     "shape_fitness",
     "to_arrays",

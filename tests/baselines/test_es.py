@@ -20,12 +20,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 from timegen.baselines.es import (
+    NOISE_TABLE_SEED,
     ESHyperParams,
     OpenES,
     Population,
     centered_ranks,
     evaluation_seed,
     from_arrays,
+    noise_table,
     perturbation,
     to_arrays,
 )
@@ -66,11 +68,31 @@ def test_candidates_are_mean_plus_sigma_times_seeded_noise():
     strategy, params, state = _tiny()
     pop = strategy.ask(params, state)
     cands = pop.params()
+    table = np.random.default_rng(NOISE_TABLE_SEED).standard_normal(2**23, dtype=np.float32)
+    offsets = set()
     for i in range(4):
-        rng = np.random.default_rng(np.random.SeedSequence(7, spawn_key=(0, 0, i)))
-        eps = rng.standard_normal(3)
+        # offset: 64 bits from SeedSequence(seed, spawn_key=(0, generation, i)), mod (size - M + 1)
+        lo, hi = np.random.SeedSequence(7, spawn_key=(0, 0, i)).generate_state(2, np.uint32)
+        offset = ((int(hi) << 32) + int(lo)) % (2**23 - 3 + 1)
+        offsets.add(offset)
         for j in range(3):
-            assert cands[i, j] == params.mean[j] + 0.2 * eps[j]
+            assert cands[i, j] == params.mean[j] + 0.2 * float(table[offset + j])
+    assert len(offsets) == 4
+
+
+def test_noise_table_is_standard_normal():
+    table = noise_table()
+    assert table.shape == (2**23,) and table.dtype == np.float32
+    assert abs(float(table.mean())) < 3 / np.sqrt(2**23)  # 3 standard errors
+    assert abs(float(table.astype(np.float64).std()) - 1) < 1e-3
+    with pytest.raises(ValueError):
+        table[0] = 0.0  # read-only
+
+
+def test_huge_parameter_vectors_draw_fresh_noise():
+    m = 2**21 + 1
+    rng = np.random.default_rng(np.random.SeedSequence(3, spawn_key=(0, 1, 2)))
+    np.testing.assert_array_equal(perturbation(3, 1, 2, m), rng.standard_normal(m))
 
 
 def test_paper_update_equals_hand_computation():

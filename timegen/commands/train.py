@@ -49,6 +49,12 @@ def _hidden(text: str) -> tuple[int, ...]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``timegen train``."""
+    parser.epilog = (
+        "The ES defaults are the paper's plain update (raw fitness, SGD), whose step grows "
+        "with the fitness scale: on CartPole at H=200 it needs --lr 0.001. The recipe of the "
+        "learning test (ann-abcd and snn-stdp reach H=200): --antithetic --shaping "
+        "centered_rank --optimizer adam --sigma 0.1 --lr 0.02 --population 64."
+    )
     run = parser.add_argument_group("what to train")
     run.add_argument(
         "--agent",
