@@ -130,3 +130,15 @@ def test_cartpole_kernel_rejects_other_envs():
     agent = make_agent("ann-oja", 5, 2, True)
     with pytest.raises(ValueError, match="obs_dim=4"):
         cartpole_lifetimes(agent, agent.init_params(np.random.default_rng(0)), horizon=10)
+
+
+@pytest.mark.parametrize("kind", ["ann-oja", "ann-abcd", "snn-stdp", "snn-oja"])
+def test_balancing_controllers_last_the_benchmark_horizon(kind):
+    """The benchmarks' hand-wired individuals must survive their whole horizon."""
+    from timegen.baselines.controllers import balancing_params
+
+    for topology in ("ff", "rnn"):
+        agent = make_agent(kind, 4, 2, True, topology)
+        params = np.tile(balancing_params(agent), (4, 1))
+        res = cartpole_lifetimes(agent, params, horizon=2_000, seeds=[0, 1, 2, 3])
+        assert res.truncated.all() and (res.lifespan == 2_000).all()
