@@ -363,12 +363,19 @@ BLOCK_BYTES = 1 << 20
 
 
 def auto_block(n_pop: int, bytes_per_individual: int = 0) -> int:
-    """Block width: the population split over the threads, capped so a block's weights and
-    coefficients stay near :data:`BLOCK_BYTES`; a multiple of 8 in ``[8, 64]``."""
+    """Block width for ``n_pop`` individuals.
+
+    Up to 8 individuals: one block of exactly ``n_pop`` (no padding). Otherwise the
+    population split over the threads, a multiple of 16 in ``[16, 64]`` (shorter inner loops
+    do not vectorise), capped so that a block's weights and coefficients stay near
+    :data:`BLOCK_BYTES` where that still leaves 16.
+    """
+    if n_pop <= 8:
+        return max(1, n_pop)
     per_thread = -(-n_pop // numba.get_num_threads())
-    cap = BLOCK_BYTES // max(1, bytes_per_individual)
-    width = min(64, cap, -(-per_thread // 8) * 8)
-    return int(max(8, width // 8 * 8))
+    width = min(64, -(-per_thread // 16) * 16)
+    cap = BLOCK_BYTES // max(1, bytes_per_individual) // 16 * 16
+    return int(max(16, min(width, cap)))
 
 
 def to_blocks(a: np.ndarray, block: int) -> np.ndarray:
