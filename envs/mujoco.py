@@ -68,6 +68,10 @@ def make_ant(
     (Gymnasium's ``terminate_when_unhealthy``). Truncation is timegen's: at the training
     horizon, or at ``max_lifetime`` when uncapped (censored).
 
+    The lifetime record in ``info["timegen"]`` sums ``info["reward_forward"]`` (forward
+    progress) rather than the reward, so its returns, checkpoints and the retention
+    metrics measure locomotion, not the survival bonus.
+
     ## Arguments
     ``horizon`` (default 1000), ``max_lifetime`` (default 10,000,000), ``training_horizon``;
     any other keyword goes to Gymnasium's ``AntEnv`` (``ctrl_cost_weight``,
@@ -76,7 +80,9 @@ def make_ant(
     ## Version History
     - v5: Gymnasium MuJoCo Ant-v5 (mujoco >= 2.3.3); timegen horizon semantics.
     """
-    return apply_horizon(AntEnv(**kwargs), horizon, max_lifetime, training_horizon)
+    return apply_horizon(
+        AntEnv(**kwargs), horizon, max_lifetime, training_horizon, reward_key="reward_forward"
+    )
 
 
 def make_inverted_pendulum(

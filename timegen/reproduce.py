@@ -15,6 +15,7 @@ skipped when the command is run again, an interrupted one resumes its ES run.
 from __future__ import annotations
 
 import json
+import math
 import platform
 import shutil
 import time
@@ -45,12 +46,15 @@ class Experiment:
     """Uncapped lifetimes per trained agent."""
     max_lifetime: int
     sigma: float = 0.1
-    lr: float = 0.01
+    lr: float = 0.02
     optimizer: str = "adam"
     shaping: str = "centered_rank"
     antithetic: bool = True
     neuron: str = "lif"
     train_episodes: int = 1
+    shipped: bool = False
+    """Evaluate the checkpoints shipped in ``timegen/baselines/checkpoints`` instead of
+    training (what the README's Quickstart runs)."""
 
     def cells(self) -> list[Cell]:
         """Every (kind, topology, horizon, seed) of the grid."""
@@ -92,8 +96,8 @@ CARTPOLE = Experiment(
     horizons=(100, 200, 400, 800, 1600, 3000),
     seeds=(0, 1, 2),
     population=64,
-    generations=60,
-    episodes=3,
+    generations=50,
+    episodes=2,
     max_lifetime=10_000_000,
 )
 CARTPOLE_QUICK = replace(
@@ -102,10 +106,11 @@ CARTPOLE_QUICK = replace(
     horizons=(100, 400),
     seeds=(0,),
     population=32,
-    generations=10,
+    generations=60,
     episodes=2,
     max_lifetime=100_000,
 )
+CARTPOLE_SHIPPED = replace(CARTPOLE, episodes=2, max_lifetime=100_000, shipped=True)
 ANT = Experiment(
     name="ant",
     env_id="timegen/Ant-v5",
@@ -128,6 +133,14 @@ EXPERIMENTS = {
     ("ant", False): ANT,
     ("ant", True): ANT_QUICK,
 }
+
+
+def shipped_checkpoints() -> Path:
+    """Where the reference checkpoints of the full CartPole run are installed."""
+    import timegen.baselines
+
+    return Path(timegen.baselines.__file__).resolve().parent / "checkpoints"
+
 
 RULE_PANELS = {
     "cartpole": {
@@ -169,12 +182,15 @@ def run_cell(job: tuple[Cell, str]) -> dict[str, Any]:
         optimizer=exp.optimizer,
     )
     start = time.perf_counter()
-    resume = (run_dir / "run.json").exists()
-    train_agent(config, run_dir, executor="serial", resume=resume)
+    if exp.shipped:
+        checkpoint = shipped_checkpoints() / f"{cell.name}.npz"
+    else:
+        resume = (run_dir / "run.json").exists()
+        train_agent(config, run_dir, executor="serial", resume=resume)
+        checkpoint = out / "checkpoints" / f"{cell.name}.npz"
+        checkpoint.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(run_dir / "agent_mean.npz", checkpoint)
     trained = time.perf_counter()
-    checkpoint = out / "checkpoints" / f"{cell.name}.npz"
-    checkpoint.parent.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(run_dir / "agent_mean.npz", checkpoint)
     agent = load_checkpoint(checkpoint).make_agent()
     table = evaluate(
         agent,
@@ -191,7 +207,9 @@ def run_cell(job: tuple[Cell, str]) -> dict[str, Any]:
         "cell": cell.name,
         "train_seconds": trained - start,
         "eval_seconds": time.perf_counter() - trained,
-        "final_mean_fitness": float(pd.read_csv(run_dir / "log.csv")["mean"].iloc[-1]),
+        "final_mean_fitness": (
+            math.nan if exp.shipped else float(pd.read_csv(run_dir / "log.csv")["mean"].iloc[-1])
+        ),
     }
     (out / "cells" / f"{cell.name}.json").write_text(json.dumps(timing))
     return timing

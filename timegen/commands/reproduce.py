@@ -14,6 +14,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="a reduced grid that runs end to end in a few minutes on 2 cores",
     )  # fmt: skip
     parser.add_argument(
+        "--shipped", action="store_true",
+        help="evaluate the shipped reference checkpoints (no training; CartPole only)",
+    )  # fmt: skip
+    parser.add_argument(
         "--out", type=Path, default=None,
         help="output folder (default: reproduce-<experiment>[-quick])",
     )  # fmt: skip
@@ -28,10 +32,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the experiment and print its results table."""
-    from timegen.reproduce import EXPERIMENTS, format_report, run_experiment
+    from timegen.reproduce import CARTPOLE_SHIPPED, EXPERIMENTS, format_report, run_experiment
 
-    experiment = EXPERIMENTS[(args.experiment, args.quick)]
-    out = args.out or Path(f"reproduce-{args.experiment}{'-quick' if args.quick else ''}")
+    if args.shipped:
+        if args.experiment != "cartpole" or args.quick:
+            print("--shipped evaluates the shipped CartPole checkpoints; it takes no --quick")
+            return 2
+        experiment = CARTPOLE_SHIPPED
+    else:
+        experiment = EXPERIMENTS[(args.experiment, args.quick)]
+    suffix = "-shipped" if args.shipped else "-quick" if args.quick else ""
+    out = args.out or Path(f"reproduce-{args.experiment}{suffix}")
     report = run_experiment(
         experiment, out, args.executor, args.workers, args.address, not args.no_progress
     )
