@@ -19,8 +19,8 @@ output directory:
 Everything a generation needs is derived from the seed and the generation index, and the
 state is saved exactly (float64), so a run killed at any moment (even with SIGKILL) and
 restarted with ``resume=True`` ends with exactly the numbers of an uninterrupted run. The
-files are written by a background thread while the next generation is evaluated (at most
-one generation behind; :func:`run_es` returns only when they are all on disk). Only
+files are written by a background thread while the next generations are evaluated (a few
+generations behind at most; :func:`run_es` returns only when the last state is on disk). Only
 the ``seconds`` column and timing fields differ.
 """
 
@@ -30,6 +30,7 @@ import csv
 import io
 import json
 import os
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -165,33 +166,52 @@ class TrainResult:
 
 
 class _Writer:
-    """Writes checkpoints in one background thread, in order, at most one write pending.
+    """Writes checkpoints in one background thread; a newer snapshot replaces an unwritten one.
 
-    ``submit`` first waits for the previous write (and re-raises its error), so the files on
-    disk are at most one generation behind the loop; a run killed in between simply
-    recomputes that generation on resume, with the same numbers.
+    ``submit`` never blocks the training loop: when the thread is still writing, the newest
+    snapshot waits in a single slot (an older unwritten one is dropped, since the newer one
+    contains it). The files on disk are therefore a few generations behind at most, and a run
+    killed in between recomputes those generations on resume, with the same numbers.
+    ``close`` writes the last snapshot and re-raises any error of the thread.
     """
 
     def __init__(self) -> None:
-        from concurrent.futures import Future, ThreadPoolExecutor
-
-        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="timegen-checkpoint")
-        self._pending: Future[None] | None = None
+        self._cv = threading.Condition()
+        self._slot: tuple[Callable[..., None], tuple[Any, ...]] | None = None
+        self._closed = False
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._run, name="timegen-checkpoint", daemon=True)
+        self._thread.start()
 
     def submit(self, fn: Callable[..., None], *args: Any) -> None:
-        self.flush()
-        self._pending = self._pool.submit(fn, *args)
+        with self._cv:
+            if self._error is not None:
+                raise self._error
+            self._slot = (fn, args)
+            self._cv.notify()
 
-    def flush(self) -> None:
-        if self._pending is not None:
-            pending, self._pending = self._pending, None
-            pending.result()
+    def _run(self) -> None:
+        while True:
+            with self._cv:
+                while self._slot is None and not self._closed:
+                    self._cv.wait()
+                if self._slot is None:
+                    return
+                (fn, args), self._slot = self._slot, None
+            try:
+                fn(*args)
+            except BaseException as error:
+                with self._cv:
+                    self._error = error
+                return
 
     def close(self) -> None:
-        try:
-            self.flush()
-        finally:
-            self._pool.shutdown(wait=True)
+        with self._cv:
+            self._closed = True
+            self._cv.notify()
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
 
 
 def _log_csv(history: dict[str, np.ndarray]) -> bytes:
@@ -294,7 +314,7 @@ def run_es(
             ):
                 history[key].append(float(value))
             if writer is not None:
-                writer.submit(save, *snapshot())  # written while the next generation runs
+                writer.submit(save, *snapshot())  # written while the next generations run
             if bar is not None:
                 bar.set_postfix(
                     mean=f"{values.mean():.4g}", max=f"{values.max():.4g}", refresh=False

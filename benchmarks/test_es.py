@@ -10,8 +10,9 @@ start-up is excluded (done once per executor).
 
 ``test_executor_overhead`` reports, per generation, the executor's ``evaluate`` wall time
 minus the ideal time (the same fitness call made in-process on one thread, divided by the
-number of workers), relative to that ideal time: start-up excluded, it is what the executor
-costs per generation (transfer, scheduling, and with 2 workers also load imbalance).
+number of workers), relative to that ideal time (each the fastest of 15 calls). Start-up
+excluded, it is what the executor costs per generation: transfer, scheduling, rebuilding the
+candidates from seeds, and with 2 workers also load imbalance.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from timegen.baselines.executors import make_executor
 from timegen.baselines.fitness import AgentFitness
 from timegen.baselines.training import run_es, save_agent_checkpoints
 
-HORIZON, POPULATION, GENERATIONS, TRAINED = 400, 64, 4, 60
+HORIZON, POPULATION, GENERATIONS, TRAINED = 400, 64, 20, 60
 HYPER = ESHyperParams(population=POPULATION, sigma=0.05, lr=0.01, antithetic=True,
                       shaping="centered_rank", optimizer="adam")  # fmt: skip
 
@@ -103,6 +104,17 @@ def test_generations_per_second(benchmark, problem, kind, workers):
         benchmark.pedantic(_train_more, setup=fresh_copy, rounds=5, iterations=1)
 
 
+def _best_time(fn, repeat: int = 15) -> float:
+    """The fastest of ``repeat`` timed calls after one warm-up (robust to other jobs)."""
+    fn()
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
 @pytest.mark.parametrize("workers", [1, 2])
 @pytest.mark.parametrize("kind", ["process", "ray"])
 def test_executor_overhead(problem, kind, workers):
@@ -114,19 +126,11 @@ def test_executor_overhead(problem, kind, workers):
     threads = numba.get_num_threads()
     numba.set_num_threads(1)
     try:
-        fitness(population.params(), population.eval_seed)  # warm
-        start = time.perf_counter()
-        for _ in range(5):
-            fitness(population.params(), population.eval_seed)
-        compute = (time.perf_counter() - start) / 5
+        compute = _best_time(lambda: fitness(population.params(), population.eval_seed))
     finally:
         numba.set_num_threads(threads)
     with make_executor(kind, fitness, workers=workers) as executor:
-        executor.evaluate(population)
-        start = time.perf_counter()
-        for _ in range(5):
-            executor.evaluate(population)
-        wall = (time.perf_counter() - start) / 5
+        wall = _best_time(lambda: executor.evaluate(population))
     start = time.perf_counter()
     strategy.tell(trained.params, trained.state, population, np.zeros(POPULATION))
     tell = time.perf_counter() - start

@@ -144,7 +144,7 @@ def _generation_on_disk(out: Path) -> int:
 
 
 def test_sigkill_then_resume_equals_an_uninterrupted_cli_run(tmp_path):
-    generations = 40
+    generations = 150
     args = _train(tmp_path / "killed", "--population", "32", "--generations", str(generations),
                   "--executor", "process", "--workers", "2", "--lr", "0.03", *SALIMANS,
                   horizon="200")  # fmt: skip

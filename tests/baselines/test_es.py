@@ -474,3 +474,20 @@ def test_ant_fitness_is_the_forward_reward_not_the_survival_bonus():
     (s,) = episode_seeds(2, 1)
     expected = [_by_hand("ann-hebbian", "timegen/Ant-v5", 8, p, s, hidden=(4, 4)) for p in params]
     np.testing.assert_allclose(f(params, 2), expected, rtol=1e-12)
+
+
+def test_a_failing_checkpoint_write_stops_the_run(tmp_path):
+    def broken(out, params, state):
+        raise OSError("disk full")
+
+    with pytest.raises(OSError, match="disk full"):
+        run_es(Sphere(2), HYPER, np.zeros(2), seed=0, generations=50, out=tmp_path,
+               on_checkpoint=broken)  # fmt: skip
+
+
+def test_the_last_generation_is_on_disk_when_run_es_returns(tmp_path):
+    seen = []
+    result = run_es(Sphere(2), HYPER, np.zeros(2), seed=0, generations=30, out=tmp_path,
+                    on_checkpoint=lambda out, p, s: seen.append(s.generation))  # fmt: skip
+    assert seen[-1] == 30 and seen == sorted(seen)  # newest snapshot wins, in order
+    np.testing.assert_array_equal(load_npz(tmp_path / "es_state.npz")["mean"], result.params.mean)
