@@ -9,6 +9,9 @@ Divergence: when an individual's network meets a non-finite value (a plastic wei
 inf/NaN), ``diverged_at[p]`` is set to that env step (0-based ``act`` count) and from then on
 the individual returns the default action (0, or zeros); its state is zeroed so nothing
 non-finite spreads. Its lifetime should be recorded as a failure of length ``diverged_at``.
+
+``backend="numpy"`` runs the readable reference (``networks.py``), ``backend="numba"`` the
+compiled kernels (``kernels.py``, two hidden layers only); both give the same numbers.
 """
 
 from __future__ import annotations
@@ -122,7 +125,12 @@ class PlasticAgent:
         return self.layout.size
 
     def init_params(self, rng: np.random.Generator) -> np.ndarray:
-        """A random individual ``(M,)``: weights ``N(0, (s/√n_pre)²)``, coefficients small."""
+        """A random individual ``(M,)`` (float64).
+
+        Weights ``N(0, (s/√n_pre)²)`` with ``s = 1`` (ANN) or ``6`` (SNN, so the layers
+        spike at the default settings); ``α``/``η`` ``U(0, 0.1)``; ``A₊``/``A₋``
+        ``U(0, 0.01)``; ABCD's ``A, B, C, D`` ``U(−0.1, 0.1)``.
+        """
         scale = 6.0 if self.family == "snn" else 1.0
         out = []
         for key, (r, c) in self.layout.entries:
