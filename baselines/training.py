@@ -172,10 +172,13 @@ class _Writer:
     snapshot waits in a single slot (an older unwritten one is dropped, since the newer one
     contains it). The files on disk are therefore a few generations behind at most, and a run
     killed in between recomputes those generations on resume, with the same numbers.
-    ``close`` writes the last snapshot and re-raises any error of the thread.
+    ``close`` writes the last snapshot and re-raises any error of the thread. With
+    ``interval`` > 0, writes start at least ``interval`` seconds apart.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, interval: float = 0.0) -> None:
+        self._interval = float(interval)
+        self._last = -np.inf
         self._cv = threading.Condition()
         self._slot: tuple[Callable[..., None], tuple[Any, ...]] | None = None
         self._closed = False
@@ -193,11 +196,15 @@ class _Writer:
     def _run(self) -> None:
         while True:
             with self._cv:
-                while self._slot is None and not self._closed:
-                    self._cv.wait()
+                while not self._closed and (
+                    self._slot is None or time.monotonic() < self._last + self._interval
+                ):
+                    timeout = None if self._slot is None else self._last + self._interval
+                    self._cv.wait(None if timeout is None else timeout - time.monotonic())
                 if self._slot is None:
                     return
                 (fn, args), self._slot = self._slot, None
+                self._last = time.monotonic()
             try:
                 fn(*args)
             except BaseException as error:
@@ -214,11 +221,12 @@ class _Writer:
             raise self._error
 
 
-def _log_csv(history: dict[str, np.ndarray]) -> bytes:
+def _log_csv(history: dict[str, np.ndarray], start: int = 0, header: bool = True) -> bytes:
     text = io.StringIO()
     writer = csv.writer(text, lineterminator="\n")
-    writer.writerow(LOG_COLUMNS)
-    for g in range(len(history["mean"])):
+    if header:
+        writer.writerow(LOG_COLUMNS)
+    for g in range(start, len(history["mean"])):
         writer.writerow(
             [g, *(repr(float(history[k][g])) for k in HISTORY[:-1]), f"{history['seconds'][g]:.6f}"]
         )
@@ -237,6 +245,7 @@ def run_es(
     run: dict[str, Any] | None = None,
     on_checkpoint: Callable[[Path, EvolvedParams, ESState], None] | None = None,
     progress: bool = False,
+    checkpoint_interval: float = 0.0,
 ) -> TrainResult:
     """Run OpenAI-ES for ``generations`` generations from θ₀ = ``mean0`` (or ``mean0()``).
 
@@ -244,8 +253,9 @@ def run_es(
     continues a run found there; ``run`` describes the run (its identity, stored in
     ``run.json`` and checked on resume; the number of generations is not part of it, so a
     run can be extended). ``on_checkpoint(out, params, state)`` writes extra files after each
-    generation (called in the checkpoint thread, after the state is on disk). ``executor``
-    defaults to in-process evaluation.
+    generation (called in the checkpoint thread, after the state is on disk). With
+    ``checkpoint_interval`` > 0, checkpoints are at least that many seconds apart (the last
+    generation is always written). ``executor`` defaults to in-process evaluation.
     """
     if isinstance(generations, bool) or not isinstance(generations, int) or generations < 0:
         raise ValueError(f"generations must be an int >= 0, got {generations!r}")
@@ -271,10 +281,18 @@ def run_es(
     else:
         params, state = strategy.init(mean0() if callable(mean0) else mean0, seed)
 
+    rows_on_disk = [-1]  # log.csv rows written so far (-1: rewrite the file from the state)
+
     def save_derived(params: EvolvedParams, state: ESState, hist: dict[str, np.ndarray]) -> None:
         """The files rebuilt from the state: log.csv and the ``on_checkpoint`` files."""
         assert out_path is not None
-        atomic_write(out_path / LOG_FILE, _log_csv(hist), durable=False)
+        n = len(hist["mean"])
+        if rows_on_disk[0] < 0:
+            atomic_write(out_path / LOG_FILE, _log_csv(hist), durable=False)
+        elif n > rows_on_disk[0]:
+            with open(out_path / LOG_FILE, "ab") as f:  # append; a torn row is rebuilt on resume
+                f.write(_log_csv(hist, start=rows_on_disk[0], header=False))
+        rows_on_disk[0] = n
         if on_checkpoint is not None:
             on_checkpoint(out_path, params, state)
 
@@ -289,7 +307,7 @@ def run_es(
         return params, state, {k: np.asarray(v, np.float64) for k, v in history.items()}
 
     executor = executor or SerialExecutor(fitness)
-    writer = _Writer() if out_path is not None else None
+    writer = _Writer(checkpoint_interval) if out_path is not None else None
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -457,6 +475,7 @@ def train_agent(
     resume: bool = False,
     progress: bool = False,
     fitness: AgentFitness | None = None,
+    checkpoint_interval: float = 0.0,
 ) -> TrainResult:
     """Train ``config.agent`` on ``config.env`` at horizon H; files in ``out`` (see module doc)."""
     from timegen.baselines.executors import make_executor
@@ -491,6 +510,7 @@ def train_agent(
             run=problem,
             on_checkpoint=on_checkpoint,
             progress=progress,
+            checkpoint_interval=checkpoint_interval,
         )
 
 

@@ -491,3 +491,13 @@ def test_the_last_generation_is_on_disk_when_run_es_returns(tmp_path):
                     on_checkpoint=lambda out, p, s: seen.append(s.generation))  # fmt: skip
     assert seen[-1] == 30 and seen == sorted(seen)  # newest snapshot wins, in order
     np.testing.assert_array_equal(load_npz(tmp_path / "es_state.npz")["mean"], result.params.mean)
+
+
+def test_checkpoint_interval_skips_snapshots_but_not_the_last(tmp_path):
+    seen = []
+    run_es(Sphere(2), HYPER, np.zeros(2), seed=0, generations=40, out=tmp_path,
+           on_checkpoint=lambda out, p, s: seen.append(s.generation),
+           checkpoint_interval=60.0)  # fmt: skip
+    assert len(seen) == 2 and seen[1] == 40  # one early snapshot, then (at close) the newest
+    lines = (tmp_path / "log.csv").read_text().splitlines()
+    assert [int(line.split(",")[0]) for line in lines[1:]] == list(range(40))

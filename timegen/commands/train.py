@@ -173,6 +173,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="N",
         help="worker processes / Ray actors (default: all cores / cluster CPUs)",
     )
+    where.add_argument("--checkpoint-interval", type=float, default=0.0, metavar="SECONDS",
+                       help="least time between checkpoints (default 0: every generation; "
+                       "the last one is always written)")  # fmt: skip
     where.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -238,6 +241,7 @@ def run(args: argparse.Namespace) -> int:
             resume=args.resume,
             progress=not args.no_progress,
             fitness=fitness,
+            checkpoint_interval=args.checkpoint_interval,
         )
     except (RunDirectoryError, ValueError) as error:
         return _error(str(error))
