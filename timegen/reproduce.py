@@ -96,7 +96,7 @@ CARTPOLE = Experiment(
     horizons=(100, 200, 400, 800, 1600, 3000),
     seeds=(0, 1, 2),
     population=64,
-    generations=50,
+    generations=100,
     episodes=2,
     max_lifetime=10_000_000,
 )
@@ -202,6 +202,7 @@ def run_cell(job: tuple[Cell, str]) -> dict[str, Any]:
         name=cell.agent,
         run=cell.seed,
     )
+    (out / "cells").mkdir(parents=True, exist_ok=True)
     write_table(table, out / "cells" / f"{cell.name}.csv")
     timing = {
         "cell": cell.name,
