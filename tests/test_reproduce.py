@@ -1,0 +1,54 @@
+"""The paper reproduction: quick grids end to end, resumable, same numbers on any executor."""
+
+from dataclasses import replace
+
+import pandas as pd
+
+from timegen.cli import main
+from timegen.lifetimes import read_table
+from timegen.reproduce import CARTPOLE_QUICK, run_experiment
+
+TINY = replace(
+    CARTPOLE_QUICK,
+    kinds=("ann-abcd", "snn-stdp"),
+    horizons=(50, 100),
+    population=8,
+    generations=3,
+    episodes=2,
+    max_lifetime=2_000,
+)
+
+
+def test_cartpole_quick_runs_end_to_end_from_the_cli(tmp_path, capsys):
+    assert main(["reproduce", "cartpole", "--quick", "--out", str(tmp_path), "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    assert "mean uncapped lifespan" in printed and "mean lifespan =" in printed
+    table = read_table(tmp_path / "lifetimes.csv")
+    cells = CARTPOLE_QUICK.cells()
+    assert len(table) == len(cells) * CARTPOLE_QUICK.episodes
+    assert set(table["agent"]) == {f"{k}-ff" for k in CARTPOLE_QUICK.kinds}
+    assert (table["censored"] == (table["lifespan"] == CARTPOLE_QUICK.max_lifetime)).all()
+    for name in ("results_by_horizon.csv", "regression.csv", "report.json", "fig_ann_ff.png"):
+        assert (tmp_path / name).stat().st_size > 0
+    regression = pd.read_csv(tmp_path / "regression.csv")
+    assert set(regression["agent"]) == set(table["agent"])
+
+
+def test_ant_quick_runs_end_to_end_from_the_cli(tmp_path, capsys):
+    assert main(["reproduce", "ant", "--quick", "--out", str(tmp_path), "--no-progress"]) == 0
+    assert "retention 2H" in capsys.readouterr().out
+    table = read_table(tmp_path / "lifetimes.csv")
+    assert set(table["agent"]) == {"ann-abcd-ff", "snn-abcd-ff"}
+    assert (tmp_path / "fig_ant.png").stat().st_size > 0
+
+
+def test_same_numbers_on_serial_and_process_and_finished_cells_are_skipped(tmp_path):
+    serial = run_experiment(TINY, tmp_path / "serial", executor="serial", progress=False)
+    process = run_experiment(TINY, tmp_path / "process", executor="process", progress=False)
+    a = read_table(tmp_path / "serial" / "lifetimes.csv")
+    b = read_table(tmp_path / "process" / "lifetimes.csv")
+    pd.testing.assert_frame_equal(a, b)
+    assert serial["by_horizon"] == process["by_horizon"]
+    stamp = (tmp_path / "serial" / "cells" / "ann-abcd-ff-h50-s0.csv").stat().st_mtime_ns
+    run_experiment(TINY, tmp_path / "serial", executor="serial", progress=False)
+    assert (tmp_path / "serial" / "cells" / "ann-abcd-ff-h50-s0.csv").stat().st_mtime_ns == stamp
