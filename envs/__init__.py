@@ -2,8 +2,12 @@
 
 Every id takes ``horizon`` (int >= 1, or None for uncapped), ``max_lifetime`` (the cap on
 an uncapped lifetime) and ``training_horizon`` (where the recorded return is split into
-within / beyond the horizon; defaults to ``horizon``). The horizon is applied by timegen's
+within / beyond the horizon; defaults to ``horizon``) and ``perturbation`` (a mid-life
+change of the world, :mod:`timegen.perturbations`). The horizon is applied by timegen's
 wrappers, so ``spec.max_episode_steps`` is None and ``gym.make`` adds no ``TimeLimit``.
+
+The *perturbation suite* (:data:`timegen.perturbations.SUITE`) registers one id per
+perturbed task: the base id's entry point with a fixed ``perturbation`` kwarg.
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ from typing import Literal
 import gymnasium as gym
 
 from timegen.horizon import DEFAULT_MAX_LIFETIME
+from timegen.perturbations import SUITE
 
 TaskKind = Literal["lifespan", "reward"]
 
@@ -41,6 +46,15 @@ class Task:
     """The optional dependency group the id needs (``pip install "timegen[extra]"``)."""
     summary: str = ""
     """One line for ``timegen envs``."""
+    perturbation: str | None = None
+    """For a perturbation-suite id: the spec string its kwargs fix (None otherwise)."""
+    base_id: str | None = None
+    """For a perturbation-suite id: the unperturbed id (agents are trained on it)."""
+
+    @property
+    def trained_on(self) -> str:
+        """The id an agent for this task is trained on: ``base_id``, else the id itself."""
+        return self.base_id or self.id
 
 
 TASKS: dict[str, Task] = {
@@ -104,6 +118,25 @@ TASKS: dict[str, Task] = {
 }
 
 
+def _suite_task(entry: object) -> Task:
+    base = TASKS[entry.base_id]  # type: ignore[attr-defined]
+    return Task(
+        entry.id,  # type: ignore[attr-defined]
+        base.kind,
+        base.default_horizon,
+        base.entry_point,
+        None,  # gym.make_vec falls back to one scalar env per copy, which perturbs correctly
+        fitness_key=base.fitness_key,
+        extra=base.extra,
+        summary=entry.summary,  # type: ignore[attr-defined]
+        perturbation=entry.perturbation,  # type: ignore[attr-defined]
+        base_id=base.id,
+    )
+
+
+TASKS.update({entry.id: _suite_task(entry) for entry in SUITE.values()})
+
+
 def get_task(env_id: str) -> Task:
     """Return the :class:`Task` of a registered id; the error suggests the closest ids."""
     try:
@@ -129,6 +162,7 @@ def register_all() -> None:
             kwargs={
                 "horizon": task.default_horizon,
                 "max_lifetime": DEFAULT_MAX_LIFETIME,
+                **({"perturbation": task.perturbation} if task.perturbation else {}),
             },
         )
 

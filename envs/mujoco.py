@@ -25,6 +25,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from timegen.horizon import DEFAULT_MAX_LIFETIME, check_horizon, check_max_lifetime
+from timegen.perturbations import Perturbation
 from timegen.wrappers import apply_horizon
 
 HorizonArg = int | None | Sequence[int | None]
@@ -35,6 +36,7 @@ def make_ant(
     horizon: int | None = 1000,
     max_lifetime: int = DEFAULT_MAX_LIFETIME,
     training_horizon: int | None = None,
+    perturbation: str | Perturbation | None = None,
     **kwargs: Any,
 ) -> gym.Env:
     """``timegen/Ant-v5``: Gymnasium's MuJoCo Ant-v5, scored as a *reward task*.
@@ -73,7 +75,9 @@ def make_ant(
     metrics measure locomotion, not the survival bonus.
 
     ## Arguments
-    ``horizon`` (default 1000), ``max_lifetime`` (default 10,000,000), ``training_horizon``;
+    ``horizon`` (default 1000), ``max_lifetime`` (default 10,000,000), ``training_horizon``,
+    ``perturbation`` (a spec string, :mod:`timegen.perturbations`; Ant kinds:
+    ``leg_disabled``, ``leg_shortened``, ``body_mass``, ``actuator_gain``, sensor kinds);
     any other keyword goes to Gymnasium's ``AntEnv`` (``ctrl_cost_weight``,
     ``healthy_z_range``, ``reset_noise_scale``, ...).
 
@@ -81,7 +85,12 @@ def make_ant(
     - v5: Gymnasium MuJoCo Ant-v5 (mujoco >= 2.3.3); timegen horizon semantics.
     """
     return apply_horizon(
-        AntEnv(**kwargs), horizon, max_lifetime, training_horizon, reward_key="reward_forward"
+        AntEnv(**kwargs),
+        horizon,
+        max_lifetime,
+        training_horizon,
+        reward_key="reward_forward",
+        perturbation=perturbation,
     )
 
 
@@ -89,6 +98,7 @@ def make_inverted_pendulum(
     horizon: int | None = 1000,
     max_lifetime: int = DEFAULT_MAX_LIFETIME,
     training_horizon: int | None = None,
+    perturbation: str | Perturbation | None = None,
     **kwargs: Any,
 ) -> gym.Env:
     """``timegen/InvertedPendulum-v5``: Gymnasium's MuJoCo InvertedPendulum-v5, a *lifespan task*.
@@ -109,19 +119,28 @@ def make_inverted_pendulum(
     timegen's: at the training horizon, or at ``max_lifetime`` when uncapped (censored).
 
     ## Arguments
-    ``horizon`` (default 1000), ``max_lifetime`` (default 10,000,000), ``training_horizon``;
-    other keywords go to Gymnasium's ``InvertedPendulumEnv`` (``reset_noise_scale``, ...).
+    ``horizon`` (default 1000), ``max_lifetime`` (default 10,000,000), ``training_horizon``,
+    ``perturbation`` (a spec string, :mod:`timegen.perturbations`: ``body_mass``,
+    ``actuator_gain``, sensor kinds); other keywords go to Gymnasium's
+    ``InvertedPendulumEnv`` (``reset_noise_scale``, ...).
 
     ## Version History
     - v5: Gymnasium MuJoCo InvertedPendulum-v5; timegen horizon semantics.
     """
-    return apply_horizon(InvertedPendulumEnv(**kwargs), horizon, max_lifetime, training_horizon)
+    return apply_horizon(
+        InvertedPendulumEnv(**kwargs),
+        horizon,
+        max_lifetime,
+        training_horizon,
+        perturbation=perturbation,
+    )
 
 
 def make_inverted_double_pendulum(
     horizon: int | None = 1000,
     max_lifetime: int = DEFAULT_MAX_LIFETIME,
     training_horizon: int | None = None,
+    perturbation: str | Perturbation | None = None,
     **kwargs: Any,
 ) -> gym.Env:
     """``timegen/InvertedDoublePendulum-v5``: Gymnasium's v5 double pendulum, a *lifespan task*.
@@ -143,14 +162,20 @@ def make_inverted_double_pendulum(
     at the training horizon, or at ``max_lifetime`` when uncapped (censored).
 
     ## Arguments
-    ``horizon`` (default 1000), ``max_lifetime`` (default 10,000,000), ``training_horizon``;
-    other keywords go to Gymnasium's ``InvertedDoublePendulumEnv``.
+    ``horizon`` (default 1000), ``max_lifetime`` (default 10,000,000), ``training_horizon``,
+    ``perturbation`` (a spec string, :mod:`timegen.perturbations`: ``body_mass``,
+    ``actuator_gain``, sensor kinds); other keywords go to Gymnasium's
+    ``InvertedDoublePendulumEnv``.
 
     ## Version History
     - v5: Gymnasium MuJoCo InvertedDoublePendulum-v5; timegen horizon semantics.
     """
     return apply_horizon(
-        InvertedDoublePendulumEnv(**kwargs), horizon, max_lifetime, training_horizon
+        InvertedDoublePendulumEnv(**kwargs),
+        horizon,
+        max_lifetime,
+        training_horizon,
+        perturbation=perturbation,
     )
 
 
@@ -158,6 +183,7 @@ def make_hopper(
     horizon: int | None = 1000,
     max_lifetime: int = DEFAULT_MAX_LIFETIME,
     training_horizon: int | None = None,
+    perturbation: str | Perturbation | None = None,
     **kwargs: Any,
 ) -> gym.Env:
     """``timegen/Hopper-v5``: Gymnasium's MuJoCo Hopper-v5, a *lifespan task*.
@@ -180,13 +206,17 @@ def make_hopper(
     training horizon, or at ``max_lifetime`` when uncapped (censored).
 
     ## Arguments
-    ``horizon`` (default 1000), ``max_lifetime`` (default 10,000,000), ``training_horizon``;
-    other keywords go to Gymnasium's ``HopperEnv`` (``healthy_z_range``, ...).
+    ``horizon`` (default 1000), ``max_lifetime`` (default 10,000,000), ``training_horizon``,
+    ``perturbation`` (a spec string, :mod:`timegen.perturbations`: ``body_mass``,
+    ``actuator_gain``, sensor kinds); other keywords go to Gymnasium's ``HopperEnv``
+    (``healthy_z_range``, ...).
 
     ## Version History
     - v5: Gymnasium MuJoCo Hopper-v5; timegen horizon semantics.
     """
-    return apply_horizon(HopperEnv(**kwargs), horizon, max_lifetime, training_horizon)
+    return apply_horizon(
+        HopperEnv(**kwargs), horizon, max_lifetime, training_horizon, perturbation=perturbation
+    )
 
 
 def per_env_horizons(horizon: HorizonArg, num_envs: int) -> list[int | None]:
@@ -287,6 +317,12 @@ class AntVectorEnv(VectorEnv):
             raise ValueError(f"num_envs must be a positive int; got {num_envs!r}")
         if ant_kwargs.get("render_mode") is not None:
             raise ValueError("AntVectorEnv does not render; use the scalar timegen/Ant-v5")
+        if ant_kwargs.pop("perturbation", None) is not None:
+            raise ValueError(
+                "AntVectorEnv does not apply perturbations (its simulations share one model); "
+                "use the scalar timegen/Ant-v5 with perturbation=..., or "
+                'gym.make_vec(..., vectorization_mode="sync")'
+            )
         self.num_envs = num_envs
         self.max_lifetime = check_max_lifetime(max_lifetime)
         self.horizons = per_env_horizons(horizon, num_envs)

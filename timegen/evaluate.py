@@ -8,6 +8,9 @@
 - any other object with ``reset(seed)`` and ``act(obs)`` (a *Gymnasium-style agent*): a
   plain loop, one episode after another.
 
+With a ``perturbation`` (or on a perturbation-suite id) the kernel is not used: the
+perturbation lives in the Gymnasium wrapper stack, so the scalar paths run.
+
 Episode ``e`` of an evaluation with seed ``s`` resets its environment with seed ``s + e``.
 """
 
@@ -23,6 +26,7 @@ import pandas as pd
 from timegen.envs import get_task
 from timegen.horizon import DEFAULT_MAX_LIFETIME, check_horizon, check_max_lifetime
 from timegen.lifetimes import encode_series, make_table, row_from_record
+from timegen.perturbations import Perturbation, as_perturbation
 from timegen.wrappers import checkpoint_steps
 
 CARTPOLE_ID = "timegen/CartPole-v1"
@@ -82,9 +86,16 @@ def _identity(name: str, env_id: str, horizon: int, run: int, seed: int, episode
     }
 
 
-def _make_env(env_id: str, horizon: int, max_lifetime: int) -> gym.Env:
+def _make_env(
+    env_id: str, horizon: int, max_lifetime: int, perturbation: Perturbation | None = None
+) -> gym.Env:
+    extra = {} if perturbation is None else {"perturbation": str(perturbation)}
     return gym.make(
-        get_task(env_id).id, horizon=None, max_lifetime=max_lifetime, training_horizon=horizon
+        get_task(env_id).id,
+        horizon=None,
+        max_lifetime=max_lifetime,
+        training_horizon=horizon,
+        **extra,
     )
 
 
@@ -107,13 +118,16 @@ def evaluate(
     name: str | None = None,
     run: int = 0,
     progress: bool = False,
+    perturbation: str | Perturbation | None = None,
 ) -> pd.DataFrame:
     """Evaluate ``agent``, trained at ``horizon``, for ``episodes`` uncapped lifetimes.
 
     Returns the lifetimes table (:mod:`timegen.lifetimes`). A reference agent must have its
     parameters loaded (``set_params`` with one individual). Raises :class:`AgentError` when
     a Gymnasium-style agent raises or returns an invalid action; its ``table`` keeps what
-    was measured.
+    was measured. ``perturbation`` (a spec string, :mod:`timegen.perturbations`) changes the
+    world mid-life, a step given as a multiple of H resolving against ``horizon``; it
+    replaces the perturbation a suite id fixes.
     """
     horizon = check_horizon(horizon)
     if horizon is None:
@@ -121,7 +135,9 @@ def evaluate(
     max_lifetime = check_max_lifetime(max_lifetime)
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes must be a positive int, got {episodes!r}")
-    get_task(env_id)
+    task = get_task(env_id)
+    checked = as_perturbation(perturbation)
+    perturbed = checked is not None or task.perturbation is not None
     name = name or getattr(agent, "kind", type(agent).__name__)
     ids = [_identity(name, env_id, horizon, run, seed, e, max_lifetime) for e in range(episodes)]
     if _is_reference(agent):
@@ -129,10 +145,10 @@ def evaluate(
             raise ValueError(
                 f"{name}: load one individual with agent.set_params(params) before evaluating"
             )
-        if env_id == CARTPOLE_ID:
+        if env_id == CARTPOLE_ID and not perturbed:
             return _cartpole_kernel(agent, ids, max_lifetime)
-        return _batched(agent, env_id, ids, horizon, max_lifetime, progress)
-    return _sequential(agent, env_id, ids, horizon, max_lifetime, progress)
+        return _batched(agent, env_id, ids, horizon, max_lifetime, progress, checked)
+    return _sequential(agent, env_id, ids, horizon, max_lifetime, progress, checked)
 
 
 def cartpole_row(lifespan: int, terminated: bool, diverged: bool,
@@ -180,11 +196,12 @@ def _diverged_row(env: gym.Env, step: int, identity: dict[str, Any]) -> dict[str
 
 
 def _batched(agent: Any, env_id: str, ids: list[dict[str, Any]], horizon: int,
-             max_lifetime: int, progress: bool) -> pd.DataFrame:  # fmt: skip
+             max_lifetime: int, progress: bool,
+             perturbation: Perturbation | None = None) -> pd.DataFrame:  # fmt: skip
     """Scalar envs, one per episode, stepped in Python; the agent acts for all at once."""
     single = agent.params
     agent.set_params(np.repeat(single, len(ids), axis=0))
-    envs = [_make_env(env_id, horizon, max_lifetime) for _ in ids]
+    envs = [_make_env(env_id, horizon, max_lifetime, perturbation) for _ in ids]
     obs = np.stack([env.reset(seed=i["seed"])[0] for env, i in zip(envs, ids, strict=True)])
     agent.reset([i["seed"] for i in ids])
     rows: list[dict[str, Any] | None] = [None] * len(ids)
@@ -224,10 +241,11 @@ def _progress_bar(progress: bool, total: int, label: str) -> Any:
 
 
 def _sequential(agent: Agent, env_id: str, ids: list[dict[str, Any]], horizon: int,
-                max_lifetime: int, progress: bool) -> pd.DataFrame:  # fmt: skip
+                max_lifetime: int, progress: bool,
+                perturbation: Perturbation | None = None) -> pd.DataFrame:  # fmt: skip
     """One lifetime after another for a Gymnasium-style agent, validating every action."""
     rows: list[dict[str, Any]] = []
-    env = _make_env(env_id, horizon, max_lifetime)
+    env = _make_env(env_id, horizon, max_lifetime, perturbation)
     name = ids[0]["agent"]
     try:
         for identity in ids:

@@ -19,6 +19,12 @@ scores every submission whose result is missing or stale, and writes into ``ROOT
 infinite median beats any finite one). Reward tasks: by mean retention at ``10·H``.
 Entries with equal headline values share a rank (1, 1, 3).
 
+**Perturbation suite** (protocol ``perturb-v1``, :data:`timegen.perturbations.SUITE`): its
+tasks form their own section, after the paper's tasks. Lifespan tasks: by indefinite
+fraction, then the Kaplan–Meier median of the lifespan after the perturbation ``(L - T)/H``;
+reward tasks: by mean recovery (reward rate after / before the perturbation), then the
+median time to recover to 80% over H (lower is better).
+
 **Cache.** A stored result is reused only when its cache key matches: the SHA-256 over the
 submission file, its checkpoints, the ``.py`` files of a third-party agent's ``path``
 folder, the protocol version and settings, and timegen's version. A result whose scoring
@@ -46,7 +52,7 @@ from typing import Any
 import pandas as pd
 
 from timegen.envs import get_task
-from timegen.protocol import VERSION, TaskProtocol, task_protocol
+from timegen.protocol import PERTURBATION_VERSION, VERSION, TaskProtocol, task_protocol
 from timegen.submission import Submission, SubmissionError, load_submission
 
 HEADLINE: dict[str, tuple[str, ...]] = {
@@ -55,14 +61,26 @@ HEADLINE: dict[str, tuple[str, ...]] = {
 }
 """Task kind -> headline metrics of ``summary["headline"]``, in ranking order."""
 
+SUITE_HEADLINE: dict[str, tuple[str, ...]] = {
+    "lifespan": ("indefinite_fraction", "km_median_post_ratio"),
+    "reward": ("recovery", "recovery_time_ratio"),
+}
+"""The same for the tasks of the perturbation suite."""
+
 LABELS: dict[str, str] = {
     "indefinite_fraction": "Indefinite fraction",
     "km_median_lifespan_ratio": "KM median L/H",
     "retention_10": "Retention at 10·H",
+    "km_median_post_ratio": "KM median (L−T)/H",
+    "recovery": "Recovery",
+    "recovery_time_ratio": "Time to recover / H",
 }
 
-INFINITE_WHEN_MISSING = {"km_median_lifespan_ratio"}
+INFINITE_WHEN_MISSING = {"km_median_lifespan_ratio", "km_median_post_ratio", "recovery_time_ratio"}
 """Metrics whose JSON ``null`` means +infinity (JSON has no inf; scoring writes None)."""
+
+LOWER_IS_BETTER = {"recovery_time_ratio"}
+"""Headline metrics ranked ascending (all others: higher is better)."""
 
 CSV_COLUMNS: tuple[str, ...] = (
     "task",
@@ -285,13 +303,24 @@ def metric(summary: Mapping[str, Any], name: str) -> tuple[float, float, float]:
     )
 
 
+def is_suite(task: str) -> bool:
+    """True for a task of the perturbation suite."""
+    return get_task(task).perturbation is not None
+
+
+def headline_metrics(task: str) -> tuple[str, ...]:
+    """The headline metrics of ``task``, in ranking order."""
+    kind = get_task(task).kind
+    return (SUITE_HEADLINE if is_suite(task) else HEADLINE)[kind]
+
+
 def rank_key(entry: Entry) -> tuple[float, ...]:
     """Sort key (ascending = better) from the task's headline metrics; missing sorts last."""
-    kind = get_task(entry.submission.env_id).kind
     key = []
-    for name in HEADLINE[kind]:
+    for name in headline_metrics(entry.submission.env_id):
         value = metric(entry.summary, name)[0]
-        key.append(math.inf if math.isnan(value) else -value)
+        better_first = value if name in LOWER_IS_BETTER else -value
+        key.append(math.inf if math.isnan(value) else better_first)
     return tuple(key)
 
 
@@ -302,7 +331,7 @@ def rank(entries: Iterable[Entry]) -> dict[str, list[tuple[int, Entry]]]:
         if entry.ranked:
             tasks.setdefault(entry.submission.env_id, []).append(entry)
     board = {}
-    for task in sorted(tasks):
+    for task in sorted(tasks, key=lambda t: (is_suite(t), t)):
         ordered = sorted(tasks[task], key=lambda e: (rank_key(e), e.name))
         rows: list[tuple[int, Entry]] = []
         for i, entry in enumerate(ordered):
@@ -446,7 +475,7 @@ def fmt(value: float, spec: str) -> str:
 
 def fmt_estimate(summary: Mapping[str, Any], name: str) -> str:
     """``value [low, high]`` of a headline metric."""
-    spec = ".2f" if name != "km_median_lifespan_ratio" else ".3g"
+    spec = ".3g" if name in ("km_median_lifespan_ratio", "km_median_post_ratio") else ".2f"
     value, low, high = metric(summary, name)
     if math.isnan(low) and math.isnan(high):
         return fmt(value, spec)
@@ -463,8 +492,8 @@ class Column:
     numeric: bool = True
 
 
-def columns(kind: str) -> list[Column]:
-    """The columns of a task table of ``kind``."""
+def columns(task: str) -> list[Column]:
+    """The columns of ``task``'s table."""
 
     def estimate(name: str) -> Column:
         return Column(
@@ -488,7 +517,7 @@ def columns(kind: str) -> list[Column]:
             lambda r, e: _agent_label(e.submission).lower(),
             False,
         ),
-        *(estimate(name) for name in HEADLINE[kind]),
+        *(estimate(name) for name in headline_metrics(task)),
         Column(
             "Lifetimes",
             lambda r, e: str(e.summary.get("lifetimes", "")),
@@ -497,8 +526,26 @@ def columns(kind: str) -> list[Column]:
     ]
 
 
-def ranking_rule(kind: str) -> str:
-    """How a task of ``kind`` is ranked, in words."""
+def ranking_rule(task: str) -> str:
+    """How ``task`` is ranked, in words."""
+    kind = get_task(task).kind
+    if is_suite(task):
+        from timegen.perturbations import Perturbation
+
+        perturbation = Perturbation.parse(get_task(task).perturbation or "")
+        when = perturbation.at if perturbation.at is not None else f"{perturbation.at_horizon:g}·H"
+        change = f"Perturbation `{perturbation}`: the world changes after step T = {when}."
+        if kind == "lifespan":
+            return (
+                f"{change} Ranked by indefinite fraction, then by the Kaplan–Meier median "
+                "lifespan after the perturbation (L − T)/H (0 for a lifetime that died "
+                "before T)."
+            )
+        return (
+            f"{change} Ranked by mean recovery (reward per step in [T, T+H] over [T−H, T]), "
+            "then by the median time to regain 80% of the pre-perturbation rate, over H "
+            "(∞: more than half never did within 10·H)."
+        )
     if kind == "lifespan":
         return (
             "Ranked by indefinite fraction (share of lifetimes that reached max_lifetime), "
@@ -511,7 +558,7 @@ def ranking_rule(kind: str) -> str:
 def protocol_line(protocol: TaskProtocol) -> str:
     """The protocol settings of a task, in words."""
     return (
-        f"Protocol {VERSION}: training horizons {', '.join(map(str, protocol.horizons))}; "
+        f"Protocol {protocol.version}: training horizons {', '.join(map(str, protocol.horizons))}; "
         f"{protocol.episodes} uncapped lifetimes per checkpoint; max_lifetime "
         f"{protocol.max_lifetime:,} steps; 95% bootstrap confidence intervals."
     )
@@ -529,6 +576,14 @@ def task_figures(root: Path, task: str) -> list[Path]:
 
 
 # ---------------------------------------------------------------------- README
+
+SUITE_TITLE = f"Perturbation suite (protocol {PERTURBATION_VERSION}): an extension beyond the paper"
+SUITE_INTRO = (
+    "Agents trained on the unperturbed task at horizon H live uncapped while the world "
+    "changes after step T = 2·H (limb damage, altered physics, noisy or biased sensors; "
+    "`timegen/perturbations.py` documents each change). The paper measures an unchanging "
+    "world only; these tables are timegen's extension, scored under their own protocol."
+)
 
 
 def _md_cell(text: str) -> str:
@@ -569,14 +624,19 @@ def render_markdown(
     ]
     if not board:
         lines += ["", "No ranked submissions yet."]
+    in_suite = False
     for task, rows in board.items():
         kind = get_task(task).kind
-        cols = columns(kind)
+        cols = columns(task)
+        if is_suite(task) and not in_suite:
+            in_suite = True
+            lines += ["", f"## {SUITE_TITLE}", "", SUITE_INTRO]
+        level = "###" if in_suite else "##"
         lines += [
             "",
-            f"## {task} ({kind} task)",
+            f"{level} {task} ({kind} task)",
             "",
-            ranking_rule(kind) + " " + protocol_line(protocols[task]),
+            ranking_rule(task) + " " + protocol_line(protocols[task]),
             "",
         ]
         lines.append("| " + " | ".join(c.header for c in cols) + " |")
@@ -649,7 +709,7 @@ def _sort_value(value: float | str) -> str:
 
 
 def _html_table(task: str, rows: Sequence[tuple[int, Entry]]) -> list[str]:
-    cols = columns(get_task(task).kind)
+    cols = columns(task)
     esc = html.escape
     head = "".join(
         f'<th scope="col" data-type="{"number" if c.numeric else "text"}"'
@@ -694,10 +754,16 @@ def render_html(
     ]
     if not board:
         out.append("<p>No ranked submissions yet.</p>")
+    in_suite = False
     for task, rows in board.items():
         kind = get_task(task).kind
-        out.append(f'<section id="{esc(slug(task))}"><h2>{esc(task)} ({kind} task)</h2>')
-        out.append(f"<p>{esc(ranking_rule(kind))} {esc(protocol_line(protocols[task]))}</p>")
+        if is_suite(task) and not in_suite:
+            in_suite = True
+            out.append(f'<h2 id="perturbation-suite">{esc(SUITE_TITLE)}</h2>')
+            out.append(f"<p>{esc(SUITE_INTRO)}</p>")
+        level = "h3" if in_suite else "h2"
+        out.append(f'<section id="{esc(slug(task))}"><{level}>{esc(task)} ({kind} task)</{level}>')
+        out.append(f"<p>{esc(ranking_rule(task))} {esc(protocol_line(protocols[task]))}</p>")
         out += _html_table(task, rows)
         for p in task_figures(root, task):
             out.append(

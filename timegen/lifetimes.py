@@ -11,6 +11,10 @@ leaderboard) reads only this table. Columns:
 ``seed``               environment seed of the episode
 ``episode``            episode index within the (agent, horizon, run) evaluation
 ``max_lifetime``       the cap of the uncapped evaluation
+``perturbation``       spec string of the mid-life perturbation (empty if none), e.g.
+                       ``pole_length:scale=2@2H`` (:mod:`timegen.perturbations`)
+``perturbed_at``       the step T after which the perturbation is applied (-1 if none); it
+                       changed the lifetime only if ``lifespan > perturbed_at``
 ``lifespan``           steps lived
 ``terminated``         the environment ended the lifetime (a failure)
 ``censored``           the lifetime reached ``max_lifetime``: true lifespan >= ``lifespan``
@@ -23,6 +27,8 @@ leaderboard) reads only this table. Columns:
 ``checkpoint_steps``   JSON list of steps at which the cumulative return was sampled
 ``checkpoint_returns`` JSON list of the cumulative return at those steps
 =====================  ======================================================================
+
+Tables written before the perturbation columns existed read back with ``""`` and ``-1``.
 """
 
 from __future__ import annotations
@@ -43,6 +49,8 @@ COLUMNS: tuple[str, ...] = (
     "seed",
     "episode",
     "max_lifetime",
+    "perturbation",
+    "perturbed_at",
     "lifespan",
     "terminated",
     "censored",
@@ -64,6 +72,8 @@ _DTYPES: dict[str, Any] = {
     "seed": np.int64,
     "episode": np.int64,
     "max_lifetime": np.int64,
+    "perturbation": str,
+    "perturbed_at": np.int64,
     "lifespan": np.int64,
     "terminated": bool,
     "censored": bool,
@@ -76,6 +86,10 @@ _DTYPES: dict[str, Any] = {
     "checkpoint_steps": str,
     "checkpoint_returns": str,
 }
+
+
+DEFAULTS: dict[str, Any] = {"perturbation": "", "perturbed_at": -1}
+"""Columns a row may omit (an unperturbed lifetime), with their value then."""
 
 
 def encode_series(values: Iterable[float]) -> str:
@@ -93,18 +107,22 @@ def make_table(rows: Iterable[Mapping[str, Any]]) -> pd.DataFrame:
     frame = pd.DataFrame(list(rows))
     if frame.empty:
         return pd.DataFrame({c: pd.Series(dtype=_DTYPES[c]) for c in COLUMNS})
+    for column, default in DEFAULTS.items():
+        if column not in frame.columns:
+            frame[column] = default
     missing = [c for c in COLUMNS if c not in frame.columns]
     if missing:
         raise ValueError(f"lifetimes table rows lack column(s) {missing}")
     frame = frame[list(COLUMNS)]
     frame["error"] = frame["error"].fillna("")
+    frame["perturbation"] = frame["perturbation"].fillna("")
     return frame.astype(_DTYPES)
 
 
 def read_table(path: str | Path) -> pd.DataFrame:
     """Read a lifetimes table written by :func:`write_table`."""
-    frame = pd.read_csv(path, dtype={"error": str}, keep_default_na=False)
-    missing = [c for c in COLUMNS if c not in frame.columns]
+    frame = pd.read_csv(path, dtype={"error": str, "perturbation": str}, keep_default_na=False)
+    missing = [c for c in COLUMNS if c not in frame.columns and c not in DEFAULTS]
     if missing:
         raise ValueError(f"{path}: not a lifetimes table, missing column(s) {missing}")
     return make_table(frame.to_dict("records"))
@@ -125,6 +143,8 @@ def row_from_record(record: Mapping[str, Any], **identity: Any) -> dict[str, Any
         "diverged": False,
         "diverged_at": -1,
         "error": "",
+        "perturbation": str(record.get("perturbation") or ""),
+        "perturbed_at": int(record.get("perturbed_at", -1)),
         **identity,
         "lifespan": int(record["lifespan"]),
         "terminated": bool(record["terminated"]),

@@ -312,3 +312,173 @@ def reward_curves(table: pd.DataFrame, steps: np.ndarray) -> pd.DataFrame:
             for s, m in zip(steps, mean, strict=True)
         )
     return pd.DataFrame(rows)
+
+
+# ------------------------------------------------------------ perturbation tasks
+#
+# Rows of a perturbed evaluation carry ``perturbed_at`` = T, the step after which the world
+# changed (:mod:`timegen.perturbations`); T = -1 marks an unperturbed row. A lifetime was
+# changed by the perturbation only if it lived past T (``lifespan > T``).
+
+RECOVERY_FRACTION = 0.8
+"""Share of the pre-perturbation reward rate a lifetime must regain to have recovered."""
+
+
+def reached_perturbation(table: pd.DataFrame) -> pd.Series:
+    """Per lifetime: True when it lived past the perturbation, ``T >= 0 and L > T``."""
+    return (table["perturbed_at"] >= 0) & (table["lifespan"] > table["perturbed_at"])
+
+
+def post_perturbation_ratio(table: pd.DataFrame) -> pd.Series:
+    """Per lifetime: lifespan after the perturbation over the training horizon,
+    ``max(L - T, 0) / H`` (0 for a lifetime that died before T; NaN when unperturbed).
+
+    Censored where the lifetime is (a censored lifetime has ``L = max_lifetime > T``).
+    """
+    after = (table["lifespan"] - table["perturbed_at"]).clip(lower=0) / table["horizon"]
+    return after.where(table["perturbed_at"] >= 0)
+
+
+def _rate(row: pd.Series | dict, start: float, end: float) -> float:
+    """Reward per step in ``[start, end]``: ``(C(end) - C(start)) / (end - start)``."""
+    c_start, c_end = cumulative_return(row, np.array([start, end]))
+    return float((c_end - c_start) / (end - start))
+
+
+def pre_perturbation_rate(row: pd.Series | dict) -> float:
+    """Reward per step in the window before the perturbation, ``[T - W, T]`` with
+    ``W = min(H, T)``; NaN when unperturbed, when T = 0 or when the lifetime ended by T."""
+    at, horizon = int(row["perturbed_at"]), int(row["horizon"])
+    if at <= 0 or row["lifespan"] <= at:
+        return math.nan
+    return _rate(row, at - min(horizon, at), at)
+
+
+def recovery(row: pd.Series | dict) -> float:
+    """Reward rate in a window after the perturbation over the rate in one before it:
+
+    ``recovery = ((C(T + W) - C(T)) / W) / ((C(T) - C(T - W)) / W)``, ``W = min(H, T)``.
+
+    1: the change cost nothing; 0: reward stopped (a lifetime that dies earns nothing
+    afterwards). NaN when the lifetime did not live past T, when the rate before was not
+    positive, or when the evaluation was censored before ``T + W``.
+    """
+    before = pre_perturbation_rate(row)
+    if not before > 0:
+        return math.nan
+    at = int(row["perturbed_at"])
+    width = min(int(row["horizon"]), at)
+    return _rate(row, at, at + width) / before
+
+
+def recovery_time(row: pd.Series | dict, fraction: float = RECOVERY_FRACTION) -> float:
+    """Steps after the perturbation until the reward rate is back to ``fraction`` (80%) of
+    its pre-perturbation rate; ``inf`` if that never happens within ``10·H`` steps.
+
+    Windows are consecutive blocks of ``w = max(1, H // 10)`` steps starting at T: the
+    recovery time is ``t - T`` for the first block start ``t = T + j·w`` (j = 0 ... 99) with
+    ``(C(t + w) - C(t)) / w >= fraction · pre_perturbation_rate`` (0 when the change cost
+    less than 20%). A censored evaluation is searched only up to its end. NaN when the
+    pre-perturbation rate is undefined or not positive (see :func:`recovery`).
+    """
+    before = pre_perturbation_rate(row)
+    if not before > 0:
+        return math.nan
+    at, horizon = int(row["perturbed_at"]), int(row["horizon"])
+    width = max(1, horizon // 10)
+    starts = at + np.arange(100, dtype=np.float64) * width
+    ends = starts + width
+    if row["censored"]:
+        keep = ends <= row["lifespan"]
+        starts, ends = starts[keep], ends[keep]
+    rates = (cumulative_return(row, ends) - cumulative_return(row, starts)) / width
+    hit = np.flatnonzero(rates >= fraction * before)
+    return float(starts[hit[0]] - at) if hit.size else math.inf
+
+
+def _estimate_row(row: dict, name: str, estimate: Estimate) -> None:
+    row[name] = estimate.value
+    row[f"{name}_low"] = estimate.low
+    row[f"{name}_high"] = estimate.high
+
+
+def median_with_inf(values: np.ndarray) -> float:
+    """Median that keeps ``inf`` (never recovered) as larger than every finite value."""
+    return float(np.quantile(np.asarray(values, dtype=np.float64), 0.5, method="inverted_cdf"))
+
+
+def post_perturbation_by_horizon(table: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
+    """Lifespan tasks, per (agent, horizon): lifetimes ``n``, step ``T``, the share that lived
+    past T, the mean and Kaplan–Meier median of ``max(L - T, 0) / H``
+    (:func:`post_perturbation_ratio`) and the indefinite fraction, each with a CI.
+    Unperturbed rows are left out."""
+    rows = []
+    perturbed = table[table["perturbed_at"] >= 0]
+    for (agent, horizon), group in perturbed.groupby(["agent", "horizon"], sort=True):
+        ratio = post_perturbation_ratio(group).to_numpy(np.float64)
+        censored = group["censored"].to_numpy(bool)
+        row = {
+            "agent": agent,
+            "horizon": int(horizon),
+            "n": len(group),
+            "perturbed_at": int(group["perturbed_at"].iloc[0]),
+        }
+        reached = reached_perturbation(group).to_numpy(np.float64)
+        _estimate_row(row, "reached_fraction", interval(np.mean, reached, seed=seed))
+        _estimate_row(row, "mean_post_ratio", interval(np.mean, ratio, seed=seed))
+        _estimate_row(
+            row, "km_median_post_ratio", interval(km_median_lifespan, ratio, censored, seed=seed)
+        )
+        _estimate_row(
+            row, "indefinite_fraction", interval(indefinite_fraction, censored, seed=seed)
+        )
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def recovery_by_horizon(table: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
+    """Reward tasks, per (agent, horizon): lifetimes ``n``, step ``T``, the share that lived
+    past T, the pre-perturbation rate and :func:`recovery` (means over the lifetimes where
+    they are defined), the median :func:`recovery_time` in steps and over H (``inf``: more
+    than half never recovered) and the share that recovered, each with a CI. Unperturbed
+    rows are left out."""
+    rows = []
+    perturbed = table[table["perturbed_at"] >= 0]
+    for (agent, horizon), group in perturbed.groupby(["agent", "horizon"], sort=True):
+        records = group.to_dict("records")
+        row = {
+            "agent": agent,
+            "horizon": int(horizon),
+            "n": len(group),
+            "perturbed_at": int(group["perturbed_at"].iloc[0]),
+        }
+        reached = reached_perturbation(group).to_numpy(np.float64)
+        _estimate_row(row, "reached_fraction", interval(np.mean, reached, seed=seed))
+        for name, values in (
+            ("pre_perturbation_rate", np.array([pre_perturbation_rate(r) for r in records])),
+            ("recovery", np.array([recovery(r) for r in records])),
+        ):
+            finite = values[np.isfinite(values)]
+            estimate = (
+                interval(np.mean, finite, seed=seed)
+                if finite.size
+                else Estimate(math.nan, math.nan, math.nan)
+            )
+            _estimate_row(row, name, estimate)
+        times = np.array([recovery_time(r) for r in records])
+        defined = times[~np.isnan(times)]
+        if defined.size:
+            estimate = interval(median_with_inf, defined, seed=seed)
+            _estimate_row(row, "recovery_time", estimate)
+            _estimate_row(
+                row,
+                "recovery_time_ratio",
+                Estimate(*(v / horizon for v in asdict(estimate).values())),
+            )
+            row["recovered_fraction"] = float(np.mean(np.isfinite(defined)))
+        else:
+            for name in ("recovery_time", "recovery_time_ratio"):
+                _estimate_row(row, name, Estimate(math.nan, math.nan, math.nan))
+            row["recovered_fraction"] = math.nan
+        rows.append(row)
+    return pd.DataFrame(rows)

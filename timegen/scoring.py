@@ -5,6 +5,11 @@ horizon for the protocol's episodes, uncapped up to the protocol's ``max_lifetim
 :func:`summarize` turns the lifetimes table into every metric with its CI. Third-party
 agents run isolated (:mod:`timegen.isolation`); when one misbehaves, scoring stops, the
 lifetimes measured so far are kept and the error names the agent, episode and step.
+
+Tasks of the perturbation suite (protocol ``perturb-v1``) score agents trained on the base
+task: checkpoints are checked against the base id, a third-party factory is called with the
+base id (the agent is not told that the world will change), and the summary adds the perturbation
+metrics (:func:`perturbation_summary`), whose headline replaces the base task's.
 """
 
 from __future__ import annotations
@@ -25,7 +30,7 @@ from timegen.envs import get_task
 from timegen.evaluate import AgentError, evaluate
 from timegen.isolation import IsolatedAgent
 from timegen.lifetimes import make_table, write_table
-from timegen.protocol import VERSION, TaskProtocol, task_protocol
+from timegen.protocol import TaskProtocol, task_protocol
 from timegen.submission import Submission
 
 
@@ -42,7 +47,8 @@ def reference_agent(submission: Submission, checkpoint: Path, horizon: int) -> A
     """Load a reference agent from its checkpoint and check it matches the submission."""
     from timegen.baselines.checkpoint import CheckpointError, load_checkpoint
 
-    loaded = load_checkpoint(checkpoint, kind=submission.agent["kind"], env_id=submission.env_id)
+    trained_on = get_task(submission.env_id).trained_on  # a suite id scores base-task agents
+    loaded = load_checkpoint(checkpoint, kind=submission.agent["kind"], env_id=trained_on)
     for key in ("topology", "neuron"):
         want = submission.agent.get(key)
         have = getattr(loaded.spec, key)
@@ -70,7 +76,7 @@ def _agents(submission: Submission, step_timeout: float) -> Iterator[tuple[int, 
             folder = submission.agent.get("path")
             paths = [str(submission.path.parent / folder)] if folder else []
             kwargs = {
-                "env_id": submission.env_id,
+                "env_id": get_task(submission.env_id).trained_on,  # the task it was trained on
                 "horizon": horizon,
                 "checkpoint": None if file is None else str(file),
                 **submission.agent.get("kwargs", {}),
@@ -150,7 +156,9 @@ def summarize(table: pd.DataFrame, env_id: str, protocol: TaskProtocol) -> dict[
     Lifespan tasks: per horizon (:func:`metrics.lifespan_by_horizon`), the horizon
     regression, and the headline pooled over all lifetimes: indefinite fraction and the
     Kaplan–Meier median of the lifespan ratio L/H. Reward tasks: per horizon
-    (:func:`metrics.reward_by_horizon`) and the headline, mean retention at k = 10.
+    (:func:`metrics.reward_by_horizon`) and the headline, mean retention at k = 10. A
+    perturbation-suite task adds ``perturbation`` and takes its headline from
+    :func:`perturbation_summary`.
     """
     from timegen import __version__
 
@@ -158,7 +166,7 @@ def summarize(table: pd.DataFrame, env_id: str, protocol: TaskProtocol) -> dict[
     summary: dict[str, Any] = {
         "env_id": env_id,
         "kind": task.kind,
-        "protocol": VERSION,
+        "protocol": protocol.version,
         "protocol_settings": {
             "horizons": list(protocol.horizons),
             "episodes": protocol.episodes,
@@ -203,7 +211,62 @@ def summarize(table: pd.DataFrame, env_id: str, protocol: TaskProtocol) -> dict[
                 else {"value": None, "low": None, "high": None}
             )
         }
+    if task.perturbation is not None or (table["perturbed_at"] >= 0).any():
+        summary["perturbation"] = perturbation_summary(table, task.kind)
+        summary["headline"] = summary["perturbation"]["headline"]
     return _json_ready(summary)
+
+
+def perturbation_summary(table: pd.DataFrame, kind: str) -> dict[str, Any]:
+    """The perturbation metrics of a perturbed evaluation, with 95% CIs.
+
+    ``spec`` (the perturbation's spec strings), ``by_horizon`` and the headline pooled over
+    every perturbed lifetime. Lifespan tasks (:func:`metrics.post_perturbation_by_horizon`):
+    indefinite fraction, then the Kaplan–Meier median of ``max(L - T, 0) / H``. Reward tasks
+    (:func:`metrics.recovery_by_horizon`): mean recovery (reward rate in ``[T, T + W]`` over
+    ``[T - W, T]``), then the median time to recover to 80% over H (``inf``, written null:
+    more than half never recovered within 10·H).
+    """
+    perturbed = table[table["perturbed_at"] >= 0]
+    out: dict[str, Any] = {
+        "spec": sorted(perturbed["perturbation"].unique().tolist()),
+        "reached_fraction": float(metrics.reached_perturbation(perturbed).mean())
+        if len(perturbed)
+        else None,
+    }
+    if perturbed.empty:
+        return {**out, "by_horizon": [], "headline": {}}
+    if kind == "lifespan":
+        out["by_horizon"] = metrics.post_perturbation_by_horizon(perturbed).to_dict("records")
+        ratio = metrics.post_perturbation_ratio(perturbed).to_numpy(float)
+        censored = perturbed["censored"].to_numpy(bool)
+        out["headline"] = {
+            "indefinite_fraction": metrics.interval(
+                metrics.indefinite_fraction, censored
+            ).as_dict(),
+            "km_median_post_ratio": metrics.interval(
+                metrics.km_median_lifespan, ratio, censored
+            ).as_dict(),
+        }
+        return out
+    out["by_horizon"] = metrics.recovery_by_horizon(perturbed).to_dict("records")
+    records = perturbed.to_dict("records")
+    recovery = [metrics.recovery(r) for r in records]
+    finite = [r for r in recovery if math.isfinite(r)]
+    times = [metrics.recovery_time(r) / int(r["horizon"]) for r in records]
+    defined = [t for t in times if not math.isnan(t)]
+    empty = {"value": None, "low": None, "high": None}
+    out["headline"] = {
+        "recovery": metrics.interval(_mean, pd.Series(finite).to_numpy()).as_dict()
+        if finite
+        else empty,
+        "recovery_time_ratio": metrics.interval(
+            metrics.median_with_inf, pd.Series(defined, dtype=float).to_numpy()
+        ).as_dict()
+        if defined
+        else empty,
+    }
+    return out
 
 
 def _mean(values: Any) -> float:

@@ -4,8 +4,11 @@
 - :class:`Uncapped` removes every ``TimeLimit`` in the stack and truncates only at
   ``max_lifetime`` (a *censored* lifetime).
 - :class:`LifetimeRecorder` writes a per-episode record to ``info["timegen"]``.
+- :class:`ApplyPerturbation` changes the world after step T of every lifetime
+  (:mod:`timegen.perturbations`).
 
-None of them changes observations, rewards or termination. See :mod:`timegen.horizon`.
+The horizon wrappers and the recorder never change observations, rewards or termination
+(see :mod:`timegen.horizon`); only a perturbation does, and only from its step on.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import numpy as np
 from gymnasium.wrappers import TimeLimit
 
 from timegen.horizon import DEFAULT_MAX_LIFETIME, check_horizon, check_max_lifetime
+from timegen.perturbations import Perturbation, as_perturbation
 
 RETENTION_MULTIPLES = (1, 2, 5, 10)
 """Multiples k of the training horizon at which the cumulative return is always sampled."""
@@ -105,13 +109,22 @@ class Uncapped(_StepLimit):
         self.max_lifetime = checked
 
 
-def checkpoint_steps(limit: int, horizon: int | None = None, per_decade: int = 10) -> np.ndarray:
+def checkpoint_steps(
+    limit: int,
+    horizon: int | None = None,
+    per_decade: int = 10,
+    perturbed_at: int | None = None,
+) -> np.ndarray:
     """Steps at which a lifetime's cumulative return is sampled, up to ``limit``.
 
     The union of: log-spaced steps ``round(10 ** (i / per_decade))`` for i = 0, 1, ...;
     with a training horizon H, the multiples ``k * H`` for k in :data:`RETENTION_MULTIPLES`
     and a linear grid every ``max(1, H // 10)`` steps up to ``10 * H`` (for reward-over-time
     metrics). Sorted, unique, all <= ``limit``: a 10M-step lifetime needs under 200 samples.
+
+    With a perturbation at step T, also ``T ± H`` and ``T + j · w`` for j = -10 ... 100
+    (those >= 1), ``w = max(1, H // 10)`` (``max(1, T // 10)`` without H): the windows the
+    recovery metrics of :mod:`timegen.metrics` read.
     """
     count = int(np.floor(np.log10(limit) * per_decade)) + 1
     steps = np.round(10.0 ** (np.arange(count) / per_decade)).astype(np.int64)
@@ -119,6 +132,12 @@ def checkpoint_steps(limit: int, horizon: int | None = None, per_decade: int = 1
         multiples = np.asarray(RETENTION_MULTIPLES, dtype=np.int64) * horizon
         grid = np.arange(1, 101, dtype=np.int64) * max(1, horizon // 10)
         steps = np.concatenate([steps, multiples, grid[grid <= 10 * horizon]])
+    if perturbed_at is not None:
+        width = max(1, (horizon if horizon is not None else perturbed_at) // 10)
+        around = perturbed_at + np.arange(-10, 101, dtype=np.int64) * width
+        if horizon is not None:
+            around = np.append(around, [perturbed_at - horizon, perturbed_at + horizon])
+        steps = np.concatenate([steps, around[around >= 1]])
     steps = np.unique(steps)
     return steps[steps <= limit]
 
@@ -141,6 +160,11 @@ class LifetimeRecorder(_TimegenWrapper):
     counts as within the horizon. With ``reward_key``, every recorded return sums
     ``info[reward_key]`` instead of the reward (e.g. Ant's forward progress, without the
     survival bonus).
+
+    When the stack below holds an :class:`ApplyPerturbation`, the record also names it:
+    ``perturbation`` (its spec string) and ``perturbed_at`` (its step T; the change took
+    effect in the lifetime when ``lifespan > T``), and the samples are denser around T
+    (see :func:`checkpoint_steps`). Otherwise they are ``""`` and ``-1``.
     """
 
     def __init__(
@@ -157,7 +181,15 @@ class LifetimeRecorder(_TimegenWrapper):
         self.horizon = check_horizon(horizon)
         self.per_decade = per_decade
         self.reward_key = reward_key
-        self._schedule = checkpoint_steps(_CHECKPOINT_CEILING, self.horizon, per_decade)
+        perturber = find_perturbation(env)
+        self.perturbation = "" if perturber is None else str(perturber.perturbation)
+        self.perturbed_at = -1 if perturber is None else perturber.at
+        self._schedule = checkpoint_steps(
+            _CHECKPOINT_CEILING,
+            self.horizon,
+            per_decade,
+            None if perturber is None else perturber.at,
+        )
         self._reset_counters()
 
     def _reset_counters(self) -> None:
@@ -206,6 +238,8 @@ class LifetimeRecorder(_TimegenWrapper):
             "return_beyond_horizon": self._return - within,
             "horizon": self.horizon,
             "reward_key": self.reward_key,
+            "perturbation": self.perturbation,
+            "perturbed_at": self.perturbed_at,
             "checkpoints": {"step": steps.astype(np.int64), "cumulative_return": returns},
         }
 
@@ -214,22 +248,100 @@ class LifetimeRecorder(_TimegenWrapper):
         return self.env.reset(**kwargs)
 
 
+class ApplyPerturbation(_TimegenWrapper):
+    """Change the world right after step ``T`` of every lifetime (a mid-life perturbation).
+
+    ``perturbation`` is a spec string or :class:`~timegen.perturbations.Perturbation`
+    (e.g. ``"pole_length:scale=2@2H"``); ``horizon`` is the training horizon H that resolves
+    a step given as a multiple of H. After the T-th ``step`` the kind's effect is applied
+    (physics kinds edit the model; from then on sensor kinds transform every observation,
+    starting with the one step T returns), so step T + 1 is the first transition under the
+    change; ``T = 0`` applies it at reset. ``info["perturbed"]`` is True on step T (or in
+    the reset info for T = 0). Every reset restores the unperturbed model first. Rewards
+    and termination are the environment's own, under the changed model.
+    """
+
+    def __init__(self, env: gym.Env, perturbation: str | Perturbation, horizon: int | None = None):
+        checked = as_perturbation(perturbation)
+        if checked is None:
+            raise ValueError("ApplyPerturbation needs a perturbation (a spec string)")
+        horizon = check_horizon(horizon)
+        gym.utils.RecordConstructorArgs.__init__(self, perturbation=str(checked), horizon=horizon)
+        gym.Wrapper.__init__(self, env)
+        self.perturbation = checked
+        self.horizon = horizon
+        self.at = checked.step(horizon)
+        self.effect = checked.effect(env)
+        self.active = False
+        self._steps = 0
+
+    def _activate(self, info: dict[str, Any]) -> dict[str, Any]:
+        self.effect.apply()
+        self.active = True
+        return {**info, "perturbed": True}
+
+    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._steps += 1
+        if self._steps == self.at and not self.active:
+            info = self._activate(info)
+        if self.active:
+            obs = self.effect.observation(obs)
+        return obs, reward, terminated, truncated, info
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        if self.active:
+            self.effect.restore()
+            self.active = False
+        obs, info = self.env.reset(**kwargs)
+        self._steps = 0
+        self.effect.reset(kwargs.get("seed"))
+        if self.at == 0:
+            info = self._activate(info)
+            obs = self.effect.observation(obs)
+        return obs, info
+
+    def close(self) -> None:
+        if self.active:
+            self.effect.restore()
+            self.active = False
+        super().close()
+
+
+def find_perturbation(env: gym.Env) -> ApplyPerturbation | None:
+    """The :class:`ApplyPerturbation` in ``env``'s wrapper stack (None if there is none)."""
+    layer = env
+    while isinstance(layer, gym.Wrapper):
+        if isinstance(layer, ApplyPerturbation):
+            return layer
+        layer = layer.env
+    return None
+
+
 def apply_horizon(
     env: gym.Env,
     horizon: int | None,
     max_lifetime: int = DEFAULT_MAX_LIFETIME,
     training_horizon: int | None = None,
     reward_key: str | None = None,
+    perturbation: str | Perturbation | None = None,
 ) -> gym.Env:
     """Wrap ``env`` the way every ``timegen/`` id is wrapped (the id's entry points call this).
 
+    With a ``perturbation``, first :class:`ApplyPerturbation` (a step given as a multiple
+    of H resolves against ``training_horizon``, default ``horizon``). Then
     ``TrainingHorizon(horizon)`` when ``horizon`` is an int, ``Uncapped(max_lifetime)`` when
     it is None, then ``LifetimeRecorder`` splitting returns at ``training_horizon``
-    (default: ``horizon``) and summing ``info[reward_key]`` when given.
+    (default: ``horizon``) and summing ``info[reward_key]`` when given. Without a
+    perturbation the stack is exactly the unperturbed one.
     """
     horizon = check_horizon(horizon)
     max_lifetime = check_max_lifetime(max_lifetime)
     training_horizon = check_horizon(training_horizon)
+    checked = as_perturbation(perturbation)
+    if checked is not None:
+        env = ApplyPerturbation(env, checked, horizon=training_horizon or horizon)
+        env.part_of_registered_id = True
     limited = (
         Uncapped(env, max_lifetime=max_lifetime)
         if horizon is None
