@@ -31,7 +31,7 @@ from concurrent.futures import ProcessPoolExecutor
 from typing import Any, Protocol
 
 import numpy as np
-from timegen.baselines.es import Population
+from timegen.baselines.es import Population, noise_table
 
 EXECUTORS: tuple[str, ...] = ("serial", "process", "ray")
 
@@ -114,6 +114,7 @@ def _init_worker(fitness: FitnessFunction) -> None:
     numba = sys.modules.get("numba")
     if numba is not None:
         numba.set_num_threads(1)
+    noise_table()  # built once per process, before the first generation
     warm = getattr(fitness, "warm_up", None)
     if callable(warm):
         warm()
