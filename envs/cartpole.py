@@ -9,7 +9,6 @@ and uncapped lifetimes. Tests hold both bit-identical to Gymnasium's own classes
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from typing import Any
 
 import numba
@@ -18,7 +17,13 @@ from gymnasium.envs.classic_control.cartpole import CartPoleEnv as GymCartPoleEn
 from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv as GymCartPoleVectorEnv
 from gymnasium.vector import AutoresetMode
 
-from timegen.horizon import DEFAULT_MAX_LIFETIME, check_horizon, check_max_lifetime
+from timegen.horizon import (
+    DEFAULT_MAX_LIFETIME,
+    HorizonArg,
+    check_horizon,
+    check_max_lifetime,
+    per_env_horizons,
+)
 
 
 class CartPoleEnv(GymCartPoleEnv):
@@ -47,8 +52,6 @@ class CartPoleEnv(GymCartPoleEnv):
     - v1: Gymnasium CartPole-v1 physics; timegen horizon semantics.
     """
 
-
-HorizonArg = int | None | Sequence[int | None]
 
 _NO_FRESH_STATES = np.zeros((4, 0))
 
@@ -140,7 +143,7 @@ class CartPoleVectorEnv(GymCartPoleVectorEnv):
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive int; got {num_envs!r}")
         self.max_lifetime = check_max_lifetime(max_lifetime)
-        horizons = self._per_env_horizons(horizon, num_envs)
+        horizons = per_env_horizons(horizon, num_envs)
         self.horizons = horizons
         self.training_horizon = check_horizon(training_horizon)
         self.limits = np.array(
@@ -153,21 +156,6 @@ class CartPoleVectorEnv(GymCartPoleVectorEnv):
             sutton_barto_reward=sutton_barto_reward,
         )
         self.steps = np.zeros(num_envs, dtype=np.int64)
-
-    @staticmethod
-    def _per_env_horizons(horizon: HorizonArg, num_envs: int) -> list[int | None]:
-        if horizon is None or (
-            isinstance(horizon, int | np.integer) and not isinstance(horizon, bool)
-        ):
-            return [check_horizon(horizon)] * num_envs
-        if isinstance(horizon, Sequence) and not isinstance(horizon, str | bytes):
-            if len(horizon) != num_envs:
-                raise ValueError(
-                    f"horizon must be one value or one per environment ({num_envs}); "
-                    f"got {len(horizon)} values"
-                )
-            return [check_horizon(h) for h in horizon]
-        return [check_horizon(horizon)]  # raises the standard error
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None

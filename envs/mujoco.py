@@ -24,11 +24,16 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from timegen.horizon import DEFAULT_MAX_LIFETIME, check_horizon, check_max_lifetime
+from timegen.horizon import (
+    DEFAULT_MAX_LIFETIME,
+    HorizonArg,
+    check_horizon,
+    check_max_lifetime,
+    per_env_horizons,
+)
 from timegen.perturbations import Perturbation
 from timegen.wrappers import apply_horizon
 
-HorizonArg = int | None | Sequence[int | None]
 SeedArg = int | Sequence[int | None] | None
 
 
@@ -217,21 +222,6 @@ def make_hopper(
     return apply_horizon(
         HopperEnv(**kwargs), horizon, max_lifetime, training_horizon, perturbation=perturbation
     )
-
-
-def per_env_horizons(horizon: HorizonArg, num_envs: int) -> list[int | None]:
-    """One checked horizon per environment from one value or a sequence of ``num_envs``."""
-    is_int = isinstance(horizon, int | np.integer) and not isinstance(horizon, bool)
-    if horizon is None or is_int:
-        return [check_horizon(horizon)] * num_envs
-    if isinstance(horizon, Sequence) and not isinstance(horizon, str | bytes):
-        if len(horizon) != num_envs:
-            raise ValueError(
-                f"horizon must be one value or one per environment ({num_envs}); "
-                f"got {len(horizon)} values"
-            )
-        return [check_horizon(h) for h in horizon]
-    return [check_horizon(horizon)]  # raises the standard error
 
 
 def per_env_seeds(seed: SeedArg, num_envs: int) -> list[int | None]:

@@ -11,6 +11,7 @@
 from __future__ import annotations
 
 import numbers
+from collections.abc import Sequence
 
 DEFAULT_MAX_LIFETIME = 10_000_000
 """Safety cap on an uncapped lifetime, in environment steps."""
@@ -45,3 +46,21 @@ def check_max_lifetime(max_lifetime: object) -> int:
 def step_limit(horizon: int | None, max_lifetime: int) -> int:
     """Steps after which an episode is truncated: ``horizon``, or ``max_lifetime`` if uncapped."""
     return max_lifetime if horizon is None else horizon
+
+
+HorizonArg = int | None | Sequence[int | None]
+"""One horizon for every environment of a vector env, or one per environment."""
+
+
+def per_env_horizons(horizon: HorizonArg, num_envs: int) -> list[int | None]:
+    """One checked horizon per environment from one value or a sequence of ``num_envs``."""
+    if horizon is None or (isinstance(horizon, numbers.Integral) and not isinstance(horizon, bool)):
+        return [check_horizon(horizon)] * num_envs
+    if isinstance(horizon, Sequence) and not isinstance(horizon, str | bytes):
+        if len(horizon) != num_envs:
+            raise ValueError(
+                f"horizon must be one value or one per environment ({num_envs}); "
+                f"got {len(horizon)} values"
+            )
+        return [check_horizon(h) for h in horizon]
+    return [check_horizon(horizon)]  # raises the standard error
