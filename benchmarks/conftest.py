@@ -7,7 +7,8 @@ A benchmark may set in ``benchmark.extra_info``:
   ``"test_gymnasium_vector_cartpole"``) and ``target``: the minimum speed-up wanted.
 
 At the end of the run a table prints each benchmark's throughput and its speed-up over its
-baseline (baseline median time / this median time), both measured in the same run.
+baseline, both measured in the same run: the ratio of throughputs (items/s) when both
+declare ``items``, else the ratio of median times.
 """
 
 from __future__ import annotations
@@ -40,6 +41,8 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config):
         base = by_name.get(extra.get("baseline", ""))
         if base is not None:
             ratio = _median(base) / median
+            if "items" in extra and "items" in base.extra_info:  # throughput, not time
+                ratio *= extra["items"] / base.extra_info["items"]
             target = extra.get("target")
             verdict = "" if target is None else ("  OK" if ratio >= target else "  BELOW TARGET")
             line += f"  x{ratio:7.2f} vs {base.name}"
