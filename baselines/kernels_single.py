@@ -439,8 +439,14 @@ def cartpole_lifetimes_single(
     return res
 
 
-SINGLE_MAX_POPULATION = 8
-"""Up to this many individuals :func:`fastest_cartpole_lifetimes` uses the latency kernel."""
+SINGLE_MAX_POPULATION = {"ann": 4, "snn": 8}
+"""Per family, the largest population :func:`fastest_cartpole_lifetimes` gives the latency
+kernel. Crossover measured on 2 (loaded) cores with the hand-wired balancers, 20k steps
+(``kernels_single`` / throughput agent-steps/s): ann-oja x4.4 at P=1, x1.0 at 4, x0.6 at 8;
+ann-abcd x3.5 at 1, x1.0 at 8, x0.3 at 16; snn-stdp x17 at 1, x2.6 at 8, x1.7 at 16, x1.1
+at 64 (sparse spiking favours the latency kernel; denser networks cross over earlier);
+snn-abcd x8 at 1, x2.3 at 4, x1.7 at 8, x0.7 at 16.
+"""
 
 
 def fastest_cartpole_lifetimes(
@@ -451,8 +457,12 @@ def fastest_cartpole_lifetimes(
     seeds: int | Sequence[int] = 0,
 ) -> CartPoleLifetimes:
     """:func:`cartpole_lifetimes_single` for small populations, the throughput kernel else."""
+    from timegen.baselines.agents import AgentSpec, make_agent
+
+    if isinstance(agent, AgentSpec):
+        agent = make_agent(**agent.to_dict())
     n_pop = np.atleast_2d(np.asarray(params)).shape[0]
-    if n_pop <= SINGLE_MAX_POPULATION:
+    if n_pop <= SINGLE_MAX_POPULATION[agent.family]:
         return cartpole_lifetimes_single(agent, params, horizon, max_lifetime, seeds)
     return cartpole_lifetimes(agent, params, horizon, max_lifetime, seeds)
 

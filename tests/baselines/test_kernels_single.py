@@ -96,7 +96,7 @@ def test_divergence_is_covered():
 
 def test_fastest_dispatches_by_population():
     agent = make_agent("ann-oja", 4, 2, True, "ff")
-    for n in (1, SINGLE_MAX_POPULATION + 1):
+    for n in (1, SINGLE_MAX_POPULATION["ann"] + 1):
         params = _population(agent, 3)[:n]
         _assert_same(
             fastest_cartpole_lifetimes(agent, params, 500, seeds=0),

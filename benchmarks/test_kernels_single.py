@@ -1,0 +1,71 @@
+"""One long CartPole lifetime: the latency kernel against the throughput kernel at P = 1.
+
+Run: ``pytest benchmarks/test_kernels_single.py --benchmark-enable``
+
+- ``test_single_10m[snn-stdp]``: a 10,000,000-step uncapped lifetime (``horizon=None``) of
+  the hand-wired balancer (``timegen.baselines.controllers``) as ``snn-stdp`` ff (LIF, 4
+  sub-steps) in :func:`~timegen.baselines.kernels_single.cartpole_lifetimes_single`; the
+  target is under 60 s (``extra_info["target_s"]``).
+- ``test_throughput_p1[kind]`` / ``test_single_p1[kind]``: the same shorter lifetime in the
+  throughput kernel (``cartpole_lifetimes``, P = 1) and in the latency kernel; the ratio
+  printed by ``benchmarks/conftest.py`` is the speed-up, measured in the same run.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from timegen.baselines import cartpole_lifetimes, make_agent
+from timegen.baselines.controllers import balancing_params
+from timegen.baselines.kernels_single import cartpole_lifetimes_single
+
+LONG = 10_000_000
+SHORT = {"snn-stdp": 300_000, "ann-abcd": 500_000, "ann-oja": 500_000}
+
+
+def _balancer(kind: str):
+    agent = make_agent(kind, 4, 2, True, "ff")  # SNNs: LIF, 4 sub-steps (defaults)
+    params = balancing_params(agent)[None]
+    cartpole_lifetimes(agent, params, horizon=10)  # compile / load the caches
+    cartpole_lifetimes_single(agent, params, horizon=10)
+    return agent, params
+
+
+def _run(fn, agent, params, steps):
+    def run():
+        res = fn(agent, params, horizon=None, max_lifetime=steps, seeds=0)
+        assert res.lifespan[0] == steps and res.truncated[0]
+
+    return run
+
+
+@pytest.mark.benchmark(group="single-lifetime")
+@pytest.mark.parametrize("kind", ["snn-stdp"])
+def test_single_10m(benchmark, kind):
+    agent, params = _balancer(kind)
+    benchmark.extra_info.update(items=LONG, target_s=60.0)
+    benchmark.pedantic(_run(cartpole_lifetimes_single, agent, params, LONG), rounds=1)
+
+
+@pytest.mark.benchmark(group="single-lifetime")
+@pytest.mark.parametrize("kind", list(SHORT))
+def test_throughput_p1(benchmark, kind):
+    agent, params = _balancer(kind)
+    benchmark.extra_info["items"] = SHORT[kind]
+    benchmark.pedantic(_run(cartpole_lifetimes, agent, params, SHORT[kind]), rounds=1)
+
+
+@pytest.mark.benchmark(group="single-lifetime")
+@pytest.mark.parametrize("kind", list(SHORT))
+def test_single_p1(benchmark, kind):
+    agent, params = _balancer(kind)
+    benchmark.extra_info.update(
+        items=SHORT[kind], baseline=f"test_throughput_p1[{kind}]", target=5.0
+    )
+    benchmark.pedantic(_run(cartpole_lifetimes_single, agent, params, SHORT[kind]), rounds=3)
+
+
+def test_balancer_steps_are_exact():
+    """Sanity: the benchmark individuals survive, so the step counts are exact."""
+    agent, params = _balancer("snn-stdp")
+    assert np.all(cartpole_lifetimes_single(agent, params, 20_000).truncated)
