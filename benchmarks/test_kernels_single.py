@@ -21,6 +21,9 @@ from timegen.baselines.kernels_single import cartpole_lifetimes_single
 
 LONG = 10_000_000
 SHORT = {"snn-stdp": 300_000, "ann-abcd": 500_000, "ann-oja": 500_000}
+TARGET = {"snn-stdp": 7.7, "ann-abcd": 4.0, "ann-oja": 4.0}
+"""Speed-ups wanted over the throughput kernel at P = 1 (snn-stdp: what 10M steps in 60 s
+needs at its ~22k steps/s)."""
 
 
 def _balancer(kind: str):
@@ -60,7 +63,7 @@ def test_throughput_p1(benchmark, kind):
 def test_single_p1(benchmark, kind):
     agent, params = _balancer(kind)
     benchmark.extra_info.update(
-        items=SHORT[kind], baseline=f"test_throughput_p1[{kind}]", target=5.0
+        items=SHORT[kind], baseline=f"test_throughput_p1[{kind}]", target=TARGET[kind]
     )
     benchmark.pedantic(_run(cartpole_lifetimes_single, agent, params, SHORT[kind]), rounds=3)
 
