@@ -21,6 +21,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
+
 from timegen.baselines.kernels import KernelPopulation
 from timegen.baselines.networks import (
     ANN_RULES,

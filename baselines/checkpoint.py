@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
 from timegen.baselines.agents import AGENTS, AgentSpec, PlasticAgent, make_agent
 
 FORMAT = "timegen-agent-checkpoint/1"

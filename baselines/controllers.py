@@ -10,6 +10,7 @@ nothing. They balance for the whole benchmark horizon.
 from __future__ import annotations
 
 import numpy as np
+
 from timegen.baselines.agents import PlasticAgent
 
 ANN_GAINS = np.array([0.5, 1.0, 10.0, 2.0])

@@ -31,6 +31,7 @@ from concurrent.futures import ProcessPoolExecutor
 from typing import Any, Protocol
 
 import numpy as np
+
 from timegen.baselines.es import Population, noise_table
 
 EXECUTORS: tuple[str, ...] = ("serial", "process", "ray")

@@ -84,7 +84,6 @@ class AgentFitness:
 
     def __post_init__(self) -> None:
         from timegen.envs import get_task
-
         from timegen.horizon import check_horizon
 
         self.task = get_task(self.env_id)
@@ -120,6 +119,7 @@ class AgentFitness:
         """The batched agent this fitness runs (built on first use)."""
         if "agent" not in self._cache:
             from gymnasium import spaces
+
             from timegen.baselines import make_agent
 
             env = self._envs(1)[0]

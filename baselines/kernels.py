@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 from numba import njit, prange
+
 from timegen.baselines.networks import Layout
 from timegen.baselines.neurons import SNNSettings, encode_observation
 from timegen.baselines.numerics import DTYPE, TINY, fast_tanh

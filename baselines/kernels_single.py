@@ -35,6 +35,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from numba import njit, prange
+
 from timegen.baselines.kernels import (
     ABCD,
     HEBBIAN,

@@ -19,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from timegen.baselines import neurons, rules
 from timegen.baselines.numerics import DTYPE, fast_tanh, matvec, nonfinite_rows
 

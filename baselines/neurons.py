@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
+
 from timegen.baselines.numerics import flush_subnormal
 
 NEURONS = ("lif", "if")

@@ -14,6 +14,7 @@ co-activation as ``x^(l)ᵀ × x^(l-1)``; with column vectors that is the outer 
 from __future__ import annotations
 
 import numpy as np
+
 from timegen.baselines.numerics import flush_subnormal, matvec_t
 
 

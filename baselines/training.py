@@ -38,6 +38,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
 from timegen.baselines.agents import AgentSpec
 from timegen.baselines.es import ESHyperParams, ESState, EvolvedParams, OpenES
 from timegen.baselines.es import from_arrays as es_from_arrays

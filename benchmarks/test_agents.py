@@ -22,6 +22,7 @@ import itertools
 import numpy as np
 import pytest
 from gymnasium.envs.classic_control.cartpole import CartPoleEnv
+
 from timegen.baselines import cartpole_lifetimes, make_agent
 from timegen.baselines.controllers import balancing_params
 

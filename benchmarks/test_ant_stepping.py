@@ -10,6 +10,7 @@ divides the medians measured in that same run. Target: the vector Ant at least 2
 import numpy as np
 import pytest
 from gymnasium.envs.mujoco.ant_v5 import AntEnv
+
 from timegen.envs.mujoco import AntVectorEnv
 
 NUM_ENVS = 64

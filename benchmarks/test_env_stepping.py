@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from gymnasium.envs.classic_control.cartpole import CartPoleEnv as GymCartPoleEnv
 from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv as GymCartPoleVectorEnv
-from timegen.envs.cartpole import CartPoleVectorEnv
 
 import timegen  # noqa: F401
+from timegen.envs.cartpole import CartPoleVectorEnv
 from timegen.wrappers import LifetimeRecorder, TrainingHorizon
 
 NUM_ENVS = 256

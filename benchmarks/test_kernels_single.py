@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from timegen.baselines import cartpole_lifetimes, make_agent
 from timegen.baselines.controllers import balancing_params
 from timegen.baselines.kernels_single import cartpole_lifetimes_single

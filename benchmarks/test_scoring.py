@@ -15,9 +15,9 @@ from __future__ import annotations
 
 import pytest
 from gymnasium.envs.classic_control.cartpole import CartPoleEnv
+
 from timegen.baselines import make_agent
 from timegen.baselines.controllers import balancing_params
-
 from timegen.evaluate import evaluate
 
 LIFETIME = 10_000_000

@@ -5,8 +5,8 @@ from __future__ import annotations
 from typing import Any
 
 import gymnasium as gym
-from timegen.envs.cartpole import CartPoleEnv
 
+from timegen.envs.cartpole import CartPoleEnv
 from timegen.horizon import DEFAULT_MAX_LIFETIME
 from timegen.perturbations import Perturbation
 from timegen.wrappers import apply_horizon

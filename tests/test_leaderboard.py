@@ -9,10 +9,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from timegen.baselines import checkpoint, make_agent
 
 import timegen
 from timegen import leaderboard
+from timegen.baselines import checkpoint, make_agent
 from timegen.cli import main
 from timegen.leaderboard import Entry, build, rank, read_results
 from timegen.protocol import TaskProtocol

@@ -15,10 +15,10 @@ import mujoco
 import numpy as np
 import pandas as pd
 import pytest
-from timegen.envs import TASKS
 
 import timegen
 from timegen import metrics
+from timegen.envs import TASKS
 from timegen.evaluate import evaluate
 from timegen.lifetimes import encode_series, make_table, read_table, write_table
 from timegen.perturbations import KINDS, SUITE, Perturbation, model_arrays

@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from timegen.baselines import AGENTS, load_checkpoint
 from timegen.baselines.training import load_npz
-
 from timegen.cli import main
 
 REPO = Path(__file__).resolve().parents[1]

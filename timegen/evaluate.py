@@ -176,10 +176,10 @@ def cartpole_row(lifespan: int, terminated: bool, diverged: bool,
 
 
 def _cartpole_kernel(agent: Any, ids: list[dict[str, Any]], max_lifetime: int) -> pd.DataFrame:
-    from timegen.baselines.kernels import cartpole_lifetimes
+    from timegen.baselines.kernels_single import fastest_cartpole_lifetimes
 
     params = np.repeat(agent.params, len(ids), axis=0)
-    out = cartpole_lifetimes(agent, params, None, max_lifetime, [i["seed"] for i in ids])
+    out = fastest_cartpole_lifetimes(agent, params, None, max_lifetime, [i["seed"] for i in ids])
     return make_table(
         cartpole_row(int(life), bool(term), bool(div), identity)
         for identity, life, term, div in zip(

@@ -1,6 +1,7 @@
 """Shared fixtures: every agent kind x topology (x neuron for SNNs)."""
 
 import pytest
+
 from timegen.baselines import AGENTS
 
 

@@ -6,6 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.envs.classic_control.cartpole import CartPoleEnv
+
 from timegen.baselines import AGENTS, make_agent
 
 KINDS = [

@@ -5,6 +5,7 @@ import zipfile
 
 import numpy as np
 import pytest
+
 from timegen.baselines import CheckpointError, load_checkpoint, make_agent, save_checkpoint
 
 

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from timegen.baselines.es import (
     NOISE_TABLE_SEED,
     ESHyperParams,
@@ -407,9 +408,9 @@ def _by_hand(kind, env_id, horizon, params, seed, hidden=(8, 8)):
     """One lifetime of one candidate, stepped here with Gymnasium and the single-form agent."""
     import gymnasium as gym
     from gymnasium import spaces
-    from timegen.baselines import make_agent
 
     import timegen
+    from timegen.baselines import make_agent
 
     task = timegen.get_task(env_id)
     env = gym.make(env_id, horizon=horizon)

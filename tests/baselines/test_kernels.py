@@ -5,6 +5,7 @@ import warnings
 import numpy as np
 import pytest
 from gymnasium.envs.classic_control.cartpole import CartPoleEnv
+
 from timegen.baselines import make_agent
 from timegen.baselines.kernels import (
     _cartpole_step,

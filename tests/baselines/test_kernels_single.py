@@ -4,6 +4,7 @@ numpy reference: same lifespans and outcomes, same per-step actions."""
 import numpy as np
 import pytest
 from gymnasium.envs.classic_control.cartpole import CartPoleEnv
+
 from timegen.baselines import make_agent
 from timegen.baselines.controllers import balancing_params
 from timegen.baselines.kernels import cartpole_lifetimes

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+
 from timegen.baselines import neurons
 from timegen.baselines.neurons import SNNSettings
 

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from timegen.baselines import rules
 from timegen.baselines.numerics import fast_tanh, matvec, matvec_t
 

@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 from gymnasium.envs.classic_control.cartpole import CartPoleEnv as GymCartPoleEnv
 from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv as GymCartPoleVectorEnv
-from timegen.envs.cartpole import CartPoleVectorEnv
 
 import timegen  # noqa: F401
 from tests.controllers import BALANCING_GAINS, WEAK_GAINS, lifespan_on_gymnasium
+from timegen.envs.cartpole import CartPoleVectorEnv
 
 
 def test_scalar_physics_equal_gymnasium_step_for_step():

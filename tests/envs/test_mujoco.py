@@ -10,10 +10,10 @@ from gymnasium.envs.mujoco.ant_v5 import AntEnv
 from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 from gymnasium.wrappers import TimeLimit
-from timegen.envs import get_task
-from timegen.envs.mujoco import AntVectorEnv
 
 import timegen  # noqa: F401 (registers the ids)
+from timegen.envs import get_task
+from timegen.envs.mujoco import AntVectorEnv
 
 MUJOCO_IDS = [
     "timegen/Ant-v5",

@@ -6,9 +6,9 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
-from timegen.envs import TASKS, get_task
 
 import timegen
+from timegen.envs import TASKS, get_task
 
 IDS = list(TASKS)
 
