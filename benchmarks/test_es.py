@@ -24,6 +24,7 @@ from pathlib import Path
 import numba
 import numpy as np
 import pytest
+
 from timegen.baselines.es import ESHyperParams, OpenES
 from timegen.baselines.executors import make_executor
 from timegen.baselines.fitness import AgentFitness
@@ -50,10 +51,10 @@ def _cpu_idle(seconds: float = 2.0) -> float:
 
 @pytest.fixture(autouse=True)
 def quiet_cpus():
-    """Wait (up to 2 minutes) until the CPUs are >= 95% idle: other jobs skew the ratios."""
-    deadline = time.monotonic() + 120
+    """Wait (up to 20 s) until the CPUs are >= 90% idle: other jobs skew the ratios."""
+    deadline = time.monotonic() + 20
     try:
-        while _cpu_idle() < 0.95 and time.monotonic() < deadline:
+        while _cpu_idle() < 0.90 and time.monotonic() < deadline:
             pass
     except OSError:  # no /proc/stat
         pass
