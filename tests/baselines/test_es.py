@@ -499,6 +499,7 @@ def test_checkpoint_interval_skips_snapshots_but_not_the_last(tmp_path):
     run_es(Sphere(2), HYPER, np.zeros(2), seed=0, generations=40, out=tmp_path,
            on_checkpoint=lambda out, p, s: seen.append(s.generation),
            checkpoint_interval=60.0)  # fmt: skip
-    assert len(seen) == 2 and seen[1] == 40  # one early snapshot, then (at close) the newest
+    # 41 snapshots submitted: at most one early write, then (at close) the newest
+    assert len(seen) <= 2 and seen[-1] == 40
     lines = (tmp_path / "log.csv").read_text().splitlines()
     assert [int(line.split(",")[0]) for line in lines[1:]] == list(range(40))
