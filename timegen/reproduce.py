@@ -310,3 +310,51 @@ def format_report(report: dict[str, Any]) -> str:
         " summed over cells)"
     )
     return "\n".join(lines)
+
+
+def ship(out: Path, checkpoints: Path, submissions: Path, command: str) -> list[Path]:
+    """Copy a finished full run's checkpoints into the package and enter them as submissions.
+
+    Writes ``checkpoints/<cell>.npz``, ``checkpoints/MANIFEST.json`` (the command, the
+    experiment settings and every file's cell) and one ``submissions/<agent>.toml`` per
+    (kind, topology) listing its checkpoints per training horizon.
+    """
+    exp_settings = json.loads((out / "experiment.json").read_text())
+    checkpoints.mkdir(parents=True, exist_ok=True)
+    submissions.mkdir(parents=True, exist_ok=True)
+    cells = CARTPOLE.cells()
+    for cell in cells:
+        shutil.copyfile(out / "checkpoints" / f"{cell.name}.npz", checkpoints / f"{cell.name}.npz")
+    manifest = {
+        "command": command,
+        "experiment": exp_settings,
+        "files": {f"{c.name}.npz": asdict(c) | {"experiment": exp_settings["name"]} for c in cells},
+    }
+    (checkpoints / "MANIFEST.json").write_text(json.dumps(manifest, indent=2, default=str) + "\n")
+    written = []
+    relative = Path("..", "..", *checkpoints.parts[-2:])
+    for kind in CARTPOLE.kinds:
+        for topology in CARTPOLE.topologies:
+            agent = f"{kind}-{topology}"
+            lines = [
+                f'name = "{agent}"',
+                'authors = ["timegen reference agents"]',
+                f'env_id = "{CARTPOLE.env_id}"',
+                f'description = "Reference {kind} ({topology}), trained by '
+                f'`{command}` (seeds {", ".join(map(str, CARTPOLE.seeds))})"',
+                "",
+                "[agent]",
+                f'kind = "{kind}"',
+                f'topology = "{topology}"',
+                "",
+                "[checkpoints]",
+            ]
+            for horizon in CARTPOLE.horizons:
+                files = ", ".join(
+                    f'"{relative / f"{agent}-h{horizon}-s{seed}.npz"}"' for seed in CARTPOLE.seeds
+                )
+                lines.append(f'"{horizon}" = [{files}]')
+            path = submissions / f"{agent}.toml"
+            path.write_text("\n".join(lines) + "\n")
+            written.append(path)
+    return written
