@@ -16,7 +16,6 @@ for other environments.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -249,33 +248,7 @@ def _snn_step_all(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv
 
 # ---------------------------------------------------------------- CartPole (Gymnasium physics)
 
-GRAVITY, MASSCART, MASSPOLE, LENGTH, FORCE_MAG, TAU = 9.8, 1.0, 0.1, 0.5, 10.0, 0.02
-TOTAL_MASS = MASSPOLE + MASSCART
-POLEMASS_LENGTH = MASSPOLE * LENGTH
-THETA_THRESHOLD = 12 * 2 * math.pi / 360
-X_THRESHOLD = 2.4
-
-
-@njit(cache=True)
-def _cartpole_step(s, p, action):
-    """Gymnasium ``CartPoleEnv.step`` (euler) on ``s[:, p]``; returns ``terminated``."""
-    x, x_dot, theta, theta_dot = s[0, p], s[1, p], s[2, p], s[3, p]
-    force = FORCE_MAG if action == 1 else -FORCE_MAG
-    costheta = math.cos(theta)
-    sintheta = math.sin(theta)
-    temp = (force + POLEMASS_LENGTH * (theta_dot * theta_dot) * sintheta) / TOTAL_MASS
-    thetaacc = (GRAVITY * sintheta - costheta * temp) / (
-        LENGTH * (4.0 / 3.0 - MASSPOLE * (costheta * costheta) / TOTAL_MASS)
-    )
-    xacc = temp - POLEMASS_LENGTH * thetaacc * costheta / TOTAL_MASS
-    x = x + TAU * x_dot
-    x_dot = x_dot + TAU * xacc
-    theta = theta + TAU * theta_dot
-    theta_dot = theta_dot + TAU * thetaacc
-    s[0, p], s[1, p], s[2, p], s[3, p] = x, x_dot, theta, theta_dot
-    return (
-        x < -X_THRESHOLD or x > X_THRESHOLD or theta < -THETA_THRESHOLD or theta > THETA_THRESHOLD
-    )
+from timegen.envs.cartpole import cartpole_step as _cartpole_step  # noqa: E402
 
 
 @njit(cache=True)

@@ -64,6 +64,30 @@ X_THRESHOLD = 2.4
 
 
 @numba.njit(cache=True)
+def cartpole_step(state, i, action):  # fmt: skip
+    """Gymnasium ``CartPoleEnv.step`` (Euler) on column ``i`` of ``state (4, N)`` float64,
+    in Gymnasium's operation order (bit-identical); returns ``terminated``. Shared by the
+    vector env and the agents' compiled kernels."""
+    x, x_dot, theta, theta_dot = state[0, i], state[1, i], state[2, i], state[3, i]
+    force = FORCE_MAG if action == 1 else -FORCE_MAG
+    costheta = math.cos(theta)
+    sintheta = math.sin(theta)
+    temp = (force + POLEMASS_LENGTH * (theta_dot * theta_dot) * sintheta) / TOTAL_MASS
+    thetaacc = (GRAVITY * sintheta - costheta * temp) / (
+        LENGTH * (4.0 / 3.0 - MASSPOLE * (costheta * costheta) / TOTAL_MASS)
+    )
+    xacc = temp - POLEMASS_LENGTH * thetaacc * costheta / TOTAL_MASS
+    x = x + TAU * x_dot
+    x_dot = x_dot + TAU * xacc
+    theta = theta + TAU * theta_dot
+    theta_dot = theta_dot + TAU * thetaacc
+    state[0, i], state[1, i], state[2, i], state[3, i] = x, x_dot, theta, theta_dot
+    return (
+        x < -X_THRESHOLD or x > X_THRESHOLD or theta < -THETA_THRESHOLD or (theta > THETA_THRESHOLD)
+    )
+
+
+@numba.njit(cache=True)
 def _step_cartpoles(state, action, steps, limits, prev_done, fresh, sutton_barto,
                     obs, reward, terminated, truncated):  # fmt: skip
     """One Euler step of every CartPole, in Gymnasium's operation order (bit-identical).
@@ -82,26 +106,7 @@ def _step_cartpoles(state, action, steps, limits, prev_done, fresh, sutton_barto
             terminated[i] = False
             truncated[i] = False
         else:
-            x, x_dot, theta, theta_dot = state[0, i], state[1, i], state[2, i], state[3, i]
-            force = FORCE_MAG if action[i] == 1 else -FORCE_MAG
-            costheta = math.cos(theta)
-            sintheta = math.sin(theta)
-            temp = (force + POLEMASS_LENGTH * (theta_dot * theta_dot) * sintheta) / TOTAL_MASS
-            thetaacc = (GRAVITY * sintheta - costheta * temp) / (
-                LENGTH * (4.0 / 3.0 - MASSPOLE * (costheta * costheta) / TOTAL_MASS)
-            )
-            xacc = temp - POLEMASS_LENGTH * thetaacc * costheta / TOTAL_MASS
-            x = x + TAU * x_dot
-            x_dot = x_dot + TAU * xacc
-            theta = theta + TAU * theta_dot
-            theta_dot = theta_dot + TAU * thetaacc
-            state[0, i], state[1, i], state[2, i], state[3, i] = x, x_dot, theta, theta_dot
-            done = (
-                x < -X_THRESHOLD
-                or x > X_THRESHOLD
-                or theta < -THETA_THRESHOLD
-                or (theta > THETA_THRESHOLD)
-            )
+            done = cartpole_step(state, i, action[i])
             steps[i] += 1
             terminated[i] = done
             truncated[i] = steps[i] >= limits[i]
