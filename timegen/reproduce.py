@@ -98,7 +98,7 @@ CARTPOLE = Experiment(
     population=64,
     generations=100,
     episodes=2,
-    max_lifetime=1_000_000,
+    max_lifetime=10_000_000,
 )
 CARTPOLE_QUICK = replace(
     CARTPOLE,
