@@ -87,3 +87,11 @@ def test_misbehaving_agents_are_stopped_and_partial_results_kept(tmp_path, what,
     assert row["lifespan"] == 2500 and row["error"] and not row["censored"]
     written = write_results(result, tmp_path / "out", figures=False)
     assert read_table(written[0]).iloc[0]["lifespan"] == 2500
+
+
+def test_process_executor_gives_the_serial_table(tmp_path):
+    sub = submission(tmp_path, "random_agent")
+    serial = score_submission(sub, protocol=SMALL)
+    pooled = score_submission(sub, protocol=SMALL, executor="process", workers=2)
+    assert serial.table.equals(pooled.table)
+    assert serial.summary["headline"] == pooled.summary["headline"]

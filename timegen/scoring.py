@@ -17,7 +17,6 @@ from __future__ import annotations
 import json
 import math
 import platform
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -65,33 +64,60 @@ def reference_agent(submission: Submission, checkpoint: Path, horizon: int) -> A
     return loaded.make_agent()
 
 
-def _agents(submission: Submission, step_timeout: float) -> Iterator[tuple[int, int, Any]]:
-    """(horizon, run, agent) for every checkpoint of the submission."""
-    for horizon in submission.horizons:
-        files = submission.checkpoints[horizon] or (None,)
-        for run, file in enumerate(files):
-            if submission.is_reference:
-                yield horizon, run, reference_agent(submission, file, horizon)
-                continue
-            folder = submission.agent.get("path")
-            paths = [str(submission.path.parent / folder)] if folder else []
-            kwargs = {
-                "env_id": get_task(submission.env_id).trained_on,  # the task it was trained on
-                "horizon": horizon,
-                "checkpoint": None if file is None else str(file),
-                **submission.agent.get("kwargs", {}),
-            }
-            yield (
-                horizon,
-                run,
-                IsolatedAgent(
-                    submission.agent["entry_point"],
-                    kwargs,
-                    name=submission.name,
-                    step_timeout=step_timeout,
-                    paths=paths,
-                ),
-            )
+def _agent(submission: Submission, horizon: int, file: Path | None, step_timeout: float) -> Any:
+    """The agent of one checkpoint: a reference agent, or isolated third-party code."""
+    if submission.is_reference:
+        return reference_agent(submission, file, horizon)
+    folder = submission.agent.get("path")
+    kwargs = {
+        "env_id": get_task(submission.env_id).trained_on,  # the task it was trained on
+        "horizon": horizon,
+        "checkpoint": None if file is None else str(file),
+        **submission.agent.get("kwargs", {}),
+    }
+    return IsolatedAgent(
+        submission.agent["entry_point"],
+        kwargs,
+        name=submission.name,
+        step_timeout=step_timeout,
+        paths=[str(submission.path.parent / folder)] if folder else [],
+    )
+
+
+@dataclass(frozen=True)
+class _Job:
+    """One checkpoint's evaluation (a picklable unit for the executors)."""
+
+    submission: Submission
+    protocol: TaskProtocol
+    horizon: int
+    run: int
+    file: Path | None
+    step_timeout: float
+    progress: bool
+
+
+def _evaluate_job(job: _Job) -> tuple[pd.DataFrame, str | None]:
+    """The lifetimes of one checkpoint, and the agent's error if it misbehaved."""
+    agent = _agent(job.submission, job.horizon, job.file, job.step_timeout)
+    try:
+        table = evaluate(
+            agent,
+            job.submission.env_id,
+            job.horizon,
+            episodes=job.protocol.episodes,
+            seed=job.protocol.seed,
+            max_lifetime=job.protocol.max_lifetime,
+            name=job.submission.name,
+            run=job.run,
+            progress=job.progress,
+        )
+        return table, None
+    except AgentError as exc:
+        return exc.table, str(exc)
+    finally:
+        if isinstance(agent, IsolatedAgent):
+            agent.close()
 
 
 def score_submission(
@@ -99,34 +125,35 @@ def score_submission(
     protocol: TaskProtocol | None = None,
     progress: bool = False,
     step_timeout: float = 10.0,
+    executor: str = "serial",
+    workers: int | None = None,
+    address: str | None = None,
 ) -> ScoreResult:
-    """Evaluate every checkpoint of ``submission`` under ``protocol`` (default: v1's)."""
+    """Evaluate every checkpoint of ``submission`` under ``protocol`` (default: v1's).
+
+    ``executor`` (``serial``, ``process`` or ``ray``, see :mod:`timegen.jobs`) runs the
+    checkpoints' evaluations; the table is the same whichever runs them. Serially, scoring
+    stops at the first misbehaving agent; in parallel, every evaluation already started
+    completes. Either way the measured lifetimes are kept and the first error is reported.
+    """
+    from timegen.jobs import map_jobs
+
     protocol = protocol or task_protocol(submission.env_id)
-    tables: list[pd.DataFrame] = []
-    error = None
-    for horizon, run, agent in _agents(submission, step_timeout):
-        try:
-            tables.append(
-                evaluate(
-                    agent,
-                    submission.env_id,
-                    horizon,
-                    episodes=protocol.episodes,
-                    seed=protocol.seed,
-                    max_lifetime=protocol.max_lifetime,
-                    name=submission.name,
-                    run=run,
-                    progress=progress,
-                )
-            )
-        except AgentError as exc:
-            tables.append(exc.table)
-            error = str(exc)
-        finally:
-            if isinstance(agent, IsolatedAgent):
-                agent.close()
-        if error:
-            break
+    jobs = [
+        _Job(submission, protocol, horizon, run, file, step_timeout, progress)
+        for horizon in submission.horizons
+        for run, file in enumerate(submission.checkpoints[horizon] or (None,))
+    ]
+    if executor == "serial":
+        results = []
+        for job in jobs:
+            results.append(_evaluate_job(job))
+            if results[-1][1]:
+                break
+    else:
+        results = map_jobs(executor, _evaluate_job, jobs, workers, address)
+    tables = [table for table, _ in results]
+    error = next((e for _, e in results if e), None)
     table = pd.concat(tables, ignore_index=True) if tables else make_table([])
     summary = summarize(table, submission.env_id, protocol)
     summary.update(submission=submission.name, authors=list(submission.authors), error=error)

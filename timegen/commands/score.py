@@ -18,6 +18,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="seconds a third-party agent may take for one action (default 10)",
     )  # fmt: skip
     parser.add_argument("--progress", action="store_true", help="show progress bars")
+    parser.add_argument(
+        "--executor", choices=["serial", "process", "ray"], default="process",
+        help="where the checkpoints' evaluations run (default: local processes, all cores)",
+    )  # fmt: skip
+    parser.add_argument("--workers", type=int, default=None, help="worker count (default: cores)")
+    parser.add_argument("--address", default=None, help="Ray cluster address (--executor ray)")
 
 
 def _fmt(value: Any, spec: str = ",.1f") -> str:
@@ -73,7 +79,14 @@ def run(args: argparse.Namespace) -> int:
     except SubmissionError as exc:
         print(exc, file=sys.stderr)
         return 2
-    result = score_submission(submission, progress=args.progress, step_timeout=args.step_timeout)
+    result = score_submission(
+        submission,
+        progress=args.progress,
+        step_timeout=args.step_timeout,
+        executor=args.executor,
+        workers=args.workers,
+        address=args.address,
+    )
     written = write_results(result, args.out, figures=not args.no_figures)
     print(format_summary(result.summary))
     print("wrote " + ", ".join(str(p) for p in written))
