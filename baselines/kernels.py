@@ -526,6 +526,25 @@ def cartpole_initial_states(seeds: Sequence[int]) -> np.ndarray:
     return np.ascontiguousarray(np.stack(cols, axis=1), dtype=np.float64)
 
 
+def cartpole_arguments(
+    agent, params: np.ndarray, horizon: int | None, max_lifetime: int, seeds: int | Sequence[int]
+) -> tuple:
+    """Checked arguments of the CartPole kernels: ``(agent, params (P, M), seeds, cap)``."""
+    from timegen.baselines.agents import AgentSpec, make_agent
+
+    if isinstance(agent, AgentSpec):
+        agent = make_agent(**agent.to_dict())
+    if agent.obs_dim != 4 or agent.action_dim != 2 or not agent.discrete:
+        raise ValueError("cartpole_lifetimes needs an agent with obs_dim=4, action_dim=2, discrete")
+    params = np.atleast_2d(np.asarray(params, dtype=np.float64))
+    n_pop = params.shape[0]
+    seeds = [int(seeds)] * n_pop if np.ndim(seeds) == 0 else [int(s) for s in seeds]
+    if len(seeds) != n_pop:
+        raise ValueError(f"got {len(seeds)} seeds for {n_pop} individuals")
+    cap = int(max_lifetime if horizon is None else min(horizon, max_lifetime))
+    return agent, params, seeds, cap
+
+
 def cartpole_lifetimes(
     agent,
     params: np.ndarray,
@@ -544,18 +563,8 @@ def cartpole_lifetimes(
     that seed, and the physics is ``CartPoleEnv.step``'s. ``block``: individuals per
     vectorised block (blocks run in parallel on all cores); default :func:`auto_block`.
     """
-    from timegen.baselines.agents import AgentSpec, make_agent
-
-    if isinstance(agent, AgentSpec):
-        agent = make_agent(**agent.to_dict())
-    if agent.obs_dim != 4 or agent.action_dim != 2 or not agent.discrete:
-        raise ValueError("cartpole_lifetimes needs an agent with obs_dim=4, action_dim=2, discrete")
-    params = np.atleast_2d(np.asarray(params, dtype=np.float64))
+    agent, params, seeds, cap = cartpole_arguments(agent, params, horizon, max_lifetime, seeds)
     n_pop = params.shape[0]
-    seeds = [int(seeds)] * n_pop if np.ndim(seeds) == 0 else [int(s) for s in seeds]
-    if len(seeds) != n_pop:
-        raise ValueError(f"got {len(seeds)} seeds for {n_pop} individuals")
-    cap = int(max_lifetime if horizon is None else min(horizon, max_lifetime))
     net = KernelPopulation(agent.layout, agent.rule, agent.sizes, agent.snn, block)
     net.reset(params)
     block = net.block

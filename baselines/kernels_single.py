@@ -48,6 +48,7 @@ from timegen.baselines.kernels import (
     CartPoleLifetimes,
     _cartpole_step,
     _tanh,
+    cartpole_arguments,
     cartpole_initial_states,
     cartpole_lifetimes,
 )
@@ -394,20 +395,10 @@ def cartpole_lifetimes_single(
     ``record_actions`` steps of each lifetime are stored in the result's ``actions``
     attribute (``(P, record_actions)`` int64, −1 past the end of a lifetime), for tests.
     """
-    from timegen.baselines.agents import AgentSpec, make_agent
-
-    if isinstance(agent, AgentSpec):
-        agent = make_agent(**agent.to_dict())
-    if agent.obs_dim != 4 or agent.action_dim != 2 or not agent.discrete:
-        raise ValueError("cartpole_lifetimes needs an agent with obs_dim=4, action_dim=2, discrete")
+    agent, params, seeds, cap = cartpole_arguments(agent, params, horizon, max_lifetime, seeds)
     if len(agent.sizes) != 4:
         raise ValueError(f"the numba kernels support two hidden layers, got sizes {agent.sizes}")
-    params = np.atleast_2d(np.asarray(params, dtype=np.float64))
     n_pop = params.shape[0]
-    seeds = [int(seeds)] * n_pop if np.ndim(seeds) == 0 else [int(s) for s in seeds]
-    if len(seeds) != n_pop:
-        raise ValueError(f"got {len(seeds)} seeds for {n_pop} individuals")
-    cap = int(max_lifetime if horizon is None else min(horizon, max_lifetime))
     if agent.snn is not None and not np.isfinite(params).all():
         # sparse SNN products would skip inf·0 terms: leave such individuals to the dense kernel
         res = cartpole_lifetimes(agent, params, horizon, max_lifetime, seeds)
