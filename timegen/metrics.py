@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -41,6 +41,13 @@ class Estimate:
     def as_dict(self) -> dict[str, float]:
         """``{"value", "low", "high"}``, for JSON."""
         return asdict(self)
+
+
+def _estimate_row(row: dict, name: str, estimate: Estimate) -> None:
+    """Put ``estimate`` in ``row`` as columns ``name``, ``name_low``, ``name_high``."""
+    row[name] = estimate.value
+    row[f"{name}_low"] = estimate.low
+    row[f"{name}_high"] = estimate.high
 
 
 def interval(
@@ -143,9 +150,7 @@ def lifespan_by_horizon(table: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
             ("km_median_lifespan", km),
             ("km_median_lifespan_ratio", Estimate(*(v / horizon for v in asdict(km).values()))),
         ):
-            row[name] = estimate.value
-            row[f"{name}_low"] = estimate.low
-            row[f"{name}_high"] = estimate.high
+            _estimate_row(row, name, estimate)
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -291,9 +296,7 @@ def reward_by_horizon(table: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
                 if finite.size
                 else Estimate(math.nan, math.nan, math.nan)
             )
-            row[name] = estimate.value
-            row[f"{name}_low"] = estimate.low
-            row[f"{name}_high"] = estimate.high
+            _estimate_row(row, name, estimate)
         row["collapsed_fraction"] = float(np.mean(np.isfinite(collapse)))
         rows.append(row)
     return pd.DataFrame(rows)
@@ -396,27 +399,16 @@ def recovery_time(row: pd.Series | dict, fraction: float = RECOVERY_FRACTION) ->
     return float(starts[hit[0]] - at) if hit.size else math.inf
 
 
-def _estimate_row(row: dict, name: str, estimate: Estimate) -> None:
-    row[name] = estimate.value
-    row[f"{name}_low"] = estimate.low
-    row[f"{name}_high"] = estimate.high
-
-
 def median_with_inf(values: np.ndarray) -> float:
     """Median that keeps ``inf`` (never recovered) as larger than every finite value."""
     return float(np.quantile(np.asarray(values, dtype=np.float64), 0.5, method="inverted_cdf"))
 
 
-def post_perturbation_by_horizon(table: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
-    """Lifespan tasks, per (agent, horizon): lifetimes ``n``, step ``T``, the share that lived
-    past T, the mean and Kaplan–Meier median of ``max(L - T, 0) / H``
-    (:func:`post_perturbation_ratio`) and the indefinite fraction, each with a CI.
-    Unperturbed rows are left out."""
-    rows = []
+def _perturbed_groups(table: pd.DataFrame, seed: int) -> Iterator[tuple[pd.DataFrame, dict]]:
+    """Perturbed lifetimes per (agent, horizon), each with its row started: ``agent``,
+    ``horizon``, ``n``, ``perturbed_at`` and ``reached_fraction`` (with its CI)."""
     perturbed = table[table["perturbed_at"] >= 0]
     for (agent, horizon), group in perturbed.groupby(["agent", "horizon"], sort=True):
-        ratio = post_perturbation_ratio(group).to_numpy(np.float64)
-        censored = group["censored"].to_numpy(bool)
         row = {
             "agent": agent,
             "horizon": int(horizon),
@@ -425,6 +417,18 @@ def post_perturbation_by_horizon(table: pd.DataFrame, seed: int = 0) -> pd.DataF
         }
         reached = reached_perturbation(group).to_numpy(np.float64)
         _estimate_row(row, "reached_fraction", interval(np.mean, reached, seed=seed))
+        yield group, row
+
+
+def post_perturbation_by_horizon(table: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
+    """Lifespan tasks, per (agent, horizon): lifetimes ``n``, step ``T``, the share that lived
+    past T, the mean and Kaplan–Meier median of ``max(L - T, 0) / H``
+    (:func:`post_perturbation_ratio`) and the indefinite fraction, each with a CI.
+    Unperturbed rows are left out."""
+    rows = []
+    for group, row in _perturbed_groups(table, seed):
+        ratio = post_perturbation_ratio(group).to_numpy(np.float64)
+        censored = group["censored"].to_numpy(bool)
         _estimate_row(row, "mean_post_ratio", interval(np.mean, ratio, seed=seed))
         _estimate_row(
             row, "km_median_post_ratio", interval(km_median_lifespan, ratio, censored, seed=seed)
@@ -443,17 +447,8 @@ def recovery_by_horizon(table: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
     than half never recovered) and the share that recovered, each with a CI. Unperturbed
     rows are left out."""
     rows = []
-    perturbed = table[table["perturbed_at"] >= 0]
-    for (agent, horizon), group in perturbed.groupby(["agent", "horizon"], sort=True):
+    for group, row in _perturbed_groups(table, seed):
         records = group.to_dict("records")
-        row = {
-            "agent": agent,
-            "horizon": int(horizon),
-            "n": len(group),
-            "perturbed_at": int(group["perturbed_at"].iloc[0]),
-        }
-        reached = reached_perturbation(group).to_numpy(np.float64)
-        _estimate_row(row, "reached_fraction", interval(np.mean, reached, seed=seed))
         for name, values in (
             ("pre_perturbation_rate", np.array([pre_perturbation_rate(r) for r in records])),
             ("recovery", np.array([recovery(r) for r in records])),
@@ -473,7 +468,7 @@ def recovery_by_horizon(table: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
             _estimate_row(
                 row,
                 "recovery_time_ratio",
-                Estimate(*(v / horizon for v in asdict(estimate).values())),
+                Estimate(*(v / row["horizon"] for v in asdict(estimate).values())),
             )
             row["recovered_fraction"] = float(np.mean(np.isfinite(defined)))
         else:
