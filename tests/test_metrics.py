@@ -6,34 +6,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from tests.tables import lifetime_row
 from timegen import metrics
-from timegen.lifetimes import COLUMNS, encode_series, make_table, read_table, write_table
+from timegen.lifetimes import COLUMNS, make_table, read_table, write_table
 
-
-def row(agent="a", horizon=100, lifespan=100, censored=False, steps=None, returns=None, **kw):
-    steps = [lifespan] if steps is None else steps
-    returns = [float(lifespan)] if returns is None else returns
-    return {
-        "agent": agent,
-        "env_id": "timegen/CartPole-v1",
-        "horizon": horizon,
-        "run": 0,
-        "seed": 0,
-        "episode": 0,
-        "max_lifetime": 10_000_000,
-        "lifespan": lifespan,
-        "terminated": not censored,
-        "censored": censored,
-        "diverged": False,
-        "diverged_at": -1,
-        "error": "",
-        "total_return": returns[-1],
-        "return_within_h": 0.0,
-        "return_beyond_h": 0.0,
-        "checkpoint_steps": encode_series(steps),
-        "checkpoint_returns": encode_series(returns),
-        **kw,
-    }
+row = lifetime_row
 
 
 def test_kaplan_meier_matches_a_hand_worked_censored_case():

@@ -20,12 +20,13 @@ import timegen
 from timegen import metrics
 from timegen.envs import TASKS
 from timegen.evaluate import evaluate
-from timegen.lifetimes import encode_series, make_table, read_table, write_table
+from timegen.lifetimes import make_table, read_table, write_table
 from timegen.perturbations import KINDS, SUITE, Perturbation, model_arrays
 from timegen.protocol import PERTURBATION_VERSION, PROTOCOL, TaskProtocol
 from timegen.wrappers import ApplyPerturbation, LifetimeRecorder, checkpoint_steps
 
 from .controllers import BALANCING_GAINS, linear_policy
+from .tables import lifetime_row
 
 CARTPOLE = "timegen/CartPole-v1"
 T = 5
@@ -508,30 +509,16 @@ def test_fallback_path_matches_the_kernel_when_the_change_is_nil():
 
 
 def prow(lifespan=1000, horizon=100, at=200, censored=False, steps=None, returns=None):
-    steps = [lifespan] if steps is None else steps
-    returns = [float(lifespan)] if returns is None else returns
-    return {
-        "agent": "a",
-        "env_id": CARTPOLE,
-        "horizon": horizon,
-        "run": 0,
-        "seed": 0,
-        "episode": 0,
-        "max_lifetime": 10_000,
-        "perturbation": "" if at < 0 else "pole_mass:scale=2@2H",
-        "perturbed_at": at,
-        "lifespan": lifespan,
-        "terminated": not censored,
-        "censored": censored,
-        "diverged": False,
-        "diverged_at": -1,
-        "error": "",
-        "total_return": returns[-1],
-        "return_within_h": 0.0,
-        "return_beyond_h": 0.0,
-        "checkpoint_steps": encode_series(steps),
-        "checkpoint_returns": encode_series(returns),
-    }
+    return lifetime_row(
+        horizon=horizon,
+        lifespan=lifespan,
+        censored=censored,
+        steps=steps,
+        returns=returns,
+        max_lifetime=10_000,
+        perturbation="" if at < 0 else "pole_mass:scale=2@2H",
+        perturbed_at=at,
+    )
 
 
 def test_post_perturbation_ratio_by_hand():
