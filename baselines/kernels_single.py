@@ -4,8 +4,10 @@
 population (individuals innermost, in blocks); for one long lifetime (the uncapped
 evaluation of a trained agent, up to 10M steps) most of its vector lanes are idle.
 :func:`cartpole_lifetimes_single` runs each individual's lifetime in one compiled loop with
-that individual's matrices contiguous, ``(post, pre)`` (the reference layout), and runs
-individuals on their own threads (``prange``) when ``P > 1``.
+that individual's matrices contiguous (each stored as ``Wᵀ``, ``(pre, post)``), and runs
+individuals on their own threads (``prange``) when ``P > 1``. For spiking networks it is
+also the faster kernel at any population size (it skips the work of neurons that did not
+spike), so :func:`fastest_cartpole_lifetimes` always picks it for SNNs.
 
 Same numbers as the throughput kernel and the numpy reference (tests hold lifespans and
 outcome flags equal, and per-step actions equal to ``networks.py``): the same float32
@@ -13,14 +15,14 @@ operations in the same order, the same rational tanh, the same subnormal flushin
 initial states and physics. How, where the layout differs:
 
 - matrix-vector products sum over the presynaptic index in increasing order (as
-  ``numerics.matvec``); they are vectorised across rows (eight independent accumulators),
-  never by reassociating a sum;
-- SNNs exploit that spikes are exactly 0 or 1: ``Σ_j W_ij s_j`` adds only the columns of
-  neurons that spiked (``w·1 = w``; ``acc + (±0) = acc`` since an accumulator started at +0
-  is never −0), and STDP touches only the rows of postsynaptic spikes with a non-zero
-  presynaptic trace and the columns of presynaptic spikes with a non-zero postsynaptic
-  trace (all other synapses get ``w + (±0) − (±0)``: unchanged up to the sign of a zero
-  weight, which no later operation can observe);
+  ``numerics.matvec``), vectorised across the postsynaptic neurons, never by reassociating
+  a sum (``Wᵀy`` for Oja's rule: four independent row sums at a time);
+- SNNs exploit that spikes are exactly 0 or 1: ``Σ_j W_ij s_j`` adds only the rows of
+  ``Wᵀ`` of neurons that spiked (``w·1 = w``; ``acc + (±0) = acc`` since an accumulator
+  started at +0 is never −0), and STDP touches only the columns of postsynaptic spikes
+  (``w + A₊ x_pre``) and then the rows of presynaptic spikes (``w − A₋ y_post``): all other
+  synapses get ``w + (±0) − (±0)``, unchanged up to the sign of a zero weight, which no
+  later operation can observe. Spikes are kept as index lists, built without branches;
 - divergence: the reference flags a non-finite input sum; any non-finite weight makes its
   row's sum non-finite (``inf·0`` is NaN), which a sparse sum would not see, so each matrix
   carries a flag set when an update (or the initial parameters) left a non-finite weight,
@@ -34,7 +36,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, uint64
 
 from timegen.baselines.kernels import (
     ABCD,
@@ -55,7 +57,15 @@ from timegen.baselines.kernels import (
 from timegen.baselines.numerics import DTYPE
 from timegen.baselines.rules import trace_decay
 
-NAN = np.float32(np.nan)
+INF = np.float32(np.inf)
+
+# Layout. Every matrix is stored transposed, ``Wᵀ (pre, post)``, and the matrices of one
+# individual are concatenated into one row of a 2-D array: ``w[p, off_k + j * n_post + i]``
+# is ``W_k[i, j]`` (``off_k`` from :func:`_matrices`); rule coefficients likewise,
+# ``c[p, m, off_k + ...]``. Activities are rows of 2-D arrays, ``x[k, i]``. The compiled
+# functions index these arrays directly and never take slices inside the time loop: each
+# slice is a new array view, and numba's reference counting of views (two atomic
+# operations each) took half of the run time.
 
 
 @njit(cache=True, inline="always")
@@ -63,197 +73,244 @@ def _flush(x):
     return ZERO if abs(x) < TINY else x
 
 
-@njit(cache=True)
-def _matvec(w, x, out, n_post, n_pre):
-    """``out[i] = Σ_j w[i, j] x[j]``, j increasing, eight rows at a time."""
-    i = 0
-    while i + 8 <= n_post:
-        a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = ZERO
-        for j in range(n_pre):
-            xj = x[j]
-            a0 += w[i, j] * xj
-            a1 += w[i + 1, j] * xj
-            a2 += w[i + 2, j] * xj
-            a3 += w[i + 3, j] * xj
-            a4 += w[i + 4, j] * xj
-            a5 += w[i + 5, j] * xj
-            a6 += w[i + 6, j] * xj
-            a7 += w[i + 7, j] * xj
-        out[i], out[i + 1], out[i + 2], out[i + 3] = a0, a1, a2, a3
-        out[i + 4], out[i + 5], out[i + 6], out[i + 7] = a4, a5, a6, a7
-        i += 8
-    while i < n_post:
-        a = ZERO
-        for j in range(n_pre):
-            a += w[i, j] * x[j]
-        out[i] = a
-        i += 1
+@njit(cache=True, inline="always")
+def _finite(v):
+    """Whether ``v`` is finite (a comparison, so that reductions over it vectorise)."""
+    return abs(v) < INF
+
+
+@njit(cache=True, inline="always")
+def _u(i):
+    """``i`` as an unsigned index: numba then skips its negative-index wrap-around, which
+    would turn contiguous loads into gathers."""
+    return uint64(i)
 
 
 @njit(cache=True)
-def _spike_matvec(w, s, out, n_post, n_pre):
-    """``out[i] = Σ_j w[i, j] s[j]`` for spikes ``s ∈ {0, 1}``: only spiking columns."""
+def _matvec(w, p, off, x, kx, out, n_post, n_pre):
+    """``out[i] = Σ_j W[i, j] x[kx, j]``, j increasing, vectorised over i."""
+    off, n_post, n_pre = _u(off), _u(n_post), _u(n_pre)
     for i in range(n_post):
         out[i] = ZERO
     for j in range(n_pre):
-        if s[j] != ZERO:
-            for i in range(n_post):
-                out[i] += w[i, j]
+        xj = x[kx, j]
+        base = off + j * n_post
+        for i in range(n_post):
+            out[i] += w[p, base + i] * xj
 
 
 @njit(cache=True)
-def _nonfinite(w):
-    acc = ZERO
-    for i in range(w.shape[0]):
-        for j in range(w.shape[1]):
-            acc += w[i, j] - w[i, j]
-    return acc != acc
+def _transposed_matvec(w, p, off, y, ky, out, n_pre, n_post):
+    """``out[j] = Σ_i W[i, j] y[ky, i]`` (that is ``Wᵀ y``), i increasing, 4 rows of ``Wᵀ`` at
+    a time (four independent sums)."""
+    off, n_pre, n_post = _u(off), _u(n_pre), _u(n_post)
+    four = _u(4)
+    j = _u(0)
+    while j + four <= n_pre:
+        a0 = a1 = a2 = a3 = ZERO
+        b0 = off + j * n_post
+        b1 = b0 + n_post
+        b2 = b1 + n_post
+        b3 = b2 + n_post
+        for i in range(n_post):
+            yi = y[ky, i]
+            a0 += w[p, b0 + i] * yi
+            a1 += w[p, b1 + i] * yi
+            a2 += w[p, b2 + i] * yi
+            a3 += w[p, b3 + i] * yi
+        out[j] = a0
+        out[j + _u(1)] = a1
+        out[j + _u(2)] = a2
+        out[j + _u(3)] = a3
+        j += four
+    while j < n_pre:
+        a = ZERO
+        b0 = off + j * n_post
+        for i in range(n_post):
+            a += w[p, b0 + i] * y[ky, i]
+        out[j] = a
+        j += _u(1)
 
 
 @njit(cache=True)
-def _update(rule, w, c, pre, post, u):
-    """Dense activity/rate rule on ``w (post, pre)``; returns whether a weight is non-finite."""
-    ni, nj = w.shape[0], w.shape[1]
-    chk = ZERO
+def _nonfinite(w, p, off, n):
+    """Whether any of ``w[p, off : off + n]`` is not finite."""
+    off, n = _u(off), _u(n)
+    ok = True
+    for q in range(off, off + n):
+        ok &= _finite(w[p, q])
+    return not ok
+
+
+@njit(cache=True)
+def _update(rule, w, c, p, off, pre, kpre, post, kpost, u, n_pre, n_post):
+    """Dense activity/rate rule on one matrix (``pre[kpre]`` → ``post[kpost]``); returns
+    whether a weight is non-finite."""
+    off, n_pre, n_post = _u(off), _u(n_pre), _u(n_post)
+    ok = True
     if rule == HEBBIAN:
-        for i in range(ni):
-            y = post[i]
-            for j in range(nj):
-                wij = w[i, j]
-                v = _flush(wij + c[0, i, j] * (y * pre[j] - wij))
-                w[i, j] = v
-                chk += v - v
-    elif rule == OJA:
-        for j in range(nj):
-            u[j] = ZERO
-        for i in range(ni):
-            y = post[i]
-            for j in range(nj):
-                u[j] += w[i, j] * y
-        for j in range(nj):
-            u[j] = pre[j] - u[j]
-        for i in range(ni):
-            y = post[i]
-            for j in range(nj):
-                wij = w[i, j]
-                v = _flush(wij + c[0, i, j] * (y * u[j] - wij))
-                w[i, j] = v
-                chk += v - v
-    elif rule == ABCD:
-        for i in range(ni):
-            y = post[i]
-            for j in range(nj):
-                x = pre[j]
-                delta = c[0, i, j] * (y * x) + c[1, i, j] * y + c[2, i, j] * x
-                v = w[i, j] + c[4, i, j] * (delta + c[3, i, j])
-                w[i, j] = v
-                chk += v - v
-    return chk != chk
-
-
-@njit(cache=True)
-def _stdp(w, c, pre_s, post_s, pre_x, post_y, n_post, n_pre):
-    """Sparse ``W += A₊ (s_post x_preᵀ) − A₋ (y_post s_preᵀ)``; returns non-finite flag."""
-    chk = ZERO
-    for i in range(n_post):
-        if post_s[i] != ZERO:
-            for j in range(n_pre):
-                v = w[i, j] + c[0, i, j] * pre_x[j]
-                w[i, j] = v
-                chk += v - v
-    for j in range(n_pre):
-        if pre_s[j] != ZERO:
+        for j in range(n_pre):
+            x = pre[kpre, j]
+            b = off + j * n_post
             for i in range(n_post):
-                y = post_y[i]
-                if y != ZERO:
-                    v = w[i, j] - c[1, i, j] * y
-                    w[i, j] = v
-                    chk += v - v
-    return chk != chk
+                wij = w[p, b + i]
+                v = _flush(wij + c[p, 0, b + i] * (post[kpost, i] * x - wij))
+                w[p, b + i] = v
+                ok &= _finite(v)
+    elif rule == OJA:
+        _transposed_matvec(w, p, off, post, kpost, u, n_pre, n_post)
+        for j in range(n_pre):
+            uj = pre[kpre, j] - u[j]  # v = x^(l-1) − Wᵀ x^(l)
+            b = off + j * n_post
+            for i in range(n_post):
+                wij = w[p, b + i]
+                v = _flush(wij + c[p, 0, b + i] * (post[kpost, i] * uj - wij))
+                w[p, b + i] = v
+                ok &= _finite(v)
+    elif rule == ABCD:
+        for j in range(n_pre):
+            x = pre[kpre, j]
+            b = off + j * n_post
+            for i in range(n_post):
+                y = post[kpost, i]
+                q = b + i
+                delta = c[p, 0, q] * (y * x) + c[p, 1, q] * y + c[p, 2, q] * x
+                v = w[p, q] + c[p, 4, q] * (delta + c[p, 3, q])
+                w[p, q] = v
+                ok &= _finite(v)
+    return not ok
 
 
 @njit(cache=True)
-def _argmax(x, n):
-    best, arg = x[0], 0
+def _spike_list(s, k, n, idx, r):
+    """Write the indices of the spikes among ``s[k, :n]`` (values 0 or 1) to ``idx[r]``, in
+    increasing order; returns how many (branch-free)."""
+    m = 0
+    for i in range(n):
+        idx[r, m] = i
+        m += s[k, i] != ZERO
+    return m
+
+
+@njit(cache=True)
+def _spike_matvec(w, p, off, idx, r, n_spikes, out, ko, n_post):
+    """``out[ko, i] = Σ_j W[i, j] s[j]`` for spikes ``s ∈ {0, 1}`` listed in ``idx[r]``
+    (increasing): adds the rows of ``Wᵀ`` that spiked, in order."""
+    off, n_post = _u(off), _u(n_post)
+    for i in range(n_post):
+        out[ko, i] = ZERO
+    for q in range(n_spikes):
+        b = off + _u(idx[r, q]) * n_post
+        for i in range(n_post):
+            out[ko, i] += w[p, b + i]
+
+
+@njit(cache=True)
+def _stdp(w, c, p, off, idx, r_pre, n_pre_spikes, r_post, n_post_spikes, xp, kx, yd, n_pre,
+          n_post):  # fmt: skip
+    """``W += A₊ (s_post x_preᵀ) − A₋ (y_post s_preᵀ)``, touching only the columns of
+    postsynaptic spikes (first term), then the rows of presynaptic spikes (second term).
+
+    Spikes are listed in ``idx[r_pre]`` and ``idx[r_post]``, ``x_pre = xp[kx]``,
+    ``y_post = yd``. Returns whether an updated weight is non-finite.
+    """
+    off, n_pre, n_post = _u(off), _u(n_pre), _u(n_post)
+    ok = True
+    for q in range(n_post_spikes):
+        i = _u(idx[r_post, q])
+        for j in range(n_pre):
+            at = off + j * n_post + i
+            v = w[p, at] + c[p, 0, at] * xp[kx, j]  # s_post = 1: A₊ x_pre
+            w[p, at] = v
+            ok &= _finite(v)
+    for q in range(n_pre_spikes):
+        b = off + _u(idx[r_pre, q]) * n_post
+        for i in range(n_post):
+            v = w[p, b + i] - c[p, 1, b + i] * yd[i]  # s_pre = 1: A₋ y_post
+            w[p, b + i] = v
+            ok &= _finite(v)
+    return not ok
+
+
+@njit(cache=True)
+def _argmax(x, k, n):
+    """Index of the largest ``x[k, :n]`` (first on ties, as ``np.argmax``)."""
+    best, arg = x[k, 0], 0
     for i in range(1, n):
-        if x[i] > best:
-            best, arg = x[i], i
+        if x[k, i] > best:
+            best, arg = x[k, i], i
     return arg
 
 
 @njit(cache=True)
-def _ann_life(rule, rec, ws, rs, cw, cr, p, st, cap, actions):
-    """One ANN lifetime of individual ``p``: ``(lifespan, terminated, diverged)``."""
-    n_layers = len(ws)
-    sizes = np.empty(n_layers + 1, np.int64)
-    sizes[0] = ws[0].shape[2]
-    for k in range(n_layers):
-        sizes[k + 1] = ws[k].shape[1]
+def _ann_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p, st, cap, actions):
+    """One ANN lifetime of individual ``p`` (state column ``st[:, p]``):
+    ``(lifespan, terminated, diverged)``."""
+    n_layers = sizes.shape[0] - 1
     wide = sizes.max()
     xs = np.zeros((n_layers + 1, wide), DTYPE)
     prev = np.zeros((n_layers + 1, wide), DTYPE)
     ac = np.zeros(wide, DTYPE)
     ac2 = np.zeros(wide, DTYPE)
     u = np.zeros(wide, DTYPE)
-    n_rec = actions.shape[0]
+    n_rec = actions.shape[1]
     n_out = sizes[n_layers]
     t = 0
     while t < cap:
         for k in range(4):
-            xs[0, k] = np.float32(st[k])
-        ck = ZERO
+            xs[0, k] = np.float32(st[k, p])
+        finite = True  # every input sum of this step is finite
         for k in range(n_layers):
             n_pre, n_post = sizes[k], sizes[k + 1]
-            _matvec(ws[k][p], xs[k], ac, n_post, n_pre)
+            _matvec(w, p, woff[k], xs, k, ac, n_post, n_pre)
             if rec:
-                _matvec(rs[k][p], prev[k + 1], ac2, n_post, n_post)
-            x = xs[k + 1]
+                _matvec(r, p, roff[k], prev, k + 1, ac2, n_post, n_post)
             for i in range(n_post):
                 a = ac[i] + ac2[i] if rec else ac[i]
-                ck += a - a
-                x[i] = _tanh(a)
+                finite &= _finite(a)
+                xs[k + 1, i] = _tanh(a)
         for k in range(n_layers):
-            _update(rule, ws[k][p], cw[k][p], xs[k], xs[k + 1], u)
+            n_pre, n_post = sizes[k], sizes[k + 1]
+            _update(rule, w, cw, p, woff[k], xs, k, xs, k + 1, u, n_pre, n_post)
             if rec:
-                _update(rule, rs[k][p], cr[k][p], prev[k + 1], xs[k + 1], u)
+                _update(rule, r, cr, p, roff[k], prev, k + 1, xs, k + 1, u, n_post, n_post)
         if rec:
             for k in range(1, n_layers + 1):
                 for i in range(sizes[k]):
                     prev[k, i] = xs[k, i]
-        if ck != ck:
+        if not finite:
             return t, False, True
-        a = _argmax(xs[n_layers], n_out)
+        a = _argmax(xs, n_layers, n_out)
         if t < n_rec:
-            actions[t] = a
-        if _cartpole_step(st.reshape((4, 1)), 0, a):
+            actions[p, t] = a
+        if _cartpole_step(st, p, a):
             return t + 1, True, False
         t += 1
     return t, False, False
 
 
 @njit(cache=True)
-def _snn_life(rule, rec, ws, rs, cw, cr, p, st, cap, substeps, consts, actions):
-    """One SNN lifetime of individual ``p``: ``(lifespan, terminated, diverged)``.
+def _snn_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p, st, cap, substeps, consts,
+              actions):  # fmt: skip
+    """One SNN lifetime of individual ``p`` (state column ``st[:, p]``):
+    ``(lifespan, terminated, diverged)``.
 
     ``consts`` = (decay, gain, bias, v_th, v_rest, d_plus, d_minus, 1/N, input gain).
     """
     decay, gain, bias, v_th, v_rest = consts[0], consts[1], consts[2], consts[3], consts[4]
     d_plus, d_minus, inv_n, in_gain = consts[5], consts[6], consts[7], consts[8]
-    n_layers = len(ws)
-    sizes = np.empty(n_layers + 1, np.int64)
-    sizes[0] = ws[0].shape[2]
-    for k in range(n_layers):
-        sizes[k + 1] = ws[k].shape[1]
+    n_layers = sizes.shape[0] - 1
     wide = sizes.max()
-    nfw = np.zeros(n_layers, np.bool_)
+    nfw = np.zeros(n_layers, np.bool_)  # matrix k holds a non-finite weight
     nfr = np.zeros(n_layers, np.bool_)
     for k in range(n_layers):
-        nfw[k] = _nonfinite(ws[k][p])
+        n_post = sizes[k + 1]
+        nfw[k] = _nonfinite(w, p, woff[k], sizes[k] * n_post)
         if rec:
-            nfr[k] = _nonfinite(rs[k][p])
+            nfr[k] = _nonfinite(r, p, roff[k], n_post * n_post)
     v = np.full((n_layers + 1, wide), v_rest, DTYPE)
-    spk = np.zeros((n_layers + 1, wide), DTYPE)
-    new = np.zeros((n_layers + 1, wide), DTYPE)
+    spk = np.zeros((n_layers + 1, wide), DTYPE)  # the previous sub-step's spikes (rnn)
+    new = np.zeros((n_layers + 1, wide), DTYPE)  # this sub-step's spikes
     xp = np.zeros((n_layers + 1, wide), DTYPE)
     ym = np.zeros((n_layers + 1, wide), DTYPE)
     cnt = np.zeros((n_layers + 1, wide), DTYPE)
@@ -262,17 +319,23 @@ def _snn_life(rule, rec, ws, rs, cw, cr, p, st, cap, substeps, consts, actions):
     ac2 = np.zeros(wide, DTYPE)
     yd = np.zeros(wide, DTYPE)
     u = np.zeros(wide, DTYPE)
+    # spike index lists: row k for this sub-step's spikes of layer k, the last row for the
+    # previous sub-step's spikes of the layer being computed (rnn)
+    idx = np.zeros((n_layers + 2, wide), np.int64)
+    n_spk = np.zeros(n_layers + 1, np.int64)
+    r_prev = n_layers + 1
+    n_prev = 0
     rate_rule = rule in (OJA, ABCD)
-    n_rec = actions.shape[0]
+    n_rec = actions.shape[1]
     n_out = sizes[n_layers]
     n_obs = sizes[0] // 2
     t = 0
     while t < cap:
         for k in range(n_obs):
-            o = np.float32(st[k])
+            o = np.float32(st[k, p])
             cur[0, k] = max(o, ZERO) * in_gain
             cur[0, k + n_obs] = max(-o, ZERO) * in_gain
-        ck = ZERO
+        finite = True  # every input sum of this step is finite
         for k in range(n_layers + 1):
             for i in range(sizes[k]):
                 cnt[k, i] = ZERO
@@ -282,103 +345,127 @@ def _snn_life(rule, rec, ws, rs, cw, cr, p, st, cap, substeps, consts, actions):
                 n = sizes[k]
                 if k > 0:
                     n_pre = sizes[k - 1]
-                    ci = cur[k]
-                    _spike_matvec(ws[k - 1][p], new[k - 1], ci, n, n_pre)
-                    bad = nfw[k - 1]
+                    _spike_matvec(w, p, woff[k - 1], idx, k - 1, n_spk[k - 1], cur, k, n)
+                    if nfw[k - 1]:
+                        finite = False
                     if rec:
-                        _spike_matvec(rs[k - 1][p], spk[k], ac2, n, n)
-                        bad = bad or nfr[k - 1]
+                        n_prev = _spike_list(spk, k, n, idx, r_prev)
                         for i in range(n):
-                            ci[i] = ci[i] + ac2[i]
-                    for i in range(n):
-                        ck += ci[i] - ci[i]
-                    if bad:
-                        ck = NAN
-                vk, ik, sk = v[k], cur[k], new[k]
+                            ac2[i] = ZERO
+                        for q in range(n_prev):
+                            b = roff[k - 1] + idx[r_prev, q] * n
+                            for i in range(n):
+                                ac2[i] += r[p, b + i]
+                        if nfr[k - 1]:
+                            finite = False
+                        for i in range(n):
+                            cur[k, i] = cur[k, i] + ac2[i]
+                unchecked = k == 0  # only input sums (layers >= 1) are checked
                 for i in range(n):
-                    vv = _flush(decay * vk[i] + gain * ik[i] + bias)
+                    a = cur[k, i]
+                    finite &= unchecked | _finite(a)
+                    vv = _flush(decay * v[k, i] + gain * a + bias)
                     spike = vv > v_th
-                    sk[i] = ONE if spike else ZERO
-                    vk[i] = v_rest if spike else vv
+                    s = ONE if spike else ZERO
+                    new[k, i] = s
+                    v[k, i] = v_rest if spike else vv
+                    cnt[k, i] += s
+                n_spk[k] = _spike_list(new, k, n, idx, k)
                 if rule == STDP:
                     if k > 0:
-                        y = ym[k]
                         for i in range(n):
-                            yd[i] = _flush(d_minus * y[i] + ZERO)
-                        if _stdp(ws[k - 1][p], cw[k - 1][p], new[k - 1], sk, xp[k - 1], yd, n,
-                                 sizes[k - 1]):  # fmt: skip
+                            decayed = _flush(d_minus * ym[k, i] + ZERO)
+                            yd[i] = decayed
+                            # = flush(d₋ y + s): traces are >= 0, and 1 + (subnormal) = 1
+                            ym[k, i] = _flush(decayed + new[k, i])
+                        if _stdp(w, cw, p, woff[k - 1], idx, k - 1, n_spk[k - 1], k, n_spk[k],
+                                 xp, k - 1, yd, n_pre, n):  # fmt: skip
                             nfw[k - 1] = True
-                        if rec and _stdp(rs[k - 1][p], cr[k - 1][p], spk[k], sk, xp[k], yd, n, n):
+                        if rec and _stdp(r, cr, p, roff[k - 1], idx, r_prev, n_prev, k,
+                                         n_spk[k], xp, k, yd, n, n):  # fmt: skip
                             nfr[k - 1] = True
+                    if k < n_layers or rec:  # x₊ is read as a presynaptic trace only
                         for i in range(n):
-                            y[i] = _flush(d_minus * y[i] + sk[i])
-                    x = xp[k]
+                            xp[k, i] = _flush(d_plus * xp[k, i] + new[k, i])
+                if rec:  # the previous sub-step's spikes: recurrent input and delivered rates
                     for i in range(n):
-                        x[i] = _flush(d_plus * x[i] + sk[i])
-            for k in range(n_layers + 1):
-                for i in range(sizes[k]):
-                    cnt[k, i] += new[k, i]
-                    dlv[k, i] += spk[k, i]
-                    spk[k, i] = new[k, i]
+                        dlv[k, i] += spk[k, i]
+                        spk[k, i] = new[k, i]
         if rate_rule:
             for k in range(n_layers + 1):
                 for i in range(sizes[k]):
                     cnt[k, i] = cnt[k, i] * inv_n  # rates (counts of the output kept below)
                     dlv[k, i] = dlv[k, i] * inv_n
             for k in range(n_layers):
-                if _update(rule, ws[k][p], cw[k][p], cnt[k], cnt[k + 1], u):
+                n_pre, n_post = sizes[k], sizes[k + 1]
+                if _update(rule, w, cw, p, woff[k], cnt, k, cnt, k + 1, u, n_pre, n_post):
                     nfw[k] = True
-                if rec and _update(rule, rs[k][p], cr[k][p], dlv[k + 1], cnt[k + 1], u):
+                if rec and _update(rule, r, cr, p, roff[k], dlv, k + 1, cnt, k + 1, u, n_post,
+                                   n_post):  # fmt: skip
                     nfr[k] = True
-        if ck != ck:
+        if not finite:
             return t, False, True
-        a = _argmax(cnt[n_layers], n_out)  # rates = counts / N: same argmax
+        a = _argmax(cnt, n_layers, n_out)  # rates = counts / N: same argmax
         if t < n_rec:
-            actions[t] = a
-        if _cartpole_step(st.reshape((4, 1)), 0, a):
+            actions[p, t] = a
+        if _cartpole_step(st, p, a):
             return t + 1, True, False
         t += 1
     return t, False, False
 
 
 @njit(parallel=True, cache=True)
-def _ann_lifetimes(rule, rec, ws, rs, cw, cr, state, cap, life, term, div, actions):
+def _ann_lifetimes(rule, rec, w, r, cw, cr, sizes, woff, roff, state, cap, life, term, div,
+                   actions):  # fmt: skip
     for p in prange(life.shape[0]):
-        life[p], term[p], div[p] = _ann_life(rule, rec, ws, rs, cw, cr, p, state[p], cap,
-                                             actions[p])  # fmt: skip
+        life[p], term[p], div[p] = _ann_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p,
+                                             state, cap, actions)  # fmt: skip
 
 
 @njit(parallel=True, cache=True)
-def _snn_lifetimes(rule, rec, ws, rs, cw, cr, substeps, consts, state, cap, life, term, div,
-                   actions):  # fmt: skip
+def _snn_lifetimes(rule, rec, w, r, cw, cr, sizes, woff, roff, substeps, consts, state, cap,
+                   life, term, div, actions):  # fmt: skip
     for p in prange(life.shape[0]):
-        life[p], term[p], div[p] = _snn_life(rule, rec, ws, rs, cw, cr, p, state[p], cap,
-                                             substeps, consts, actions[p])  # fmt: skip
+        life[p], term[p], div[p] = _snn_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p,
+                                             state, cap, substeps, consts, actions)  # fmt: skip
 
 
-def _matrices(agent, params: np.ndarray):
-    """``(ws, rs, cw, cr)``: per-group ``(P, post, pre)`` weights, ``(P, C, post, pre)`` coefs."""
+def _matrices(agent, params: np.ndarray) -> tuple:
+    """The kernel layout of ``params (P, M)``: ``(w, r, cw, cr, sizes, woff, roff)``.
+
+    ``w (P, Σ pre·post)``: every individual's feedforward ``Wᵀ`` flattened and concatenated,
+    matrix k at ``woff[k]``; ``cw (P, C, ·)``: its C rule coefficients alike; ``r``, ``cr``,
+    ``roff``: the recurrent matrices (empty for ff); ``sizes``: neurons per layer.
+    """
     layout = agent.layout
     mats = layout.unflatten(params)
     n_pop = params.shape[0]
     coef = layout.coefficients
 
-    def coefficients(g) -> np.ndarray:
-        if not coef:
-            return np.zeros((n_pop, 0, *g.shape), DTYPE)
-        return np.ascontiguousarray(np.stack([mats[f"{g.name}.{c}"] for c in coef], axis=1))
+    def flat(groups, name=lambda g: g.name) -> np.ndarray:
+        """``(P, Σ)`` of the named matrices, each transposed then flattened."""
+        parts = [np.swapaxes(mats[name(g)], -1, -2).reshape(n_pop, -1) for g in groups]
+        return np.ascontiguousarray(np.concatenate(parts, axis=1), dtype=DTYPE)
+
+    def stacked(groups) -> np.ndarray:
+        """``(P, C, Σ)`` of the groups' rule coefficients."""
+        width = sum(g.shape[0] * g.shape[1] for g in groups)
+        if not coef or not groups:
+            return np.zeros((n_pop, len(coef), width), DTYPE)
+        per = [flat(groups, lambda g, c=c: f"{g.name}.{c}") for c in coef]
+        return np.ascontiguousarray(np.stack(per, axis=1))
+
+    def offsets(groups) -> np.ndarray:
+        ends = np.cumsum([0] + [g.shape[0] * g.shape[1] for g in groups])
+        return ends[:-1].astype(np.int64) if groups else np.zeros(len(ff), np.int64)
 
     ff = [g for g in layout.groups if not g.recurrent]
     rc = [g for g in layout.groups if g.recurrent]
-    ws = tuple(mats[g.name] for g in ff)
-    cw = tuple(coefficients(g) for g in ff)
-    if rc:
-        rs = tuple(mats[g.name] for g in rc)
-        cr = tuple(coefficients(g) for g in rc)
-    else:
-        rs = tuple(np.zeros((n_pop, 0, 0), DTYPE) for _ in ff)
-        cr = tuple(np.zeros((n_pop, 0, 0, 0), DTYPE) for _ in ff)
-    return ws, rs, cw, cr
+    w, cw = flat(ff), stacked(ff)
+    r = flat(rc) if rc else np.zeros((n_pop, 0), DTYPE)
+    cr = stacked(rc)
+    sizes = np.array([ff[0].shape[1]] + [g.shape[0] for g in ff], np.int64)
+    return w, r, cw, cr, sizes, offsets(ff), offsets(rc)
 
 
 def cartpole_lifetimes_single(
@@ -407,14 +494,15 @@ def cartpole_lifetimes_single(
         return res
     code = RULE_CODES[agent.rule]
     rec = any(g.recurrent for g in agent.layout.groups)
-    ws, rs, cw, cr = _matrices(agent, params)
-    state = np.ascontiguousarray(cartpole_initial_states(seeds).T)
+    w, r, cw, cr, sizes, woff, roff = _matrices(agent, params)
+    state = cartpole_initial_states(seeds)  # (4, P)
     life = np.zeros(n_pop, np.int64)
     term = np.zeros(n_pop, np.bool_)
     div = np.zeros(n_pop, np.bool_)
     actions = np.full((n_pop, int(record_actions)), -1, np.int64)
     if agent.snn is None:
-        _ann_lifetimes(code, rec, ws, rs, cw, cr, state, cap, life, term, div, actions)
+        _ann_lifetimes(code, rec, w, r, cw, cr, sizes, woff, roff, state, cap, life, term, div,
+                       actions)  # fmt: skip
     else:
         s = agent.snn
         decay, gain, bias = s.membrane_coefficients()
@@ -423,21 +511,21 @@ def cartpole_lifetimes_single(
              trace_decay(s.tau_minus, s.dt), 1.0 / s.substeps, s.input_gain],
             dtype=DTYPE,
         )  # fmt: skip
-        _snn_lifetimes(code, rec, ws, rs, cw, cr, int(s.substeps), consts, state, cap, life,
-                       term, div, actions)  # fmt: skip
+        _snn_lifetimes(code, rec, w, r, cw, cr, sizes, woff, roff, int(s.substeps), consts,
+                       state, cap, life, term, div, actions)  # fmt: skip
     res = CartPoleLifetimes(life, term, ~(term | div), div)
     if record_actions:
         object.__setattr__(res, "actions", actions)
     return res
 
 
-SINGLE_MAX_POPULATION = {"ann": 4, "snn": 8}
+SINGLE_MAX_POPULATION: dict[str, int | None] = {"ann": 16, "snn": None}
 """Per family, the largest population :func:`fastest_cartpole_lifetimes` gives the latency
-kernel. Crossover measured on 2 (loaded) cores with the hand-wired balancers, 20k steps
-(``kernels_single`` / throughput agent-steps/s): ann-oja x4.4 at P=1, x1.0 at 4, x0.6 at 8;
-ann-abcd x3.5 at 1, x1.0 at 8, x0.3 at 16; snn-stdp x17 at 1, x2.6 at 8, x1.7 at 16, x1.1
-at 64 (sparse spiking favours the latency kernel; denser networks cross over earlier);
-snn-abcd x8 at 1, x2.3 at 4, x1.7 at 8, x0.7 at 16.
+kernel (None: any). Measured on 2 cores with the hand-wired balancers (``kernels_single`` /
+throughput agent-steps/s, 2,000-20,000 steps, ff): ann-oja x9.3 at P=1, x4.0 at 4, x1.25 at
+16, x0.66 at 64; ann-abcd x9.3, x6.2, x1.4, x0.83; snn-stdp x48, x12, x4.8, x3.5 (x2.9 at
+256); snn-oja x18, x8.0, x2.3, x0.97 (x1.17 at 256); snn-abcd x18, x5.9, x3.3, x1.5 (x1.14
+at 256). rnn at P=64: ann-oja x0.87, ann-abcd x1.03, snn-* x1.1-3.6.
 """
 
 
@@ -454,7 +542,8 @@ def fastest_cartpole_lifetimes(
     if isinstance(agent, AgentSpec):
         agent = make_agent(**agent.to_dict())
     n_pop = np.atleast_2d(np.asarray(params)).shape[0]
-    if n_pop <= SINGLE_MAX_POPULATION[agent.family]:
+    limit = SINGLE_MAX_POPULATION[agent.family]
+    if limit is None or n_pop <= limit:
         return cartpole_lifetimes_single(agent, params, horizon, max_lifetime, seeds)
     return cartpole_lifetimes(agent, params, horizon, max_lifetime, seeds)
 
