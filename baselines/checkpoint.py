@@ -11,6 +11,7 @@ are read with ``allow_pickle=False``; anything truncated, corrupt or mismatched 
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import zipfile
@@ -30,7 +31,9 @@ class CheckpointError(ValueError):
     """A checkpoint file is unreadable, corrupt, or does not match what was expected."""
 
 
+@functools.cache
 def _version() -> str:
+    """The installed timegen's version (looked up once per process)."""
     from importlib.metadata import PackageNotFoundError, version
 
     try:

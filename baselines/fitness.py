@@ -184,10 +184,13 @@ class AgentFitness:
         return self.gym_episode(params, seed)
 
     def kernel_episode(self, params: np.ndarray, seed: int) -> np.ndarray:
-        """CartPole lifetimes of the whole batch in compiled code: steps survived, ``(n,)``."""
-        from timegen.baselines.kernels import cartpole_lifetimes
+        """CartPole lifetimes of the whole batch in compiled code: steps survived, ``(n,)``.
 
-        result = cartpole_lifetimes(self.agent, params, self.horizon, seeds=seed)
+        The kernel is the faster one for this agent and batch size (same numbers either way).
+        """
+        from timegen.baselines.kernels_single import fastest_cartpole_lifetimes
+
+        result = fastest_cartpole_lifetimes(self.agent, params, self.horizon, seeds=seed)
         return result.lifespan.astype(np.float64)
 
     def gym_episode(self, params: np.ndarray, seed: int) -> np.ndarray:

@@ -522,8 +522,9 @@ def cartpole_initial_states(seeds: Sequence[int]) -> np.ndarray:
     """Initial states ``(4, P)`` exactly as ``CartPoleEnv.reset(seed=s)`` draws them."""
     from gymnasium.utils import seeding
 
-    cols = [seeding.np_random(int(s))[0].uniform(low=-0.05, high=0.05, size=(4,)) for s in seeds]
-    return np.ascontiguousarray(np.stack(cols, axis=1), dtype=np.float64)
+    seeds = [int(s) for s in seeds]
+    draw = {s: seeding.np_random(s)[0].uniform(-0.05, 0.05, size=(4,)) for s in set(seeds)}
+    return np.ascontiguousarray(np.stack([draw[s] for s in seeds], axis=1), dtype=np.float64)
 
 
 def cartpole_arguments(

@@ -71,9 +71,11 @@ def problem(tmp_path_factory):
     return fitness, result, run_dir
 
 
+_SPEC = AgentFitness("ann-abcd", "timegen/CartPole-v1", HORIZON).agent.spec
+
+
 def _agent_file(out: Path, params, state) -> None:
-    spec = AgentFitness("ann-abcd", "timegen/CartPole-v1", HORIZON).agent.spec
-    save_agent_checkpoints(out, spec, params, state, "timegen/CartPole-v1", HORIZON)
+    save_agent_checkpoints(out, _SPEC, params, state, "timegen/CartPole-v1", HORIZON)
 
 
 def _train_more(fitness, executor, run_dir: Path, generations: int):
