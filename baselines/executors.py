@@ -72,15 +72,27 @@ def evaluate_slice(
     return values
 
 
+Pending = Callable[[], np.ndarray]
+"""What :meth:`Executor.submit` returns: call it to wait for the fitnesses ``(N,)``."""
+
+
 class Executor:
     """Computes the fitness of every candidate of a population, in candidate order."""
 
     kind = "base"
     workers: int = 1
 
+    def submit(self, population: Population) -> Pending:
+        """Start evaluating ``population``; the returned function waits for its fitnesses.
+
+        Between the two the caller may do other work (the trainer writes its checkpoint)
+        while the workers compute.
+        """
+        raise NotImplementedError
+
     def evaluate(self, population: Population) -> np.ndarray:
         """Fitnesses ``(N,)`` float64 of ``population``."""
-        raise NotImplementedError
+        return self.submit(population)()
 
     def close(self) -> None:
         """Release the workers."""
@@ -101,8 +113,8 @@ class SerialExecutor(Executor):
         self.fitness = fitness
         self.workers = 1
 
-    def evaluate(self, population: Population) -> np.ndarray:
-        return evaluate_slice(self.fitness, population, 0, population.size)
+    def submit(self, population: Population) -> Pending:
+        return lambda: evaluate_slice(self.fitness, population, 0, population.size)
 
 
 _WORKER_FITNESS: FitnessFunction | None = None
@@ -158,12 +170,12 @@ class ProcessExecutor(Executor):
         # start every worker now (and build its fitness function), not in generation 0
         list(self._pool.map(_worker_ready, range(self.workers)))
 
-    def evaluate(self, population: Population) -> np.ndarray:
+    def submit(self, population: Population) -> Pending:
         futures = [
             self._pool.submit(_worker_evaluate, population, a, b)
             for a, b in split(population, self.chunks)
         ]
-        return np.concatenate([f.result() for f in futures])
+        return lambda: np.concatenate([f.result() for f in futures])
 
     def close(self) -> None:
         self._pool.shutdown(wait=True, cancel_futures=True)
@@ -227,14 +239,14 @@ class RayExecutor(Executor):
         self._actors = [actor.remote(fitness_ref) for _ in range(self.workers)]
         ray.get([a.ready.remote() for a in self._actors])
 
-    def evaluate(self, population: Population) -> np.ndarray:
+    def submit(self, population: Population) -> Pending:
         ray = self._ray
         ref = ray.put(population)
         futures = [
             self._actors[c % self.workers].evaluate.remote(ref, a, b)
             for c, (a, b) in enumerate(split(population, self.chunks))
         ]
-        return np.concatenate(ray.get(futures))
+        return lambda: np.concatenate(ray.get(futures))
 
     def close(self) -> None:
         for a in self._actors:
@@ -273,6 +285,7 @@ __all__ = [
     "EXECUTORS",
     "Executor",
     "FitnessFunction",
+    "Pending",
     "ProcessExecutor",
     "RayExecutor",
     "SerialExecutor",

@@ -9,7 +9,8 @@ output directory:
   (temporary file, fsync, ``os.replace``) after every generation;
 - ``log.csv``: one row per generation: ``generation, mean, max, min, sigma, seconds`` (raw
   fitness of the generation's candidates, the σ they were sampled with, wall seconds of the
-  generation: ask + evaluate + tell), rewritten atomically from the state after it;
+  generation: ask, evaluate (during which the previous generation's files are written) and
+  tell), rewritten atomically from the state after it;
 - ``agent_mean.npz`` and ``agent_best.npz`` (agent runs): the mean θ and the best candidate
   so far, as :func:`timegen.baselines.save_checkpoint` files (load them with
   :func:`timegen.baselines.load_checkpoint`), rewritten atomically after the state.
@@ -18,10 +19,10 @@ output directory:
 
 Everything a generation needs is derived from the seed and the generation index, and the
 state is saved exactly (float64), so a run killed at any moment (even with SIGKILL) and
-restarted with ``resume=True`` ends with exactly the numbers of an uninterrupted run. The
-files are written by a background thread while the next generations are evaluated (a few
-generations behind at most; :func:`run_es` returns only when the last state is on disk). Only
-the ``seconds`` column and timing fields differ.
+restarted with ``resume=True`` ends with exactly the numbers of an uninterrupted run. A
+generation's files are written while the workers evaluate the next generation (so they are
+one generation behind at most; :func:`run_es` returns only when the last state is on disk).
+Only the ``seconds`` column and timing fields differ.
 """
 
 from __future__ import annotations
@@ -30,7 +31,6 @@ import csv
 import io
 import json
 import os
-import threading
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -166,62 +166,6 @@ class TrainResult:
     """The run directory."""
 
 
-class _Writer:
-    """Writes checkpoints in one background thread; a newer snapshot replaces an unwritten one.
-
-    ``submit`` never blocks the training loop: when the thread is still writing, the newest
-    snapshot waits in a single slot (an older unwritten one is dropped, since the newer one
-    contains it). The files on disk are therefore a few generations behind at most, and a run
-    killed in between recomputes those generations on resume, with the same numbers.
-    ``close`` writes the last snapshot and re-raises any error of the thread. With
-    ``interval`` > 0, writes start at least ``interval`` seconds apart.
-    """
-
-    def __init__(self, interval: float = 0.0) -> None:
-        self._interval = float(interval)
-        self._last = -np.inf
-        self._cv = threading.Condition()
-        self._slot: tuple[Callable[..., None], tuple[Any, ...]] | None = None
-        self._closed = False
-        self._error: BaseException | None = None
-        self._thread = threading.Thread(target=self._run, name="timegen-checkpoint", daemon=True)
-        self._thread.start()
-
-    def submit(self, fn: Callable[..., None], *args: Any) -> None:
-        with self._cv:
-            if self._error is not None:
-                raise self._error
-            self._slot = (fn, args)
-            self._cv.notify()
-
-    def _run(self) -> None:
-        while True:
-            with self._cv:
-                while not self._closed and (
-                    self._slot is None or time.monotonic() < self._last + self._interval
-                ):
-                    timeout = None if self._slot is None else self._last + self._interval
-                    self._cv.wait(None if timeout is None else timeout - time.monotonic())
-                if self._slot is None:
-                    return
-                (fn, args), self._slot = self._slot, None
-                self._last = time.monotonic()
-            try:
-                fn(*args)
-            except BaseException as error:
-                with self._cv:
-                    self._error = error
-                return
-
-    def close(self) -> None:
-        with self._cv:
-            self._closed = True
-            self._cv.notify()
-        self._thread.join()
-        if self._error is not None:
-            raise self._error
-
-
 def _log_csv(history: dict[str, np.ndarray], start: int = 0, header: bool = True) -> bytes:
     text = io.StringIO()
     writer = csv.writer(text, lineterminator="\n")
@@ -254,7 +198,7 @@ def run_es(
     continues a run found there; ``run`` describes the run (its identity, stored in
     ``run.json`` and checked on resume; the number of generations is not part of it, so a
     run can be extended). ``on_checkpoint(out, params, state)`` writes extra files after each
-    generation (called in the checkpoint thread, after the state is on disk). With
+    generation (after the state is on disk). With
     ``checkpoint_interval`` > 0, checkpoints are at least that many seconds apart (the last
     generation is always written). ``executor`` defaults to in-process evaluation.
     """
@@ -308,20 +252,35 @@ def run_es(
         return params, state, {k: np.asarray(v, np.float64) for k, v in history.items()}
 
     executor = executor or SerialExecutor(fitness)
-    writer = _Writer(checkpoint_interval) if out_path is not None else None
+    # the snapshot to write next, and how: written while the workers evaluate the next
+    # generation (when resuming, first rebuild the derived files in case the run was killed
+    # between them)
+    unsaved = (save_derived if found else save, snapshot()) if out_path is not None else None
+    last_write = -np.inf
+
+    def write(pending: tuple[Callable[..., None], tuple[Any, ...]] | None, last: bool) -> bool:
+        """Write ``pending`` if due (always when ``last``); whether it was written."""
+        nonlocal last_write
+        if pending is None or not (last or time.monotonic() >= last_write + checkpoint_interval):
+            return False
+        last_write = time.monotonic()
+        save_fn, args = pending
+        save_fn(*args)
+        return True
+
     bar = None
     if progress:
         from tqdm.auto import tqdm
 
         bar = tqdm(total=generations, initial=min(state.generation, generations), unit="gen")
     try:
-        if writer is not None:
-            # when resuming, rebuild the derived files in case the run was killed between them
-            writer.submit(save_derived if found else save, *snapshot())
         while state.generation < generations:
             start = time.perf_counter()
             population = strategy.ask(params, state)
-            values = executor.evaluate(population)
+            pending_values = executor.submit(population)
+            if write(unsaved, last=False):
+                unsaved = None
+            values = pending_values()
             params, state = strategy.tell(params, state, population, values)
             seconds = time.perf_counter() - start
             for key, value in (
@@ -332,16 +291,15 @@ def run_es(
                 ("seconds", seconds),
             ):
                 history[key].append(float(value))
-            if writer is not None:
-                writer.submit(save, *snapshot())  # written while the next generations run
+            if out_path is not None:
+                unsaved = (save, snapshot())
             if bar is not None:
                 bar.set_postfix(
                     mean=f"{values.mean():.4g}", max=f"{values.max():.4g}", refresh=False
                 )
                 bar.update(1)
+        write(unsaved, last=True)
     finally:
-        if writer is not None:
-            writer.close()
         if bar is not None:
             bar.close()
     return TrainResult(

@@ -10,9 +10,10 @@ start-up is excluded (done once per executor).
 
 ``test_executor_overhead`` reports, per generation, the executor's ``evaluate`` wall time
 minus the ideal time (the same fitness call made in-process on one thread, divided by the
-number of workers), relative to that ideal time (each the fastest of 15 calls). Start-up
-excluded, it is what the executor costs per generation: transfer, scheduling, rebuilding the
-candidates from seeds, and with 2 workers also load imbalance.
+number of workers), relative to that ideal time (each the fastest of 15 calls, the two
+kinds of call interleaved). Start-up excluded, it is what the executor costs per generation:
+transfer, scheduling, rebuilding the candidates from seeds, and with 2 workers also load
+imbalance.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from timegen.baselines.executors import make_executor
 from timegen.baselines.fitness import AgentFitness
 from timegen.baselines.training import run_es, save_agent_checkpoints
 
-HORIZON, POPULATION, GENERATIONS, TRAINED = 400, 64, 20, 60
+HORIZON, POPULATION, GENERATIONS, TRAINED = 400, 64, 60, 60
 HYPER = ESHyperParams(population=POPULATION, sigma=0.05, lr=0.01, antithetic=True,
                       shaping="centered_rank", optimizer="adam")  # fmt: skip
 
@@ -104,18 +105,21 @@ def test_generations_per_second(benchmark, problem, kind, workers):
             benchmark.extra_info.update(
                 baseline=f"test_generations_per_second[{kind}-1]", target=1.7
             )
-        benchmark.pedantic(_train_more, setup=fresh_copy, rounds=5, iterations=1)
+        benchmark.pedantic(_train_more, setup=fresh_copy, rounds=3, iterations=1)
 
 
-def _best_time(fn, repeat: int = 15) -> float:
-    """The fastest of ``repeat`` timed calls after one warm-up (robust to other jobs)."""
-    fn()
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
+def _best_times(fns, repeat: int = 15) -> list[float]:
+    """The fastest of ``repeat`` timed calls of each function, the calls interleaved (so that
+    a slower or faster spell of the shared machine affects every function alike)."""
+    for fn in fns:
         fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
+    times = [[] for _ in fns]
+    for _ in range(repeat):
+        for fn, spent in zip(fns, times, strict=True):
+            start = time.perf_counter()
+            fn()
+            spent.append(time.perf_counter() - start)
+    return [min(spent) for spent in times]
 
 
 @pytest.mark.parametrize("workers", [1, 2])
@@ -127,13 +131,16 @@ def test_executor_overhead(problem, kind, workers):
     strategy = OpenES(fitness.num_params, HYPER)
     population = strategy.ask(trained.params, trained.state)
     threads = numba.get_num_threads()
-    numba.set_num_threads(1)
-    try:
-        compute = _best_time(lambda: fitness(population.params(), population.eval_seed))
-    finally:
-        numba.set_num_threads(threads)
+
+    def compute_here() -> None:  # the same work in this process, on one thread
+        numba.set_num_threads(1)
+        try:
+            fitness(population.params(), population.eval_seed)
+        finally:
+            numba.set_num_threads(threads)
+
     with make_executor(kind, fitness, workers=workers) as executor:
-        wall = _best_time(lambda: executor.evaluate(population))
+        compute, wall = _best_times([compute_here, lambda: executor.evaluate(population)])
     start = time.perf_counter()
     strategy.tell(trained.params, trained.state, population, np.zeros(POPULATION))
     tell = time.perf_counter() - start
