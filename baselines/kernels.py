@@ -140,6 +140,94 @@ def _ann_step(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk, b):
 
 
 @njit(cache=True)
+def _update_matvec(rule, w, c, pre, post, x, out):
+    """The activity rule's update of ``w`` (inputs ``pre``, ``post``; for Oja ``pre`` holds
+    ``x^(l-1) − Wᵀ x^(l)``), then ``out = w x`` with the updated weights, in one pass.
+
+    Per weight the same operations as :func:`_update` followed by :func:`_matvec` (sums over
+    j in increasing order), so the same numbers.
+    """
+    ni, nj, nb = w.shape[0], w.shape[1], w.shape[2]
+    linear = rule != ABCD  # hebbian and oja share one form
+    for i in range(ni):
+        for p in range(nb):
+            out[i, p] = ZERO
+        for j in range(nj):
+            for p in range(nb):
+                wij = w[i, j, p]
+                if linear:
+                    wij = _flush(wij + c[0, i, j, p] * (post[i, p] * pre[j, p] - wij))
+                else:  # ABCD
+                    y, xj = post[i, p], pre[j, p]
+                    delta = c[0, i, j, p] * (y * xj) + c[1, i, j, p] * y + c[2, i, j, p] * xj
+                    wij = wij + c[4, i, j, p] * (delta + c[3, i, j, p])
+                w[i, j, p] = wij
+                out[i, p] += wij * x[j, p]
+
+
+@njit(cache=True)
+def _ann_step_deferred(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk, b, held_pre,
+                       held_post, pending):  # fmt: skip
+    """:func:`_ann_step` with each feedforward update deferred to the next step's forward pass.
+
+    The update of ``W_k`` computed at this step is applied while ``W_k x`` of the next step is
+    summed (one pass over ``W_k`` instead of two). Nothing reads ``W_k`` in between, so the
+    activities and input sums are those of :func:`_ann_step`; the weights themselves lag one
+    update behind (CartPole lifetimes only need the activities). ``held_pre``, ``held_post``
+    keep the rule's inputs; ``pending``: whether they hold an update not yet applied.
+    """
+    n_layers = len(ws)
+    ac, ac2, ub, ck = acc[b], acc2[b], u[b], chk[b]
+    nb = ck.shape[0]
+    for p in range(nb):
+        ck[p] = ZERO
+    fused = pending and rule != STATIC
+    for k in range(n_layers):
+        if fused:
+            _update_matvec(rule, ws[k][b], cw[k][b], held_pre[k], held_post[k], xs[k][b], ac)
+        else:
+            _matvec(ws[k][b], xs[k][b], ac)
+        if rec:
+            _matvec(rs[k][b], prev[k + 1][b], ac2)
+        x = xs[k + 1][b]
+        for i in range(x.shape[0]):
+            for p in range(nb):
+                a = ac[i, p] + ac2[i, p] if rec else ac[i, p]
+                ck[p] += a - a
+                x[i, p] = _tanh(a)
+    for k in range(n_layers):
+        w, pre, post = ws[k][b], xs[k][b], xs[k + 1][b]
+        hp, hq = held_pre[k], held_post[k]
+        ni, nj = w.shape[0], w.shape[1]
+        if rule == OJA:  # v = x^(l-1) − Wᵀ x^(l), with W before this step's update
+            for j in range(nj):
+                for p in range(nb):
+                    hp[j, p] = ZERO
+            for i in range(ni):
+                for j in range(nj):
+                    for p in range(nb):
+                        hp[j, p] += w[i, j, p] * post[i, p]
+            for j in range(nj):
+                for p in range(nb):
+                    hp[j, p] = pre[j, p] - hp[j, p]
+        else:
+            for j in range(nj):
+                for p in range(nb):
+                    hp[j, p] = pre[j, p]
+        for i in range(ni):
+            for p in range(nb):
+                hq[i, p] = post[i, p]
+        if rec:
+            _update(rule, rs[k][b], cr[k][b], prev[k + 1][b], xs[k + 1][b], ub)
+    if rec:
+        for k in range(1, n_layers + 1):
+            x, xp = xs[k][b], prev[k][b]
+            for i in range(x.shape[0]):
+                for p in range(nb):
+                    xp[i, p] = x[i, p]
+
+
+@njit(cache=True)
 def _fire(v, cur, new, consts):
     """Membrane step ``V = decay V + gain I + bias`` (flushed), spike where ``V > V_th``, reset."""
     decay, gain, bias, v_th, v_rest = consts[0], consts[1], consts[2], consts[3], consts[4]
@@ -282,9 +370,14 @@ def _ann_cartpole(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk, state,
                   life, term, div):  # fmt: skip
     """Whole CartPole lifetimes of an ANN population (see :func:`cartpole_lifetimes`)."""
     n_out = len(xs) - 1
+    wide = 0
+    for k in range(n_out + 1):
+        wide = max(wide, xs[k].shape[1])
     for b in prange(chk.shape[0]):
         st, lf, obs, out = state[b], life[b], xs[0][b], xs[n_out][b]
         nb = lf.shape[0]
+        held_pre = np.zeros((n_out, wide, nb), DTYPE)
+        held_post = np.zeros((n_out, wide, nb), DTYPE)
         alive = 0
         for p in range(nb):
             alive += lf[p] < 0
@@ -293,7 +386,8 @@ def _ann_cartpole(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk, state,
             for k in range(4):
                 for p in range(nb):
                     obs[k, p] = np.float32(st[k, p])
-            _ann_step(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk, b)
+            _ann_step_deferred(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk, b,
+                               held_pre, held_post, t > 0)  # fmt: skip
             alive -= _cartpole_env_step(st, out, chk[b], lf, term[b], div[b], t)
             t += 1
         for p in range(nb):

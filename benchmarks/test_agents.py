@@ -7,10 +7,16 @@ Run: ``pytest benchmarks/test_agents.py --benchmark-enable``
   would write first; the baseline of every ratio (targets: ``ann-oja`` ff x100,
   ``snn-stdp`` ff 1M agent-steps/s).
 - ``test_numpy_reference_batched``: timegen's numpy reference agent batched over 64.
-- ``test_kernel[...]``: :func:`timegen.baselines.cartpole_lifetimes`, whole lifetimes of a
-  population in compiled code on all cores. Individuals are the hand-wired balancers of
-  ``timegen.baselines.controllers`` (rule coefficients zero: plasticity is computed but
-  changes nothing), so every lifetime lasts the horizon and the step count is exact.
+- ``test_kernel[...]``: whole lifetimes of a population in compiled code on all cores, in
+  either kernel: ``block`` (:func:`timegen.baselines.cartpole_lifetimes`, individuals
+  innermost in vectorised blocks) or ``single``
+  (:func:`timegen.baselines.kernels_single.cartpole_lifetimes_single`, one individual per
+  thread; sparse for SNNs). Training and evaluation use whichever is faster
+  (``fastest_cartpole_lifetimes``: ANNs above 16 individuals ``block``, else ``single``).
+  Individuals are the hand-wired balancers of ``timegen.baselines.controllers`` (rule
+  coefficients zero: plasticity is computed but changes nothing), so every lifetime lasts
+  the horizon and the step count is exact. FLOP rates count the dense work (for the sparse
+  SNN kernel: what a dense kernel would have computed).
 - ``test_float32_gemm``: the machine's float32 matrix-multiply rate (numpy/BLAS, all cores),
   the peak against which each kernel's FLOP rate is reported.
 """
@@ -25,6 +31,7 @@ from gymnasium.envs.classic_control.cartpole import CartPoleEnv
 
 from timegen.baselines import cartpole_lifetimes, make_agent
 from timegen.baselines.controllers import balancing_params
+from timegen.baselines.kernels_single import cartpole_lifetimes_single
 
 NAIVE_STEPS = 3_000
 NAIVE = "test_naive_loop_ann_oja"
@@ -142,8 +149,10 @@ def flops_per_step(agent) -> int:
     return n_syn * (2 * k + rule)
 
 
+KERNELS = {"block": cartpole_lifetimes, "single": cartpole_lifetimes_single}
 KERNEL_CASES = [
-    (kind, topology, pop)
+    (kernel, kind, topology, pop)
+    for kernel in KERNELS
     for kind in ("ann-oja", "ann-abcd", "snn-stdp", "snn-oja")
     for topology in ("ff", "rnn")
     for pop in (64, 256)
@@ -151,15 +160,16 @@ KERNEL_CASES = [
 
 
 @pytest.mark.benchmark(group="agents-cartpole")
-@pytest.mark.parametrize(("kind", "topology", "pop"), KERNEL_CASES)
-def test_kernel(benchmark, kind, topology, pop):
+@pytest.mark.parametrize(("kernel", "kind", "topology", "pop"), KERNEL_CASES)
+def test_kernel(benchmark, kernel, kind, topology, pop):
     agent = make_agent(kind, 4, 2, True, topology)  # SNNs: LIF, 4 sub-steps (defaults)
     params = np.tile(balancing_params(agent), (pop, 1))
     horizon = 2_000 if agent.snn is None else 1_000
-    cartpole_lifetimes(agent, params[:2], horizon=10)  # compile / load the cache
+    lifetimes = KERNELS[kernel]
+    lifetimes(agent, params[:2], horizon=10)  # compile / load the cache
 
     def run():
-        res = cartpole_lifetimes(agent, params, horizon=horizon, seeds=list(range(pop)))
+        res = lifetimes(agent, params, horizon=horizon, seeds=list(range(pop)))
         assert (res.lifespan == horizon).all()
 
     benchmark.extra_info.update(items=pop * horizon, flops_per_item=flops_per_step(agent))
