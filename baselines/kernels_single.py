@@ -522,10 +522,11 @@ def cartpole_lifetimes_single(
 SINGLE_MAX_POPULATION: dict[str, int | None] = {"ann": 16, "snn": None}
 """Per family, the largest population :func:`fastest_cartpole_lifetimes` gives the latency
 kernel (None: any). Measured on 2 cores with the hand-wired balancers (``kernels_single`` /
-throughput agent-steps/s, 2,000-20,000 steps, ff): ann-oja x9.3 at P=1, x4.0 at 4, x1.25 at
-16, x0.66 at 64; ann-abcd x9.3, x6.2, x1.4, x0.83; snn-stdp x48, x12, x4.8, x3.5 (x2.9 at
-256); snn-oja x18, x8.0, x2.3, x0.97 (x1.17 at 256); snn-abcd x18, x5.9, x3.3, x1.5 (x1.14
-at 256). rnn at P=64: ann-oja x0.87, ann-abcd x1.03, snn-* x1.1-3.6.
+throughput agent-steps/s, 2,000-20,000 steps): ann-oja ff x3.5 at P=4, x1.26 at 16, x0.75
+at 32 (rnn x3.5, x1.5, x0.94); ann-abcd ff x3.1, x3.7, x1.9 (rnn x5.4, x2.0, x1.8);
+ann-hebbian ff x4.6, x1.4, x0.93; snn-stdp ff x12 at 4, x4.8 at 16, x3.5 at 64, x2.9 at
+256; snn-oja ff x8.0, x2.3, x0.97, x1.17; snn-abcd ff x5.9, x3.3, x1.5, x1.14; snn rnn at
+64: x1.1-3.6.
 """
 
 
