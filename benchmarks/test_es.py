@@ -8,6 +8,9 @@ the population mostly survives; each round then resumes a copy of that run direc
 per-generation checkpoint: es_state.npz, log.csv, agent_mean.npz, agent_best.npz). Worker
 start-up is excluded (done once per executor).
 
+``test_two_worker_speedup`` measures the same speed-up with 1- and 2-worker rounds alternated
+(robust to the load of other jobs drifting during the run).
+
 ``test_executor_overhead`` reports, per generation, the executor's ``evaluate`` wall time
 minus the ideal time (the same fitness call made in-process on one thread, divided by the
 number of workers), relative to that ideal time (each the fastest of 15 calls, the two
@@ -106,6 +109,39 @@ def test_generations_per_second(benchmark, problem, kind, workers):
                 baseline=f"test_generations_per_second[{kind}-1]", target=1.7
             )
         benchmark.pedantic(_train_more, setup=fresh_copy, rounds=3, iterations=1)
+
+
+@pytest.mark.parametrize("kind", ["process", "ray"])
+def test_two_worker_speedup(problem, kind, rounds: int = 4):
+    """Generations/s with 2 workers over 1, the two measured in alternation.
+
+    ``test_generations_per_second`` times each configuration's rounds back to back, so a slow
+    or fast spell of the shared machine lands on one side of the ratio; here round r of 1
+    worker and round r of 2 workers are adjacent, each with a freshly started, warmed-up
+    executor (start-up excluded), and the ratio of each pair is reported.
+    """
+    if kind == "ray":
+        pytest.importorskip("ray", reason='Ray is not installed (pip install "timegen[ray]")')
+    fitness, _, trained_dir = problem
+    rates: dict[int, list[float]] = {1: [], 2: []}
+    for r in range(rounds):
+        for workers in (1, 2):
+            with make_executor(kind, fitness, workers=workers) as executor:
+                warm = trained_dir.parent / f"{trained_dir.name}-pair-{kind}-{workers}-{r}-warm"
+                _train_more(fitness, executor, shutil.copytree(trained_dir, warm), TRAINED + 2)
+                run_dir = trained_dir.parent / f"{trained_dir.name}-pair-{kind}-{workers}-{r}"
+                shutil.copytree(trained_dir, run_dir)
+                start = time.perf_counter()
+                _train_more(fitness, executor, run_dir, TRAINED + GENERATIONS)
+                rates[workers].append(GENERATIONS / (time.perf_counter() - start))
+    pairs = [two / one for one, two in zip(rates[1], rates[2], strict=True)]
+    one, two, ratio = np.median(rates[1]), np.median(rates[2]), np.median(pairs)
+    print(
+        f"\n{kind}: 1 worker {one:.1f} gen/s, 2 workers {two:.1f} gen/s (medians of {rounds} "
+        f"alternated rounds); speed-up per pair {', '.join(f'x{q:.2f}' for q in pairs)}, "
+        f"median x{ratio:.2f}"
+    )
+    print("  target >= x1.7:", "OK" if ratio >= 1.7 else "BELOW TARGET")
 
 
 def _best_times(fns, repeat: int = 15) -> list[float]:
