@@ -107,39 +107,6 @@ def _stdp(w, c, pre_s, post_s, pre_x, post_y):
 
 
 @njit(cache=True)
-def _ann_step(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk, b):
-    """One env step of the ANN for block ``b``; ``xs[0][b]`` holds the observation.
-
-    Leaves activities in ``xs``; ``chk[b, p]`` becomes NaN when a non-finite input sum is met.
-    """
-    n_layers = len(ws)
-    ac, ac2, ub, ck = acc[b], acc2[b], u[b], chk[b]
-    nb = ck.shape[0]
-    for p in range(nb):
-        ck[p] = ZERO
-    for k in range(n_layers):
-        _matvec(ws[k][b], xs[k][b], ac)
-        if rec:
-            _matvec(rs[k][b], prev[k + 1][b], ac2)
-        x = xs[k + 1][b]
-        for i in range(x.shape[0]):
-            for p in range(nb):
-                a = ac[i, p] + ac2[i, p] if rec else ac[i, p]
-                ck[p] += a - a
-                x[i, p] = _tanh(a)
-    for k in range(n_layers):
-        _update(rule, ws[k][b], cw[k][b], xs[k][b], xs[k + 1][b], ub)
-        if rec:
-            _update(rule, rs[k][b], cr[k][b], prev[k + 1][b], xs[k + 1][b], ub)
-    if rec:
-        for k in range(1, n_layers + 1):
-            x, xp = xs[k][b], prev[k][b]
-            for i in range(x.shape[0]):
-                for p in range(nb):
-                    xp[i, p] = x[i, p]
-
-
-@njit(cache=True)
 def _update_matvec(rule, w, c, pre, post, x, out):
     """The activity rule's update of ``w`` (inputs ``pre``, ``post``; for Oja ``pre`` holds
     ``x^(l-1) − Wᵀ x^(l)``), then ``out = w x`` with the updated weights, in one pass.
@@ -166,22 +133,50 @@ def _update_matvec(rule, w, c, pre, post, x, out):
 
 
 @njit(cache=True)
-def _ann_step_deferred(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk, b, held_pre,
-                       held_post, pending):  # fmt: skip
-    """:func:`_ann_step` with each feedforward update deferred to the next step's forward pass.
+def _hold_update(rule, w, pre, post, hp, hq):
+    """Keep what the deferred update of ``w`` needs: ``hp`` = ``pre`` (for Oja
+    ``x^(l-1) − Wᵀ x^(l)``, with ``w`` before the update), ``hq`` = ``post``."""
+    ni, nj, nb = w.shape[0], w.shape[1], w.shape[2]
+    if rule == OJA:
+        for j in range(nj):
+            for p in range(nb):
+                hp[j, p] = ZERO
+        for i in range(ni):
+            for j in range(nj):
+                for p in range(nb):
+                    hp[j, p] += w[i, j, p] * post[i, p]
+        for j in range(nj):
+            for p in range(nb):
+                hp[j, p] = pre[j, p] - hp[j, p]
+    else:
+        for j in range(nj):
+            for p in range(nb):
+                hp[j, p] = pre[j, p]
+    for i in range(ni):
+        for p in range(nb):
+            hq[i, p] = post[i, p]
 
-    The update of ``W_k`` computed at this step is applied while ``W_k x`` of the next step is
-    summed (one pass over ``W_k`` instead of two). Nothing reads ``W_k`` in between, so the
-    activities and input sums are those of :func:`_ann_step`; the weights themselves lag one
-    update behind (CartPole lifetimes only need the activities). ``held_pre``, ``held_post``
-    keep the rule's inputs; ``pending``: whether they hold an update not yet applied.
+
+@njit(cache=True)
+def _ann_step(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk, b, deferred, held_pre,
+              held_post, pending):  # fmt: skip
+    """One env step of the ANN for block ``b``; ``xs[0][b]`` holds the observation.
+
+    Leaves activities in ``xs``; ``chk[b, p]`` becomes NaN when a non-finite input sum is met.
+
+    With ``deferred``, each feedforward update is deferred to the next step's forward pass:
+    the update of ``W_k`` computed at this step is applied while ``W_k x`` of the next step
+    is summed (one pass over ``W_k`` instead of two). Nothing reads ``W_k`` in between, so
+    the activities and input sums are the same; the weights themselves lag one update behind
+    (whole CartPole lifetimes only need the activities). ``held_pre``, ``held_post`` keep the
+    rule's inputs; ``pending``: whether they hold an update not yet applied.
     """
     n_layers = len(ws)
     ac, ac2, ub, ck = acc[b], acc2[b], u[b], chk[b]
     nb = ck.shape[0]
     for p in range(nb):
         ck[p] = ZERO
-    fused = pending and rule != STATIC
+    fused = deferred and pending and rule != STATIC
     for k in range(n_layers):
         if fused:
             _update_matvec(rule, ws[k][b], cw[k][b], held_pre[k], held_post[k], xs[k][b], ac)
@@ -196,27 +191,10 @@ def _ann_step_deferred(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk, b
                 ck[p] += a - a
                 x[i, p] = _tanh(a)
     for k in range(n_layers):
-        w, pre, post = ws[k][b], xs[k][b], xs[k + 1][b]
-        hp, hq = held_pre[k], held_post[k]
-        ni, nj = w.shape[0], w.shape[1]
-        if rule == OJA:  # v = x^(l-1) − Wᵀ x^(l), with W before this step's update
-            for j in range(nj):
-                for p in range(nb):
-                    hp[j, p] = ZERO
-            for i in range(ni):
-                for j in range(nj):
-                    for p in range(nb):
-                        hp[j, p] += w[i, j, p] * post[i, p]
-            for j in range(nj):
-                for p in range(nb):
-                    hp[j, p] = pre[j, p] - hp[j, p]
+        if deferred:
+            _hold_update(rule, ws[k][b], xs[k][b], xs[k + 1][b], held_pre[k], held_post[k])
         else:
-            for j in range(nj):
-                for p in range(nb):
-                    hp[j, p] = pre[j, p]
-        for i in range(ni):
-            for p in range(nb):
-                hq[i, p] = post[i, p]
+            _update(rule, ws[k][b], cw[k][b], xs[k][b], xs[k + 1][b], ub)
         if rec:
             _update(rule, rs[k][b], cr[k][b], prev[k + 1][b], xs[k + 1][b], ub)
     if rec:
@@ -321,8 +299,10 @@ def _snn_step(
 @njit(parallel=True, cache=True)
 def _ann_step_all(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk):
     """One env step of the ANN for every block (in parallel)."""
+    none = np.zeros((0, 0, 0), DTYPE)  # no update is deferred: nothing held
     for b in prange(chk.shape[0]):
-        _ann_step(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk, b)
+        _ann_step(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk, b, False, none, none,
+                  False)  # fmt: skip
 
 
 @njit(parallel=True, cache=True)
@@ -386,8 +366,8 @@ def _ann_cartpole(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk, state,
             for k in range(4):
                 for p in range(nb):
                     obs[k, p] = np.float32(st[k, p])
-            _ann_step_deferred(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk, b,
-                               held_pre, held_post, t > 0)  # fmt: skip
+            _ann_step(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk, b, True, held_pre,
+                      held_post, t > 0)  # fmt: skip
             alive -= _cartpole_env_step(st, out, chk[b], lf, term[b], div[b], t)
             t += 1
         for p in range(nb):

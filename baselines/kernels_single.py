@@ -148,23 +148,20 @@ def _update(rule, w, c, p, off, pre, kpre, post, kpost, u, n_pre, n_post):
     whether a weight is non-finite."""
     off, n_pre, n_post = _u(off), _u(n_pre), _u(n_post)
     ok = True
-    if rule == HEBBIAN:
+    if rule in (HEBBIAN, OJA):  # ΔW = α (y vᵀ − W): v = x^(l-1), or x^(l-1) − Wᵀ y for Oja
+        if rule == OJA:
+            _transposed_matvec(w, p, off, post, kpost, u, n_pre, n_post)
+            for j in range(n_pre):
+                u[j] = pre[kpre, j] - u[j]
+        else:
+            for j in range(n_pre):
+                u[j] = pre[kpre, j]
         for j in range(n_pre):
-            x = pre[kpre, j]
+            vj = u[j]
             b = off + j * n_post
             for i in range(n_post):
                 wij = w[p, b + i]
-                v = _flush(wij + c[p, 0, b + i] * (post[kpost, i] * x - wij))
-                w[p, b + i] = v
-                ok &= _finite(v)
-    elif rule == OJA:
-        _transposed_matvec(w, p, off, post, kpost, u, n_pre, n_post)
-        for j in range(n_pre):
-            uj = pre[kpre, j] - u[j]  # v = x^(l-1) − Wᵀ x^(l)
-            b = off + j * n_post
-            for i in range(n_post):
-                wij = w[p, b + i]
-                v = _flush(wij + c[p, 0, b + i] * (post[kpost, i] * uj - wij))
+                v = _flush(wij + c[p, 0, b + i] * (post[kpost, i] * vj - wij))
                 w[p, b + i] = v
                 ok &= _finite(v)
     elif rule == ABCD:

@@ -13,6 +13,10 @@ declare ``items``, else the ratio of median times.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
+import pytest
+
 
 def _benchmarks(config):
     session = getattr(config, "_benchmarksession", None)
@@ -49,3 +53,35 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config):
             if target is not None:
                 line += f" (target x{target}){verdict}"
         terminalreporter.write_line(line)
+
+
+def throughputs(config) -> dict[str, tuple[float, dict]]:
+    """Benchmark name -> (items/s from this run's median, its ``extra_info``)."""
+    return {
+        b.name: (b.extra_info["items"] / _median(b), b.extra_info)
+        for b in _benchmarks(config)
+        if "items" in b.extra_info
+    }
+
+
+@pytest.fixture(scope="session")
+def end_of_run_section(request) -> Callable[[str, str, Callable], None]:
+    """``add(name, title, lines)``: at the end of the run print ``lines(throughputs(config))``
+    (a list of strings; nothing when empty) as a section titled ``title``, once per ``name``."""
+    manager = request.config.pluginmanager
+
+    def add(name: str, title: str, lines: Callable[[dict], list[str]]) -> None:
+        if manager.has_plugin(name):
+            return
+
+        class _Section:
+            def pytest_terminal_summary(self, terminalreporter, exitstatus, config):
+                out = lines(throughputs(config))
+                if out:
+                    terminalreporter.section(title)
+                    for line in out:
+                        terminalreporter.write_line(line)
+
+        manager.register(_Section(), name)
+
+    return add

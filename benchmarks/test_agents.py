@@ -39,55 +39,27 @@ GEMM = "test_float32_gemm"
 GEMM_N = 1024
 
 
-def _rates(config) -> dict[str, tuple[float, float | None]]:
-    """Benchmark name -> (items/s, FLOP/s or None) from this run's medians."""
-    session = getattr(config, "_benchmarksession", None)
-    out = {}
-    for bench in getattr(session, "benchmarks", []):
-        stats = getattr(bench, "stats", None)
-        if stats is None or "items" not in bench.extra_info:
-            continue
-        median = getattr(stats, "stats", stats).median
-        items = bench.extra_info["items"] / median
-        flops = bench.extra_info.get("flops_per_item")
-        out[bench.name] = (items, None if flops is None else items * flops)
-    return out
-
-
-def pytest_terminal_summary_lines(config) -> list[str]:
+def agents_table(rates: dict[str, tuple[float, dict]]) -> list[str]:
     """The agents table: steps/s, speed-up over the naive loop, FLOP rate vs GEMM."""
-    rates = _rates(config)
     if NAIVE not in rates or GEMM not in rates:
         return []
-    naive, peak = rates[NAIVE][0], rates[GEMM][1]
+    naive = rates[NAIVE][0]
+    peak = rates[GEMM][0] * rates[GEMM][1]["flops_per_item"]
     lines = [f"float32 GEMM ({GEMM_N}^3, numpy/BLAS): {peak / 1e9:.1f} GFLOP/s"]
-    for name, (items, flops) in rates.items():
+    for name, (items, extra) in rates.items():
         if name == GEMM:
             continue
         line = f"{name:36s} {items:12,.0f} agent-steps/s  x{items / naive:7.1f} vs naive"
-        if flops is not None:
+        if "flops_per_item" in extra:
+            flops = items * extra["flops_per_item"]
             line += f"  {flops / 1e9:6.2f} GFLOP/s = {flops / peak:5.1%} of GEMM"
         lines.append(line)
     return lines
 
 
-class _AgentsTable:
-    """A plugin printing the agents table at the end of the run (after all medians exist)."""
-
-    def pytest_terminal_summary(self, terminalreporter, exitstatus, config):
-        lines = pytest_terminal_summary_lines(config)
-        if lines:
-            terminalreporter.section("timegen agents (same run)")
-            for line in lines:
-                terminalreporter.write_line(line)
-
-
 @pytest.fixture(scope="module", autouse=True)
-def agents_table(request):
-    """Register :class:`_AgentsTable` once for this run."""
-    manager = request.config.pluginmanager
-    if not manager.has_plugin("timegen-agents-table"):
-        manager.register(_AgentsTable(), "timegen-agents-table")
+def _agents_table(end_of_run_section):
+    end_of_run_section("timegen-agents-table", "timegen agents (same run)", agents_table)
 
 
 class NaiveOjaAgent:

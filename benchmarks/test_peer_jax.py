@@ -142,38 +142,22 @@ def split(tree, parts: int):
 # ------------------------------------------------------------------- summary table
 
 
-class _PeerTable:
-    """Prints timegen's speed-up over every JAX form at the same population."""
-
-    def pytest_terminal_summary(self, terminalreporter, exitstatus, config):
-        session = getattr(config, "_benchmarksession", None)
-        rates = {}
-        for bench in getattr(session, "benchmarks", []):
-            stats = getattr(bench, "stats", None)
-            if stats is not None and "items" in bench.extra_info:
-                rates[bench.name] = (
-                    bench.extra_info["items"] / getattr(stats, "stats", stats).median
-                )
-        lines = [
-            f"{ours:28s} {rates[ours]:12,.0f} agent-steps/s"
-            f"  x{rates[ours] / rates[peer]:5.2f} vs {peer} {rates[peer]:12,.0f}"
-            for pop in POPS
-            if (ours := f"{TIMEGEN}[{pop}]") in rates
-            for peer in (f"{JAX_VMAP}[{pop}]", f"{JAX_PMAP}[{pop}]")
-            if peer in rates
-        ]
-        if lines:
-            terminalreporter.section("timegen kernel vs JAX (same run)")
-            for line in lines:
-                terminalreporter.write_line(line)
+def peer_table(rates: dict[str, tuple[float, dict]]) -> list[str]:
+    """timegen's speed-up over every JAX form at the same population."""
+    speed = {name: items for name, (items, _) in rates.items()}
+    return [
+        f"{ours:28s} {speed[ours]:12,.0f} agent-steps/s"
+        f"  x{speed[ours] / speed[peer]:5.2f} vs {peer} {speed[peer]:12,.0f}"
+        for pop in POPS
+        if (ours := f"{TIMEGEN}[{pop}]") in speed
+        for peer in (f"{JAX_VMAP}[{pop}]", f"{JAX_PMAP}[{pop}]")
+        if peer in speed
+    ]
 
 
 @pytest.fixture(scope="module", autouse=True)
-def peer_table(request):
-    """Register :class:`_PeerTable` once for this run."""
-    manager = request.config.pluginmanager
-    if not manager.has_plugin("timegen-peer-table"):
-        manager.register(_PeerTable(), "timegen-peer-table")
+def _peer_table(end_of_run_section):
+    end_of_run_section("timegen-peer-table", "timegen kernel vs JAX (same run)", peer_table)
 
 
 # ------------------------------------------------------------------- tests
