@@ -22,12 +22,14 @@ A fitness function is any picklable callable ``fitness(params (n, M) float64, se
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import multiprocessing
 import os
+import pickle
 import sys
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
+from multiprocessing.connection import Connection
 from typing import Any, Protocol
 
 import numpy as np
@@ -133,19 +135,48 @@ def _init_worker(fitness: FitnessFunction) -> None:
         warm()
 
 
-def _worker_evaluate(population: Population, start: int, stop: int) -> np.ndarray:
-    assert _WORKER_FITNESS is not None, "worker was not initialised"
-    return evaluate_slice(_WORKER_FITNESS, population, start, stop)
+def _worker_loop(conn: Connection, fitness: FitnessFunction) -> None:
+    """A process worker: evaluate the slices it is sent until told to stop (or orphaned)."""
+    try:
+        _init_worker(fitness)
+        conn.send(("ok", os.getpid()))
+    except BaseException as error:  # reported to the driver
+        conn.send(("error", _picklable(error)))
+        return
+    while True:
+        try:
+            message = conn.recv()
+        except (EOFError, OSError):  # the driver is gone
+            return
+        if message is None:
+            return
+        population, slices = message
+        try:
+            reply = ("ok", [evaluate_slice(fitness, population, a, b) for a, b in slices])
+        except BaseException as error:  # reported to the driver
+            reply = ("error", _picklable(error))
+        conn.send(reply)
 
 
-def _worker_ready(_: int = 0) -> int:
-    return os.getpid()
+def _picklable(error: BaseException) -> BaseException:
+    try:
+        pickle.dumps(error)
+        return error
+    except Exception:  # an exception that does not pickle travels as its text
+        return RuntimeError(f"{type(error).__name__}: {error}")
 
 
 class ProcessExecutor(Executor):
     """A local pool of ``workers`` processes (default: all cores), started with ``spawn``.
 
-    Each generation is cut into ``workers * chunks_per_worker`` contiguous slices.
+    Each generation is cut into ``workers * chunks_per_worker`` contiguous slices, dealt to
+    the workers in turn. The driver talks to each worker over its own pipe and sends the
+    work in :meth:`submit` itself. (``concurrent.futures.ProcessPoolExecutor`` hands work to
+    helper threads that must first win the GIL from the driver, which is busy writing the
+    previous generation's checkpoint at that moment; with it, generations took 10-15 %
+    longer on 2 cores.) A worker that raises reports its error to the driver, which raises
+    it; a worker that dies is reported with its exit code; workers exit when the driver
+    closes the executor or goes away.
     """
 
     kind = "process"
@@ -161,24 +192,62 @@ class ProcessExecutor(Executor):
         if self.workers < 1:
             raise ValueError(f"workers must be >= 1, got {workers}")
         self.chunks = self.workers * int(chunks_per_worker)
-        self._pool = ProcessPoolExecutor(
-            max_workers=self.workers,
-            mp_context=multiprocessing.get_context(start_method),
-            initializer=_init_worker,
-            initargs=(fitness,),
-        )
-        # start every worker now (and build its fitness function), not in generation 0
-        list(self._pool.map(_worker_ready, range(self.workers)))
+        context = multiprocessing.get_context(start_method)
+        self._conns: list[Connection] = []
+        self._procs: list[Any] = []
+        try:
+            for _ in range(self.workers):
+                parent, child = context.Pipe()
+                proc = context.Process(target=_worker_loop, args=(child, fitness), daemon=True)
+                proc.start()
+                child.close()
+                self._conns.append(parent)
+                self._procs.append(proc)
+            for k in range(self.workers):  # every worker has built its fitness function
+                self._receive(k)
+        except BaseException:
+            self.close()
+            raise
+
+    def _receive(self, k: int) -> Any:
+        try:
+            status, value = self._conns[k].recv()
+        except (EOFError, OSError) as error:
+            code = self._procs[k].exitcode
+            raise RuntimeError(f"process worker {k} died (exit code {code})") from error
+        if status == "error":
+            raise value
+        return value
 
     def submit(self, population: Population) -> Pending:
-        futures = [
-            self._pool.submit(_worker_evaluate, population, a, b)
-            for a, b in split(population, self.chunks)
-        ]
-        return lambda: np.concatenate([f.result() for f in futures])
+        slices = split(population, self.chunks)
+        dealt = [slices[k :: self.workers] for k in range(self.workers)]
+        for conn, mine in zip(self._conns, dealt, strict=True):
+            if mine:
+                conn.send((population, mine))
+
+        def wait() -> np.ndarray:
+            parts: dict[int, np.ndarray] = {}
+            for k, mine in enumerate(dealt):
+                if mine:
+                    for (a, _), values in zip(mine, self._receive(k), strict=True):
+                        parts[a] = values
+            return np.concatenate([parts[a] for a, _ in slices])
+
+        return wait
 
     def close(self) -> None:
-        self._pool.shutdown(wait=True, cancel_futures=True)
+        for conn in self._conns:
+            with contextlib.suppress(OSError):
+                conn.send(None)
+        for proc in self._procs:
+            proc.join(timeout=10)
+            if proc.is_alive():
+                proc.terminate()
+                proc.join()
+        for conn in self._conns:
+            conn.close()
+        self._conns, self._procs = [], []
 
 
 class _RayWorker:

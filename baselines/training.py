@@ -13,7 +13,8 @@ output directory:
   tell), rewritten atomically from the state after it;
 - ``agent_mean.npz`` and ``agent_best.npz`` (agent runs): the mean θ and the best candidate
   so far, as :func:`timegen.baselines.save_checkpoint` files (load them with
-  :func:`timegen.baselines.load_checkpoint`), rewritten atomically after the state.
+  :func:`timegen.baselines.load_checkpoint`), rewritten atomically after the state, at most
+  every 2 seconds (``extras_interval``) and always after the last generation.
 
 ``log.csv`` and the agent checkpoints are derived from ``es_state.npz``; resuming rebuilds them.
 
@@ -191,14 +192,16 @@ def run_es(
     on_checkpoint: Callable[[Path, EvolvedParams, ESState], None] | None = None,
     progress: bool = False,
     checkpoint_interval: float = 0.0,
+    extras_interval: float = 2.0,
 ) -> TrainResult:
     """Run OpenAI-ES for ``generations`` generations from θ₀ = ``mean0`` (or ``mean0()``).
 
     With ``out``, the state is checkpointed there after every generation and ``resume``
     continues a run found there; ``run`` describes the run (its identity, stored in
     ``run.json`` and checked on resume; the number of generations is not part of it, so a
-    run can be extended). ``on_checkpoint(out, params, state)`` writes extra files after each
-    generation (after the state is on disk). With
+    run can be extended). ``on_checkpoint(out, params, state)`` writes extra files derived
+    from the state (after the state is on disk), at most every ``extras_interval`` seconds
+    and always with the first and the last checkpoint; 0 writes them every generation. With
     ``checkpoint_interval`` > 0, checkpoints are at least that many seconds apart (the last
     generation is always written). ``executor`` defaults to in-process evaluation.
     """
@@ -227,8 +230,11 @@ def run_es(
         params, state = strategy.init(mean0() if callable(mean0) else mean0, seed)
 
     rows_on_disk = [-1]  # log.csv rows written so far (-1: rewrite the file from the state)
+    last_extras = [-np.inf]  # when the on_checkpoint files were last written
 
-    def save_derived(params: EvolvedParams, state: ESState, hist: dict[str, np.ndarray]) -> None:
+    def save_derived(
+        params: EvolvedParams, state: ESState, hist: dict[str, np.ndarray], last: bool
+    ) -> None:
         """The files rebuilt from the state: log.csv and the ``on_checkpoint`` files."""
         assert out_path is not None
         n = len(hist["mean"])
@@ -238,15 +244,19 @@ def run_es(
             with open(out_path / LOG_FILE, "ab") as f:  # append; a torn row is rebuilt on resume
                 f.write(_log_csv(hist, start=rows_on_disk[0], header=False))
         rows_on_disk[0] = n
-        if on_checkpoint is not None:
+        now = time.monotonic()
+        if on_checkpoint is not None and (last or now >= last_extras[0] + extras_interval):
+            last_extras[0] = now
             on_checkpoint(out_path, params, state)
 
-    def save(params: EvolvedParams, state: ESState, hist: dict[str, np.ndarray]) -> None:
+    def save(
+        params: EvolvedParams, state: ESState, hist: dict[str, np.ndarray], last: bool
+    ) -> None:
         assert out_path is not None
         arrays = es_to_arrays(params, state)
         arrays.update({f"history_{k}": v for k, v in hist.items()})
         atomic_write(out_path / STATE_FILE, npz_bytes(arrays))
-        save_derived(params, state, hist)
+        save_derived(params, state, hist, last)
 
     def snapshot() -> tuple[EvolvedParams, ESState, dict[str, np.ndarray]]:
         return params, state, {k: np.asarray(v, np.float64) for k, v in history.items()}
@@ -265,7 +275,7 @@ def run_es(
             return False
         last_write = time.monotonic()
         save_fn, args = pending
-        save_fn(*args)
+        save_fn(*args, last=last)
         return True
 
     bar = None

@@ -283,6 +283,34 @@ def test_process_pool_is_bit_identical_to_serial_for_any_worker_count():
         _assert_same_run(serial, other)
 
 
+class _Raising:
+    """A fitness function whose evaluation raises (module level: workers import it)."""
+
+    num_params = 2
+
+    def __call__(self, params, seed):
+        raise FloatingPointError("candidate blew up")
+
+
+class _Dying:
+    """A fitness function whose worker process dies mid-evaluation."""
+
+    num_params = 2
+
+    def __call__(self, params, seed):
+        os._exit(3)
+
+
+def test_process_workers_report_errors_and_deaths():
+    population = OpenES(2, HYPER).ask(*OpenES(2, HYPER).init(np.zeros(2), 0))
+    raising = ProcessExecutor(_Raising(), workers=2)
+    with raising, pytest.raises(FloatingPointError, match="candidate blew up"):
+        raising.evaluate(population)
+    dying = ProcessExecutor(_Dying(), workers=1)
+    with dying, pytest.raises(RuntimeError, match=r"process worker 0 died \(exit code 3\)"):
+        dying.evaluate(population)
+
+
 def test_unknown_executor_and_stray_address_are_refused():
     with pytest.raises(ValueError, match="unknown executor"):
         make_executor("dask", Sphere(2))
