@@ -135,8 +135,19 @@ def _init_worker(fitness: FitnessFunction) -> None:
         warm()
 
 
+def die_with_parent() -> None:
+    """On Linux, have the kernel stop this worker when its parent dies (no orphans)."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+        import signal
+
+        with contextlib.suppress(OSError):  # no glibc: no such guarantee
+            ctypes.CDLL("libc.so.6").prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+
+
 def _worker_loop(conn: Connection, fitness: FitnessFunction) -> None:
     """A process worker: evaluate the slices it is sent until told to stop (or orphaned)."""
+    die_with_parent()
     try:
         _init_worker(fitness)
         conn.send(("ok", os.getpid()))
@@ -359,6 +370,7 @@ __all__ = [
     "RayExecutor",
     "SerialExecutor",
     "available_cores",
+    "die_with_parent",
     "evaluate_slice",
     "make_executor",
     "split",

@@ -15,25 +15,14 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any, TypeVar
 
-from timegen.baselines.executors import EXECUTORS, _import_ray, available_cores
+from timegen.baselines.executors import EXECUTORS, _import_ray, available_cores, die_with_parent
 
 Job = TypeVar("Job")
 Result = TypeVar("Result")
 
 
-def _die_with_parent() -> None:
-    """On Linux, have the kernel stop this worker when its parent dies (no orphans)."""
-    if sys.platform.startswith("linux"):
-        import contextlib
-        import ctypes
-        import signal
-
-        with contextlib.suppress(OSError):  # no glibc: no such guarantee
-            ctypes.CDLL("libc.so.6").prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-
-
 def _single_threaded() -> None:
-    _die_with_parent()
+    die_with_parent()
     numba = sys.modules.get("numba")
     if numba is None:
         import numba
