@@ -221,14 +221,18 @@ class ProcessExecutor(Executor):
             raise
 
     def _receive(self, k: int) -> Any:
-        try:
-            status, value = self._conns[k].recv()
-        except (EOFError, OSError) as error:
-            code = self._procs[k].exitcode
-            raise RuntimeError(f"process worker {k} died (exit code {code})") from error
+        """Worker ``k``'s reply; raises its error, or a dead worker's exit code."""
+        status, value = self._reply(k)
         if status == "error":
             raise value
         return value
+
+    def _reply(self, k: int) -> tuple[str, Any]:
+        try:
+            return self._conns[k].recv()
+        except (EOFError, OSError):
+            code = self._procs[k].exitcode
+            return "error", RuntimeError(f"process worker {k} died (exit code {code})")
 
     def submit(self, population: Population) -> Pending:
         slices = split(population, self.chunks)
@@ -238,11 +242,15 @@ class ProcessExecutor(Executor):
                 conn.send((population, mine))
 
         def wait() -> np.ndarray:
+            # every busy worker's reply is read before an error is raised, so that no reply
+            # is left in a pipe for the next generation
+            replies = [self._reply(k) if mine else ("ok", []) for k, mine in enumerate(dealt)]
+            for status, value in replies:
+                if status == "error":
+                    raise value
             parts: dict[int, np.ndarray] = {}
-            for k, mine in enumerate(dealt):
-                if mine:
-                    for (a, _), values in zip(mine, self._receive(k), strict=True):
-                        parts[a] = values
+            for mine, (_, values) in zip(dealt, replies, strict=True):
+                parts.update((a, v) for (a, _), v in zip(mine, values, strict=True))
             return np.concatenate([parts[a] for a, _ in slices])
 
         return wait
