@@ -406,6 +406,17 @@ def _snn_cartpole(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv
 # ---------------------------------------------------------------- Python side
 
 
+def snn_constants(s: SNNSettings) -> np.ndarray:
+    """The SNN kernels' ``consts``: (decay, gain, bias, v_th, v_rest, d₊, d₋, 1/N, input
+    gain) of the membrane and trace equations, float32."""
+    decay, gain, bias = s.membrane_coefficients()
+    return np.array(
+        [decay, gain, bias, s.v_th, s.v_rest, trace_decay(s.tau_plus, s.dt),
+         trace_decay(s.tau_minus, s.dt), 1.0 / s.substeps, s.input_gain],
+        dtype=DTYPE,
+    )  # fmt: skip
+
+
 BLOCK_BYTES = 1 << 20
 """Working set (weights + coefficients) of one block the auto width aims at: half an L2."""
 
@@ -507,13 +518,8 @@ class KernelPopulation:
             self.xs, self.prev = layers(), layers()
             return
         s = self.snn
-        decay, gain, bias = s.membrane_coefficients()
         self.substeps = int(s.substeps)
-        self.consts = np.array(
-            [decay, gain, bias, s.v_th, s.v_rest, trace_decay(s.tau_plus, s.dt),
-             trace_decay(s.tau_minus, s.dt), 1.0 / s.substeps, s.input_gain],
-            dtype=DTYPE,
-        )  # fmt: skip
+        self.consts = snn_constants(s)
         self.cur0 = np.zeros((nbk, n[0], block), DTYPE)
         self.v = tuple(np.full((nbk, k, block), s.v_rest, DTYPE) for k in n)
         self.spk, self.new, self.xp, self.ym = layers(), layers(), layers(), layers()

@@ -53,9 +53,9 @@ from timegen.baselines.kernels import (
     cartpole_arguments,
     cartpole_initial_states,
     cartpole_lifetimes,
+    snn_constants,
 )
 from timegen.baselines.numerics import DTYPE
-from timegen.baselines.rules import trace_decay
 
 INF = np.float32(np.inf)
 
@@ -239,6 +239,22 @@ def _argmax(x, k, n):
     return arg
 
 
+RUNNING, DIVERGED, TERMINATED = 0, 1, 2
+
+
+@njit(cache=True)
+def _act(finite, out, k, n_out, st, p, t, actions):
+    """End env step ``t`` of individual ``p``: DIVERGED if an input sum was not finite, else
+    act on ``argmax out[k, :n_out]`` (recorded in ``actions[p, t]`` while there is room) and
+    step CartPole column ``st[:, p]``: TERMINATED or RUNNING."""
+    if not finite:
+        return DIVERGED
+    a = _argmax(out, k, n_out)
+    if t < actions.shape[1]:
+        actions[p, t] = a
+    return TERMINATED if _cartpole_step(st, p, a) else RUNNING
+
+
 @njit(cache=True)
 def _ann_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p, st, cap, actions):
     """One ANN lifetime of individual ``p`` (state column ``st[:, p]``):
@@ -250,7 +266,6 @@ def _ann_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p, st, cap, actions):
     ac = np.zeros(wide, DTYPE)
     ac2 = np.zeros(wide, DTYPE)
     u = np.zeros(wide, DTYPE)
-    n_rec = actions.shape[1]
     n_out = sizes[n_layers]
     t = 0
     while t < cap:
@@ -275,12 +290,10 @@ def _ann_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p, st, cap, actions):
             for k in range(1, n_layers + 1):
                 for i in range(sizes[k]):
                     prev[k, i] = xs[k, i]
-        if not finite:
+        outcome = _act(finite, xs, n_layers, n_out, st, p, t, actions)
+        if outcome == DIVERGED:
             return t, False, True
-        a = _argmax(xs, n_layers, n_out)
-        if t < n_rec:
-            actions[p, t] = a
-        if _cartpole_step(st, p, a):
+        if outcome == TERMINATED:
             return t + 1, True, False
         t += 1
     return t, False, False
@@ -313,7 +326,7 @@ def _snn_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p, st, cap, substeps, 
     cnt = np.zeros((n_layers + 1, wide), DTYPE)
     dlv = np.zeros((n_layers + 1, wide), DTYPE)
     cur = np.zeros((n_layers + 1, wide), DTYPE)  # row 0: input currents; row k: I of layer k
-    ac2 = np.zeros(wide, DTYPE)
+    ac2 = np.zeros((1, wide), DTYPE)  # recurrent input sums
     yd = np.zeros(wide, DTYPE)
     u = np.zeros(wide, DTYPE)
     # spike index lists: row k for this sub-step's spikes of layer k, the last row for the
@@ -323,7 +336,6 @@ def _snn_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p, st, cap, substeps, 
     r_prev = n_layers + 1
     n_prev = 0
     rate_rule = rule in (OJA, ABCD)
-    n_rec = actions.shape[1]
     n_out = sizes[n_layers]
     n_obs = sizes[0] // 2
     t = 0
@@ -347,16 +359,11 @@ def _snn_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p, st, cap, substeps, 
                         finite = False
                     if rec:
                         n_prev = _spike_list(spk, k, n, idx, r_prev)
-                        for i in range(n):
-                            ac2[i] = ZERO
-                        for q in range(n_prev):
-                            b = roff[k - 1] + idx[r_prev, q] * n
-                            for i in range(n):
-                                ac2[i] += r[p, b + i]
+                        _spike_matvec(r, p, roff[k - 1], idx, r_prev, n_prev, ac2, 0, n)
                         if nfr[k - 1]:
                             finite = False
                         for i in range(n):
-                            cur[k, i] = cur[k, i] + ac2[i]
+                            cur[k, i] = cur[k, i] + ac2[0, i]
                 unchecked = k == 0  # only input sums (layers >= 1) are checked
                 for i in range(n):
                     a = cur[k, i]
@@ -400,12 +407,11 @@ def _snn_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p, st, cap, substeps, 
                 if rec and _update(rule, r, cr, p, roff[k], dlv, k + 1, cnt, k + 1, u, n_post,
                                    n_post):  # fmt: skip
                     nfr[k] = True
-        if not finite:
+        # rates = counts / N: the argmax of the counts is the action
+        outcome = _act(finite, cnt, n_layers, n_out, st, p, t, actions)
+        if outcome == DIVERGED:
             return t, False, True
-        a = _argmax(cnt, n_layers, n_out)  # rates = counts / N: same argmax
-        if t < n_rec:
-            actions[p, t] = a
-        if _cartpole_step(st, p, a):
+        if outcome == TERMINATED:
             return t + 1, True, False
         t += 1
     return t, False, False
@@ -502,12 +508,7 @@ def cartpole_lifetimes_single(
                        actions)  # fmt: skip
     else:
         s = agent.snn
-        decay, gain, bias = s.membrane_coefficients()
-        consts = np.array(
-            [decay, gain, bias, s.v_th, s.v_rest, trace_decay(s.tau_plus, s.dt),
-             trace_decay(s.tau_minus, s.dt), 1.0 / s.substeps, s.input_gain],
-            dtype=DTYPE,
-        )  # fmt: skip
+        consts = snn_constants(s)
         _snn_lifetimes(code, rec, w, r, cw, cr, sizes, woff, roff, int(s.substeps), consts,
                        state, cap, life, term, div, actions)  # fmt: skip
     res = CartPoleLifetimes(life, term, ~(term | div), div)
