@@ -57,6 +57,19 @@ def _flush(x):
     return ZERO if abs(x) < TINY else x
 
 
+@njit(cache=True, inline="always")
+def _linear_rule(w, alpha, y, v):
+    """One weight of the Hebbian and Oja updates, ``flush(w + α (y v − w))`` (``v`` = the
+    presynaptic activity, or Oja's ``x − Wᵀy``), as ``rules.hebbian`` / ``rules.oja``."""
+    return _flush(w + alpha * (y * v - w))
+
+
+@njit(cache=True, inline="always")
+def _abcd_rule(w, a, b, c, d, eta, y, x):
+    """One weight of the ABCD update, ``w + η (A y x + B y + C x + D)``, as ``rules.abcd``."""
+    return w + eta * ((a * (y * x) + b * y + c * x) + d)
+
+
 @njit(cache=True)
 def _update(rule, w, c, pre, post, u):
     """One step of an activity/rate rule (hebbian, oja, abcd) on weights ``w`` (as ``rules``)."""
@@ -66,7 +79,7 @@ def _update(rule, w, c, pre, post, u):
             for j in range(nj):
                 for p in range(nb):
                     wij = w[i, j, p]
-                    w[i, j, p] = _flush(wij + c[0, i, j, p] * (post[i, p] * pre[j, p] - wij))
+                    w[i, j, p] = _linear_rule(wij, c[0, i, j, p], post[i, p], pre[j, p])
     elif rule == OJA:
         for j in range(nj):
             for p in range(nb):
@@ -82,14 +95,22 @@ def _update(rule, w, c, pre, post, u):
             for j in range(nj):
                 for p in range(nb):
                     wij = w[i, j, p]
-                    w[i, j, p] = _flush(wij + c[0, i, j, p] * (post[i, p] * u[j, p] - wij))
+                    w[i, j, p] = _linear_rule(wij, c[0, i, j, p], post[i, p], u[j, p])
     elif rule == ABCD:
         for i in range(ni):
             for j in range(nj):
                 for p in range(nb):
                     y, x = post[i, p], pre[j, p]
-                    delta = c[0, i, j, p] * (y * x) + c[1, i, j, p] * y + c[2, i, j, p] * x
-                    w[i, j, p] = w[i, j, p] + c[4, i, j, p] * (delta + c[3, i, j, p])
+                    w[i, j, p] = _abcd_rule(
+                        w[i, j, p],
+                        c[0, i, j, p],
+                        c[1, i, j, p],
+                        c[2, i, j, p],
+                        c[3, i, j, p],
+                        c[4, i, j, p],
+                        y,
+                        x,
+                    )
 
 
 @njit(cache=True)
@@ -123,11 +144,19 @@ def _update_matvec(rule, w, c, pre, post, x, out):
             for p in range(nb):
                 wij = w[i, j, p]
                 if linear:
-                    wij = _flush(wij + c[0, i, j, p] * (post[i, p] * pre[j, p] - wij))
+                    wij = _linear_rule(wij, c[0, i, j, p], post[i, p], pre[j, p])
                 else:  # ABCD
                     y, xj = post[i, p], pre[j, p]
-                    delta = c[0, i, j, p] * (y * xj) + c[1, i, j, p] * y + c[2, i, j, p] * xj
-                    wij = wij + c[4, i, j, p] * (delta + c[3, i, j, p])
+                    wij = _abcd_rule(
+                        wij,
+                        c[0, i, j, p],
+                        c[1, i, j, p],
+                        c[2, i, j, p],
+                        c[3, i, j, p],
+                        c[4, i, j, p],
+                        y,
+                        xj,
+                    )
                 w[i, j, p] = wij
                 out[i, p] += wij * x[j, p]
 

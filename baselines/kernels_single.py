@@ -48,7 +48,9 @@ from timegen.baselines.kernels import (
     TINY,
     ZERO,
     CartPoleLifetimes,
+    _abcd_rule,
     _cartpole_step,
+    _linear_rule,
     _tanh,
     cartpole_arguments,
     cartpole_initial_states,
@@ -161,7 +163,7 @@ def _update(rule, w, c, p, off, pre, kpre, post, kpost, u, n_pre, n_post):
             b = off + j * n_post
             for i in range(n_post):
                 wij = w[p, b + i]
-                v = _flush(wij + c[p, 0, b + i] * (post[kpost, i] * vj - wij))
+                v = _linear_rule(wij, c[p, 0, b + i], post[kpost, i], vj)
                 w[p, b + i] = v
                 ok &= _finite(v)
     elif rule == ABCD:
@@ -171,8 +173,9 @@ def _update(rule, w, c, p, off, pre, kpre, post, kpost, u, n_pre, n_post):
             for i in range(n_post):
                 y = post[kpost, i]
                 q = b + i
-                delta = c[p, 0, q] * (y * x) + c[p, 1, q] * y + c[p, 2, q] * x
-                v = w[p, q] + c[p, 4, q] * (delta + c[p, 3, q])
+                v = _abcd_rule(
+                    w[p, q], c[p, 0, q], c[p, 1, q], c[p, 2, q], c[p, 3, q], c[p, 4, q], y, x
+                )
                 w[p, q] = v
                 ok &= _finite(v)
     return not ok
