@@ -17,6 +17,9 @@ Run: ``pytest benchmarks/test_agents.py --benchmark-enable``
   coefficients zero: plasticity is computed but changes nothing), so every lifetime lasts
   the horizon and the step count is exact. FLOP rates count the dense work (for the sparse
   SNN kernel: what a dense kernel would have computed).
+- ``test_targets_interleaved``: the two targets measured with each kernel round next to a
+  naive-loop round (median of the per-round ratios), robust to the machine's speed drifting
+  between benchmarks; run it with ``-s`` to see its report.
 - ``test_float32_gemm``: the machine's float32 matrix-multiply rate (numpy/BLAS, all cores),
   the peak against which each kernel's FLOP rate is reported.
 """
@@ -24,6 +27,7 @@ Run: ``pytest benchmarks/test_agents.py --benchmark-enable``
 from __future__ import annotations
 
 import itertools
+import time
 
 import numpy as np
 import pytest
@@ -131,9 +135,9 @@ KERNEL_CASES = [
 ]
 
 
-@pytest.mark.benchmark(group="agents-cartpole")
-@pytest.mark.parametrize(("kernel", "kind", "topology", "pop"), KERNEL_CASES)
-def test_kernel(benchmark, kernel, kind, topology, pop):
+def kernel_case(kernel: str, kind: str, topology: str, pop: int):
+    """``(run, agent_steps)``: one round of whole lifetimes of ``pop`` hand-wired balancers
+    (every lifetime lasts the horizon), compiled and warmed up."""
     agent = make_agent(kind, 4, 2, True, topology)  # SNNs: LIF, 4 sub-steps (defaults)
     params = np.tile(balancing_params(agent), (pop, 1))
     horizon = 2_000 if agent.snn is None else 1_000
@@ -144,8 +148,61 @@ def test_kernel(benchmark, kernel, kind, topology, pop):
         res = lifetimes(agent, params, horizon=horizon, seeds=list(range(pop)))
         assert (res.lifespan == horizon).all()
 
-    benchmark.extra_info.update(items=pop * horizon, flops_per_item=flops_per_step(agent))
+    return run, pop * horizon
+
+
+@pytest.mark.benchmark(group="agents-cartpole")
+@pytest.mark.parametrize(("kernel", "kind", "topology", "pop"), KERNEL_CASES)
+def test_kernel(benchmark, kernel, kind, topology, pop):
+    run, steps = kernel_case(kernel, kind, topology, pop)
+    agent = make_agent(kind, 4, 2, True, topology)
+    benchmark.extra_info.update(items=steps, flops_per_item=flops_per_step(agent))
     benchmark.pedantic(run, rounds=3, iterations=1)
+
+
+TARGETS = {  # (kernel, kind, topology, pop): (x naive loop, agent-steps/s), None: no target
+    ("block", "ann-oja", "ff", 64): (100, None),
+    ("block", "ann-oja", "ff", 256): (100, None),
+    ("single", "snn-stdp", "ff", 64): (None, 1e6),
+    ("single", "snn-stdp", "ff", 256): (None, 1e6),
+}
+
+
+def test_targets_interleaved(rounds: int = 9):
+    """The two targets of the reference agents, each kernel round next to a naive-loop round.
+
+    ``test_kernel`` and ``test_naive_loop_ann_oja`` time their rounds seconds to minutes
+    apart, and this machine's speed drifts by up to 2x in that time, which lands on one side
+    of the ratio only. Here every round runs the naive loop and then each headline kernel
+    (the kernel ``fastest_cartpole_lifetimes`` picks for it), so each ratio compares the two
+    under the same load. Reports the median over ``rounds`` of each round's ratio and rate.
+    """
+    cases = {key: kernel_case(*key) for key in TARGETS}
+    _naive_loop(300)  # warm up
+    naive, rates = [], {key: [] for key in cases}
+    for _ in range(rounds):
+        start = time.perf_counter()
+        _naive_loop(NAIVE_STEPS)
+        naive.append(NAIVE_STEPS / (time.perf_counter() - start))
+        for key, (run, steps) in cases.items():
+            start = time.perf_counter()
+            run()
+            rates[key].append(steps / (time.perf_counter() - start))
+    naive_rates = np.array(naive)
+    print(f"\nnaive loop: median {np.median(naive_rates):,.0f} agent-steps/s over {rounds} rounds")
+    for key, values in rates.items():
+        values = np.array(values)
+        ratios = values / naive_rates
+        line = (
+            f"{'-'.join(map(str, key)):26s} median {np.median(values):12,.0f} agent-steps/s, "
+            f"x{np.median(ratios):6.1f} naive (rounds: x{ratios.min():.0f} to x{ratios.max():.0f})"
+        )
+        speedup, rate = TARGETS[key]
+        if speedup is not None:
+            line += f"  target x{speedup}: " + ("OK" if np.median(ratios) >= speedup else "BELOW")
+        if rate is not None:
+            line += f"  target {rate:,.0f}/s: " + ("OK" if np.median(values) >= rate else "BELOW")
+        print(line)
 
 
 @pytest.mark.benchmark(group="agents-cartpole")
