@@ -11,6 +11,9 @@ start-up is excluded (done once per executor).
 ``test_two_worker_speedup`` measures the same speed-up with 1- and 2-worker rounds alternated
 (robust to the load of other jobs drifting during the run).
 
+``test_machine_two_process_scaling`` measures the machine's own ceiling for that speed-up:
+two independent processes each evaluating a whole generation at once, over one alone.
+
 ``test_executor_overhead`` reports, per generation, the executor's ``evaluate`` wall time
 minus the ideal time (the same fitness call made in-process on one thread, divided by the
 number of workers), relative to that ideal time (each the fastest of 15 calls, the two
@@ -142,6 +145,43 @@ def test_two_worker_speedup(problem, kind, rounds: int = 4):
         f"median x{ratio:.2f}"
     )
     print("  target >= x1.7:", "OK" if ratio >= 1.7 else "BELOW TARGET")
+
+
+def test_machine_two_process_scaling(problem, rounds: int = 9, generations: int = 10):
+    """The ceiling of any 2-worker speed-up on this machine, measured now.
+
+    Two 1-worker process executors each evaluate the same whole generation ``generations``
+    times at the same time, against one of them alone, the two kinds of round alternated
+    (each round about 0.3 s; single 20 ms generations vary too much): the throughput ratio is
+    what two busy cores give over one (the work is identical and nothing is shared, so
+    an ideal machine gives x2.00). A 2-worker run of the ES loop cannot beat it.
+    """
+    fitness, trained, _ = problem
+    population = OpenES(fitness.num_params, HYPER).ask(trained.params, trained.state)
+    with (
+        make_executor("process", fitness, workers=1) as first,
+        make_executor("process", fitness, workers=1) as second,
+    ):
+        for executor in (first, second):
+            executor.evaluate(population)
+        ratios = []
+        for _ in range(rounds):
+            start = time.perf_counter()
+            for _ in range(generations):
+                first.evaluate(population)
+            alone = time.perf_counter() - start
+            start = time.perf_counter()
+            for _ in range(generations):
+                waits = [first.submit(population), second.submit(population)]
+                for wait in waits:
+                    wait()
+            together = time.perf_counter() - start
+            ratios.append(2 * alone / together)
+    print(
+        f"\ntwo processes at once over one ({rounds} alternated rounds of {generations} "
+        f"generations): "
+        f"median x{np.median(ratios):.2f} (rounds x{min(ratios):.2f} to x{max(ratios):.2f})"
+    )
 
 
 def _best_times(fns, repeat: int = 15) -> list[float]:
