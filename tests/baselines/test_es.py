@@ -337,6 +337,13 @@ def test_ray_is_bit_identical_to_serial_for_any_worker_count(ray_local):
     assert ray_local.is_initialized()  # the executor did not shut down a Ray it did not start
 
 
+def test_ray_workers_report_errors(ray_local):
+    population = OpenES(2, HYPER).ask(*OpenES(2, HYPER).init(np.zeros(2), 0))
+    raising = make_executor("ray", _Raising(), workers=1)
+    with raising, pytest.raises(FloatingPointError, match="candidate blew up"):
+        raising.evaluate(population)
+
+
 # --------------------------------------------------------------------------------------
 # the run directory: checkpoint, log, resume
 
