@@ -127,38 +127,70 @@ def _stdp(w, c, pre_s, post_s, pre_x, post_y):
                 )
 
 
+@njit(cache=True, inline="always")
+def _two_rows_linear(w0, w1, a0, a1, y0, y1, v, x, o0, o1):
+    """Rows ``i`` and ``i+1`` of :func:`_update_matvec` for the linear rules, in one loop.
+
+    ``w0``, ``w1``: the two rows of W ``(pre, block)``; ``a0``, ``a1``: their α; ``y0``,
+    ``y1``: their postsynaptic activities; ``v``: the rule's presynaptic input; ``o0``,
+    ``o1``: their input sums ``W x``. Two rows per pass share the loads of ``v`` and ``x`` and
+    halve the loop entries, which cost most in narrow blocks (about 10 % faster); per weight
+    the arithmetic is unchanged.
+    """
+    nj, nb = w0.shape[0], w0.shape[1]
+    for p in range(nb):
+        o0[p] = ZERO
+        o1[p] = ZERO
+    for j in range(nj):
+        for p in range(nb):
+            vj, xj = v[j, p], x[j, p]
+            u0 = _linear_rule(w0[j, p], a0[j, p], y0[p], vj)
+            u1 = _linear_rule(w1[j, p], a1[j, p], y1[p], vj)
+            w0[j, p] = u0
+            w1[j, p] = u1
+            o0[p] += u0 * xj
+            o1[p] += u1 * xj
+
+
 @njit(cache=True)
 def _update_matvec(rule, w, c, pre, post, x, out):
     """The activity rule's update of ``w`` (inputs ``pre``, ``post``; for Oja ``pre`` holds
     ``x^(l-1) − Wᵀ x^(l)``), then ``out = w x`` with the updated weights, in one pass.
 
     Per weight the same operations as :func:`_update` followed by :func:`_matvec` (sums over
-    j in increasing order), so the same numbers.
+    j in increasing order), so the same numbers. The linear rules take rows in pairs
+    (:func:`_two_rows_linear`).
     """
     ni, nj, nb = w.shape[0], w.shape[1], w.shape[2]
-    linear = rule != ABCD  # hebbian and oja share one form
-    for i in range(ni):
+    first = 0
+    if rule != ABCD:
+        for i in range(0, ni - 1, 2):
+            _two_rows_linear(w[i], w[i + 1], c[0, i], c[0, i + 1], post[i], post[i + 1], pre,
+                             x, out[i], out[i + 1])  # fmt: skip
+        first = ni - ni % 2
+    for i in range(first, ni):
         for p in range(nb):
             out[i, p] = ZERO
         for j in range(nj):
             for p in range(nb):
                 wij = w[i, j, p]
-                if linear:
+                if rule != ABCD:  # the odd last row of a linear rule
                     wij = _linear_rule(wij, c[0, i, j, p], post[i, p], pre[j, p])
-                else:  # ABCD
+                else:
                     y, xj = post[i, p], pre[j, p]
-                    wij = _abcd_rule(
-                        wij,
-                        c[0, i, j, p],
-                        c[1, i, j, p],
-                        c[2, i, j, p],
-                        c[3, i, j, p],
-                        c[4, i, j, p],
-                        y,
-                        xj,
-                    )
+                    wij = _abcd_rule(wij, c[0, i, j, p], c[1, i, j, p], c[2, i, j, p],
+                                     c[3, i, j, p], c[4, i, j, p], y, xj)  # fmt: skip
                 w[i, j, p] = wij
                 out[i, p] += wij * x[j, p]
+
+
+@njit(cache=True, inline="always")
+def _two_rows_transposed(w0, w1, y0, y1, u):
+    """``u += W_i y_i + W_(i+1) y_(i+1)`` (rows ``(pre, block)``), added in row order."""
+    nj, nb = w0.shape[0], w0.shape[1]
+    for j in range(nj):
+        for p in range(nb):
+            u[j, p] = (u[j, p] + w0[j, p] * y0[p]) + w1[j, p] * y1[p]
 
 
 @njit(cache=True)
@@ -170,7 +202,9 @@ def _hold_update(rule, w, pre, post, hp, hq):
         for j in range(nj):
             for p in range(nb):
                 hp[j, p] = ZERO
-        for i in range(ni):
+        for i in range(0, ni - 1, 2):  # Wᵀy summed over i in increasing order, rows in pairs
+            _two_rows_transposed(w[i], w[i + 1], post[i], post[i + 1], hp)
+        for i in range(ni - ni % 2, ni):
             for j in range(nj):
                 for p in range(nb):
                     hp[j, p] += w[i, j, p] * post[i, p]

@@ -68,6 +68,44 @@ def test_cartpole_kernel_equals_gymnasium_lifetimes(agent_config):
     assert (res.terminated.astype(int) + res.truncated + res.diverged == 1).all()
 
 
+@pytest.mark.parametrize("kind", ["ann-hebbian", "ann-oja", "ann-abcd"])
+@pytest.mark.parametrize("topology", ["ff", "rnn"])
+def test_cartpole_kernel_equals_gymnasium_with_odd_layer_sizes(kind, topology):
+    """Layers of 5 and 3 neurons: the kernels' paired-row loops also handle an odd last row."""
+    agent = make_agent(kind, 4, 2, True, topology, hidden=(5, 3))
+    params = agent.init_population(np.random.default_rng(9), 3)
+    res = cartpole_lifetimes(agent, params, horizon=300, seeds=[0, 1, 2])
+    for i in range(3):
+        life, outcome = _reference_lifetime(agent, params[i], 300, i)
+        assert (res.lifespan[i], bool(getattr(res, outcome)[i])) == (life, True)
+
+
+@pytest.mark.parametrize("rule", ["hebbian", "oja", "abcd"])
+@pytest.mark.parametrize("n_post", [1, 2, 5, 32])
+def test_fused_update_matvec_equals_update_then_matvec(rule, n_post):
+    """The one-pass update + ``W x`` (rows in pairs, odd last row) equals the two passes,
+    bit for bit, and Oja's held ``x − Wᵀy`` equals the one ``_update`` computes."""
+    from timegen.baselines import kernels as k
+
+    code, block, n_pre = k.RULE_CODES[rule], 16, 7
+    rng = np.random.default_rng(n_post)
+    f32 = np.float32
+    w = rng.normal(0, 1, (n_post, n_pre, block)).astype(f32)
+    c = rng.uniform(0, 0.1, (5 if rule == "abcd" else 1, n_post, n_pre, block)).astype(f32)
+    pre, x = (rng.normal(0, 1, (n_pre, block)).astype(f32) for _ in range(2))
+    post = rng.normal(0, 1, (n_post, block)).astype(f32)
+    held, held_post = np.zeros_like(pre), np.zeros_like(post)
+    k._hold_update(code, w, pre, post, held, held_post)
+    w_fused, out_fused = w.copy(), np.zeros_like(post)
+    k._update_matvec(code, w_fused, c, held, post, x, out_fused)
+    w_two, out_two, u = w.copy(), np.zeros_like(post), np.zeros_like(pre)
+    k._update(code, w_two, c, pre, post, u)
+    k._matvec(w_two, x, out_two)
+    np.testing.assert_array_equal(w_fused, w_two)
+    np.testing.assert_array_equal(out_fused, out_two)
+    np.testing.assert_array_equal(held_post, post)
+
+
 def test_initial_states_are_gymnasiums():
     states = cartpole_initial_states([0, 1, 12345])
     for i, seed in enumerate([0, 1, 12345]):
