@@ -27,6 +27,7 @@ import itertools
 import multiprocessing
 import os
 import pickle
+import socket
 import sys
 from collections.abc import Callable
 from multiprocessing.connection import Connection
@@ -122,13 +123,19 @@ class SerialExecutor(Executor):
 _WORKER_FITNESS: FitnessFunction | None = None
 
 
+def _one_thread() -> None:
+    """Compiled (numba) code called from this thread runs on one thread (numba's setting is
+    per thread: a worker's serving thread must set it too)."""
+    numba = sys.modules.get("numba")
+    if numba is not None:
+        numba.set_num_threads(1)
+
+
 def _init_worker(fitness: FitnessFunction) -> None:
     """Set up a worker: one core each, so compiled (numba) code runs on one thread."""
     global _WORKER_FITNESS
     _WORKER_FITNESS = fitness
-    numba = sys.modules.get("numba")
-    if numba is not None:
-        numba.set_num_threads(1)
+    _one_thread()
     noise_table()  # built once per process, before the first generation
     warm = getattr(fitness, "warm_up", None)
     if callable(warm):
@@ -154,6 +161,12 @@ def _worker_loop(conn: Connection, fitness: FitnessFunction) -> None:
     except BaseException as error:  # reported to the driver
         conn.send(("error", _picklable(error)))
         return
+    serve(conn, fitness)
+
+
+def serve(conn: Connection, fitness: FitnessFunction) -> None:
+    """Answer ``(population, slices)`` messages on ``conn`` with ``("ok", [fitnesses per
+    slice])`` or ``("error", exception)`` until ``None`` arrives or the driver is gone."""
     while True:
         try:
             message = conn.recv()
@@ -177,7 +190,65 @@ def _picklable(error: BaseException) -> BaseException:
         return RuntimeError(f"{type(error).__name__}: {error}")
 
 
-class ProcessExecutor(Executor):
+def _no_delay(conn: Connection) -> Connection:
+    """Turn off Nagle's algorithm on a TCP connection: ``multiprocessing.connection`` sends a
+    large message's length and body in two writes, and Nagle plus the peer's delayed ACK then
+    hold the body back by tens of milliseconds."""
+    with socket.fromfd(conn.fileno(), socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+    return conn
+
+
+class _Connections:
+    """The driver's side of :func:`serve`: one connection per worker, generations dealt over
+    them, every reply read before an error is raised (no stale reply is left behind)."""
+
+    workers: int
+    chunks: int
+    _conns: list[Connection]
+
+    def _died(self, k: int) -> RuntimeError:
+        return RuntimeError(f"worker {k} died")
+
+    def _reply(self, k: int) -> tuple[str, Any]:
+        try:
+            return self._conns[k].recv()
+        except (EOFError, OSError):
+            return "error", self._died(k)
+
+    def _receive(self, k: int) -> Any:
+        """Worker ``k``'s reply; raises its error, or reports a dead worker."""
+        status, value = self._reply(k)
+        if status == "error":
+            raise value
+        return value
+
+    def _submit(self, population: Population) -> Pending:
+        slices = split(population, self.chunks)
+        dealt = [slices[k :: self.workers] for k in range(self.workers)]
+        for conn, mine in zip(self._conns, dealt, strict=True):
+            if mine:
+                conn.send((population, mine))
+
+        def wait() -> np.ndarray:
+            replies = [self._reply(k) if mine else ("ok", []) for k, mine in enumerate(dealt)]
+            for status, value in replies:
+                if status == "error":
+                    raise value
+            parts: dict[int, np.ndarray] = {}
+            for mine, (_, values) in zip(dealt, replies, strict=True):
+                parts.update((a, v) for (a, _), v in zip(mine, values, strict=True))
+            return np.concatenate([parts[a] for a, _ in slices])
+
+        return wait
+
+    def _hang_up(self) -> None:
+        for conn in self._conns:
+            with contextlib.suppress(OSError):
+                conn.send(None)
+
+
+class ProcessExecutor(_Connections, Executor):
     """A local pool of ``workers`` processes (default: all cores), started with ``spawn``.
 
     Each generation is cut into ``workers * chunks_per_worker`` contiguous slices, dealt to
@@ -220,45 +291,15 @@ class ProcessExecutor(Executor):
             self.close()
             raise
 
-    def _receive(self, k: int) -> Any:
-        """Worker ``k``'s reply; raises its error, or a dead worker's exit code."""
-        status, value = self._reply(k)
-        if status == "error":
-            raise value
-        return value
-
-    def _reply(self, k: int) -> tuple[str, Any]:
-        try:
-            return self._conns[k].recv()
-        except (EOFError, OSError):
-            code = self._procs[k].exitcode
-            return "error", RuntimeError(f"process worker {k} died (exit code {code})")
+    def _died(self, k: int) -> RuntimeError:
+        code = self._procs[k].exitcode
+        return RuntimeError(f"process worker {k} died (exit code {code})")
 
     def submit(self, population: Population) -> Pending:
-        slices = split(population, self.chunks)
-        dealt = [slices[k :: self.workers] for k in range(self.workers)]
-        for conn, mine in zip(self._conns, dealt, strict=True):
-            if mine:
-                conn.send((population, mine))
-
-        def wait() -> np.ndarray:
-            # every busy worker's reply is read before an error is raised, so that no reply
-            # is left in a pipe for the next generation
-            replies = [self._reply(k) if mine else ("ok", []) for k, mine in enumerate(dealt)]
-            for status, value in replies:
-                if status == "error":
-                    raise value
-            parts: dict[int, np.ndarray] = {}
-            for mine, (_, values) in zip(dealt, replies, strict=True):
-                parts.update((a, v) for (a, _), v in zip(mine, values, strict=True))
-            return np.concatenate([parts[a] for a, _ in slices])
-
-        return wait
+        return self._submit(population)
 
     def close(self) -> None:
-        for conn in self._conns:
-            with contextlib.suppress(OSError):
-                conn.send(None)
+        self._hang_up()
         for proc in self._procs:
             proc.join(timeout=10)
             if proc.is_alive():
@@ -282,6 +323,26 @@ class _RayWorker:
     def ready(self) -> bool:
         return True
 
+    def listen(self, authkey: bytes) -> tuple[str, int]:
+        """Serve :func:`serve` on one authenticated TCP connection (accepted in a thread);
+        the address to connect to."""
+        import threading
+        from multiprocessing.connection import Listener
+
+        import ray
+
+        listener = Listener((ray.util.get_node_ip_address(), 0), authkey=authkey)
+
+        def accept_and_serve() -> None:
+            _one_thread()
+            with listener:
+                conn = _no_delay(listener.accept())
+            with conn:
+                serve(conn, self.fitness)
+
+        threading.Thread(target=accept_and_serve, daemon=True).start()
+        return listener.address
+
 
 def _import_ray() -> Any:
     try:
@@ -293,12 +354,20 @@ def _import_ray() -> Any:
     return ray
 
 
-class RayExecutor(Executor):
+class RayExecutor(_Connections, Executor):
     """``workers`` Ray actors (default: every CPU of the cluster), one CPU each.
 
     ``address=None`` starts a local Ray instance (unless Ray is already initialised in this
     process); otherwise it connects to ``address`` (``"auto"``, ``"ray://host:10001"``, ...).
     On a remote cluster, timegen must be installed on every node.
+
+    Ray places the actors; with ``direct=True`` (the default) the generations then travel
+    over one authenticated TCP connection per actor (``multiprocessing.connection``, the
+    process pool's protocol) instead of Ray actor calls. On this project's 2-core machine a
+    round of two no-op actor calls cost 4.8 ms of Ray's time, a quarter of a 20 ms
+    generation; Ray's Compiled Graphs cut that to 1 ms but busy-wait a core in the driver.
+    Where the driver cannot connect to an actor within ``connect_timeout`` seconds (a
+    firewall), ordinary actor calls are used. Both give the same numbers.
     """
 
     kind = "ray"
@@ -309,6 +378,8 @@ class RayExecutor(Executor):
         workers: int | None = None,
         address: str | None = None,
         chunks_per_worker: int = 1,
+        direct: bool = True,
+        connect_timeout: float = 10.0,
     ):
         ray = self._ray = _import_ray()
         self._owns_ray = False
@@ -326,8 +397,46 @@ class RayExecutor(Executor):
         fitness_ref = ray.put(fitness)
         self._actors = [actor.remote(fitness_ref) for _ in range(self.workers)]
         ray.get([a.ready.remote() for a in self._actors])
+        self._conns = self._connect(connect_timeout) if direct else []
+
+    def _connect(self, timeout: float) -> list[Connection]:
+        """One connection per actor, or none (actor calls) where one cannot be made."""
+        import threading
+        from multiprocessing.connection import Client
+
+        authkey = os.urandom(32)
+        addresses = self._ray.get([a.listen.remote(authkey) for a in self._actors])
+        conns: list[Connection | None] = [None] * len(addresses)
+
+        def connect(k: int) -> None:
+            with contextlib.suppress(OSError):
+                conns[k] = _no_delay(Client(addresses[k], authkey=authkey))
+
+        threads = [
+            threading.Thread(target=connect, args=(k,), daemon=True) for k in range(len(conns))
+        ]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join(timeout)
+        if any(thread.is_alive() for thread in threads) or None in conns:
+            for conn in conns:
+                if conn is not None:
+                    conn.close()
+            return []
+        return [conn for conn in conns if conn is not None]
+
+    @property
+    def direct(self) -> bool:
+        """Whether generations travel over direct connections (else Ray actor calls)."""
+        return bool(self._conns)
+
+    def _died(self, k: int) -> RuntimeError:
+        return RuntimeError(f"ray worker {k} died or closed its connection")
 
     def submit(self, population: Population) -> Pending:
+        if self._conns:
+            return self._submit(population)
         ray = self._ray
         ref = ray.put(population)
         futures = [
@@ -337,6 +446,10 @@ class RayExecutor(Executor):
         return lambda: np.concatenate(ray.get(futures))
 
     def close(self) -> None:
+        self._hang_up()
+        for conn in self._conns:
+            conn.close()
+        self._conns = []
         for a in self._actors:
             self._ray.kill(a)
         self._actors = []
@@ -381,5 +494,6 @@ __all__ = [
     "die_with_parent",
     "evaluate_slice",
     "make_executor",
+    "serve",
     "split",
 ]

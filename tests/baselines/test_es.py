@@ -326,22 +326,27 @@ def ray_local():
     ray.shutdown()
 
 
-def test_ray_is_bit_identical_to_serial_for_any_worker_count(ray_local):
+@pytest.mark.parametrize("direct", [True, False])
+def test_ray_is_bit_identical_to_serial_for_any_worker_count(ray_local, direct):
     fitness = Sphere(6)
     serial = run_es(fitness, HYPER, np.zeros(6), seed=1, generations=4)
     for workers in (1, 2):
-        with make_executor("ray", fitness, workers=workers) as ex:
-            assert ex.workers == workers
+        with make_executor("ray", fitness, workers=workers, direct=direct) as ex:
+            assert (ex.workers, ex.direct) == (workers, direct)
             other = run_es(fitness, HYPER, np.zeros(6), seed=1, generations=4, executor=ex)
         _assert_same_run(serial, other)
     assert ray_local.is_initialized()  # the executor did not shut down a Ray it did not start
 
 
-def test_ray_workers_report_errors(ray_local):
+@pytest.mark.parametrize("direct", [True, False])
+def test_ray_workers_report_errors_and_deaths(ray_local, direct):
     population = OpenES(2, HYPER).ask(*OpenES(2, HYPER).init(np.zeros(2), 0))
-    raising = make_executor("ray", _Raising(), workers=1)
+    raising = make_executor("ray", _Raising(), workers=2, direct=direct)
     with raising, pytest.raises(FloatingPointError, match="candidate blew up"):
         raising.evaluate(population)
+    dying = make_executor("ray", _Dying(), workers=1, direct=direct)
+    with dying, pytest.raises(Exception, match="died"):
+        dying.evaluate(population)
 
 
 # --------------------------------------------------------------------------------------
