@@ -14,6 +14,9 @@ start-up is excluded (done once per executor).
 ``test_machine_two_process_scaling`` measures the machine's own ceiling for that speed-up:
 two independent processes each evaluating a whole generation at once, over one alone.
 
+``test_executor_overhead_measured_in_the_workers`` reports the same overhead against the
+evaluation time the workers measure themselves in the same call.
+
 ``test_executor_overhead`` reports, per generation, the executor's ``evaluate`` wall time
 minus the ideal time (the same fitness call made in-process on one thread, divided by the
 number of workers), relative to that ideal time (each the fastest of 15 calls, the two
@@ -24,7 +27,9 @@ imbalance.
 
 from __future__ import annotations
 
+import os
 import shutil
+import sys
 import time
 from pathlib import Path
 
@@ -196,6 +201,70 @@ def _best_times(fns, repeat: int = 15) -> list[float]:
             fn()
             spent.append(time.perf_counter() - start)
     return [min(spent) for spent in times]
+
+
+class _TimedInWorker:
+    """A fitness function that appends, in the process that runs it, the seconds each call
+    took to ``<directory>/<pid>.txt``: the evaluation time measured where it happens."""
+
+    def __init__(self, inner: AgentFitness, directory: Path):
+        self.inner, self.directory, self.num_params = inner, str(directory), inner.num_params
+
+    def warm_up(self) -> None:
+        self.inner.warm_up()
+
+    def __call__(self, params: np.ndarray, seed: int) -> np.ndarray:
+        start = time.perf_counter()
+        values = self.inner(params, seed)
+        spent = time.perf_counter() - start
+        with open(Path(self.directory) / f"{os.getpid()}.txt", "a") as f:
+            f.write(f"{spent}\n")
+        return values
+
+
+def _worker_seconds(directory: Path) -> float:
+    """The slowest worker's time for the last call, and forget it."""
+    spent = [float(p.read_text().split()[-1]) for p in directory.glob("*.txt")]
+    for p in directory.glob("*.txt"):
+        p.unlink()
+    return max(spent)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+@pytest.mark.parametrize("kind", ["process", "ray"])
+def test_executor_overhead_measured_in_the_workers(problem, kind, workers, tmp_path):
+    """Per generation, the executor's ``evaluate`` wall time over the evaluation time the
+    workers measure themselves (the slowest worker), median of 15 generations.
+
+    ``test_executor_overhead`` compares with the same work done in the driver process, which
+    on this VM also counts the difference between two processes' speeds (the workers run on
+    the other vCPU, and a vCPU's speed varies); here both times come from the same call.
+    The workers time only the fitness call, so what remains is everything else the executor
+    does: sending the population, rebuilding the candidates from the seeds (which
+    ``test_executor_overhead`` counts as evaluation), returning the fitnesses, waking the
+    driver.
+    """
+    if kind == "ray":
+        ray = pytest.importorskip("ray", reason='Ray is not installed (pip install "timegen[ray]")')
+        ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])  # actors cannot import it
+    fitness, trained, _ = problem
+    population = OpenES(fitness.num_params, HYPER).ask(trained.params, trained.state)
+    with make_executor(kind, _TimedInWorker(fitness, tmp_path), workers=workers) as executor:
+        executor.evaluate(population)
+        _worker_seconds(tmp_path)
+        ratios = []
+        for _ in range(15):
+            start = time.perf_counter()
+            executor.evaluate(population)
+            wall = time.perf_counter() - start
+            ratios.append(wall / _worker_seconds(tmp_path) - 1)
+    overhead = float(np.median(ratios))
+    print(
+        f"\n{kind}, {workers} worker(s): executor overhead over the workers' own evaluation "
+        f"time {overhead:+.1%} (median of 15 generations; {min(ratios):+.1%} to "
+        f"{max(ratios):+.1%})"
+    )
+    print("  target <= 10%:", "OK" if overhead <= 0.10 else "ABOVE TARGET")
 
 
 @pytest.mark.parametrize("workers", [1, 2])
