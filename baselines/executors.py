@@ -292,8 +292,9 @@ class ProcessExecutor(_Connections, Executor):
             raise
 
     def _died(self, k: int) -> RuntimeError:
-        code = self._procs[k].exitcode
-        return RuntimeError(f"process worker {k} died (exit code {code})")
+        proc = self._procs[k]
+        proc.join(timeout=5)  # its pipe closes a moment before the process is reaped
+        return RuntimeError(f"process worker {k} died (exit code {proc.exitcode})")
 
     def submit(self, population: Population) -> Pending:
         return self._submit(population)
