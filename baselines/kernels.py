@@ -70,33 +70,41 @@ def _abcd_rule(w, a, b, c, d, eta, y, x):
     return w + eta * ((a * (y * x) + b * y + c * x) + d)
 
 
+@njit(cache=True, inline="always")
+def _two_rows_transposed(w0, w1, y0, y1, u):
+    """``u += W_i y_i + W_(i+1) y_(i+1)`` (rows ``(pre, block)``), added in row order."""
+    nj, nb = w0.shape[0], w0.shape[1]
+    for j in range(nj):
+        for p in range(nb):
+            u[j, p] = (u[j, p] + w0[j, p] * y0[p]) + w1[j, p] * y1[p]
+
+
+@njit(cache=True)
+def _oja_input(w, pre, post, u):
+    """Oja's presynaptic input ``u = x^(l-1) − Wᵀ x^(l)`` (``pre`` = x^(l-1), ``post`` =
+    x^(l)); ``Wᵀy`` summed over i in increasing order, rows in pairs."""
+    ni, nj, nb = w.shape[0], w.shape[1], w.shape[2]
+    for j in range(nj):
+        for p in range(nb):
+            u[j, p] = ZERO
+    for i in range(0, ni - 1, 2):
+        _two_rows_transposed(w[i], w[i + 1], post[i], post[i + 1], u)
+    for i in range(ni - ni % 2, ni):
+        for j in range(nj):
+            for p in range(nb):
+                u[j, p] += w[i, j, p] * post[i, p]
+    for j in range(nj):
+        for p in range(nb):
+            u[j, p] = pre[j, p] - u[j, p]
+
+
 @njit(cache=True)
 def _update(rule, w, c, pre, post, u):
     """One step of an activity/rate rule (hebbian, oja, abcd) on weights ``w`` (as ``rules``)."""
     ni, nj, nb = w.shape[0], w.shape[1], w.shape[2]
-    if rule == HEBBIAN:
-        for i in range(ni):
-            for j in range(nj):
-                for p in range(nb):
-                    wij = w[i, j, p]
-                    w[i, j, p] = _linear_rule(wij, c[0, i, j, p], post[i, p], pre[j, p])
-    elif rule == OJA:
-        for j in range(nj):
-            for p in range(nb):
-                u[j, p] = ZERO
-        for i in range(ni):
-            for j in range(nj):
-                for p in range(nb):
-                    u[j, p] += w[i, j, p] * post[i, p]
-        for j in range(nj):
-            for p in range(nb):
-                u[j, p] = pre[j, p] - u[j, p]  # v = x^(l-1) − Wᵀ x^(l)
-        for i in range(ni):
-            for j in range(nj):
-                for p in range(nb):
-                    wij = w[i, j, p]
-                    w[i, j, p] = _linear_rule(wij, c[0, i, j, p], post[i, p], u[j, p])
-    elif rule == ABCD:
+    if rule not in (HEBBIAN, OJA, ABCD):
+        return
+    if rule == ABCD:
         for i in range(ni):
             for j in range(nj):
                 for p in range(nb):
@@ -111,6 +119,16 @@ def _update(rule, w, c, pre, post, u):
                         y,
                         x,
                     )
+        return
+    v = pre
+    if rule == OJA:
+        _oja_input(w, pre, post, u)
+        v = u
+    for i in range(ni):
+        for j in range(nj):
+            for p in range(nb):
+                wij = w[i, j, p]
+                w[i, j, p] = _linear_rule(wij, c[0, i, j, p], post[i, p], v[j, p])
 
 
 @njit(cache=True)
@@ -184,33 +202,13 @@ def _update_matvec(rule, w, c, pre, post, x, out):
                 out[i, p] += wij * x[j, p]
 
 
-@njit(cache=True, inline="always")
-def _two_rows_transposed(w0, w1, y0, y1, u):
-    """``u += W_i y_i + W_(i+1) y_(i+1)`` (rows ``(pre, block)``), added in row order."""
-    nj, nb = w0.shape[0], w0.shape[1]
-    for j in range(nj):
-        for p in range(nb):
-            u[j, p] = (u[j, p] + w0[j, p] * y0[p]) + w1[j, p] * y1[p]
-
-
 @njit(cache=True)
 def _hold_update(rule, w, pre, post, hp, hq):
     """Keep what the deferred update of ``w`` needs: ``hp`` = ``pre`` (for Oja
     ``x^(l-1) − Wᵀ x^(l)``, with ``w`` before the update), ``hq`` = ``post``."""
     ni, nj, nb = w.shape[0], w.shape[1], w.shape[2]
     if rule == OJA:
-        for j in range(nj):
-            for p in range(nb):
-                hp[j, p] = ZERO
-        for i in range(0, ni - 1, 2):  # Wᵀy summed over i in increasing order, rows in pairs
-            _two_rows_transposed(w[i], w[i + 1], post[i], post[i + 1], hp)
-        for i in range(ni - ni % 2, ni):
-            for j in range(nj):
-                for p in range(nb):
-                    hp[j, p] += w[i, j, p] * post[i, p]
-        for j in range(nj):
-            for p in range(nb):
-                hp[j, p] = pre[j, p] - hp[j, p]
+        _oja_input(w, pre, post, hp)
     else:
         for j in range(nj):
             for p in range(nb):
