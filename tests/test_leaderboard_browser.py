@@ -94,7 +94,8 @@ def open_page(browser, url: str) -> DevTools:
     target = DevTools(base + browser_path).call("Target.createTarget", url=url)["targetId"]
     page = DevTools(f"{base}/devtools/page/{target}")
     deadline = time.monotonic() + 30
-    while page.js("document.readyState") != "complete":
+    # a new tab starts as a complete about:blank: wait for the page itself to have loaded
+    while page.js("document.URL") != url or page.js("document.readyState") != "complete":
         assert time.monotonic() < deadline, f"{url} did not finish loading"
         time.sleep(0.1)
     return page
