@@ -120,22 +120,17 @@ class SerialExecutor(Executor):
         return lambda: evaluate_slice(self.fitness, population, 0, population.size)
 
 
-_WORKER_FITNESS: FitnessFunction | None = None
-
-
-def _one_thread() -> None:
+def single_threaded() -> None:
     """Compiled (numba) code called from this thread runs on one thread (numba's setting is
     per thread: a worker's serving thread must set it too)."""
-    numba = sys.modules.get("numba")
-    if numba is not None:
-        numba.set_num_threads(1)
+    import numba
+
+    numba.set_num_threads(1)
 
 
 def _init_worker(fitness: FitnessFunction) -> None:
     """Set up a worker: one core each, so compiled (numba) code runs on one thread."""
-    global _WORKER_FITNESS
-    _WORKER_FITNESS = fitness
-    _one_thread()
+    single_threaded()
     noise_table()  # built once per process, before the first generation
     warm = getattr(fitness, "warm_up", None)
     if callable(warm):
@@ -243,9 +238,12 @@ class _Connections:
         return wait
 
     def _hang_up(self) -> None:
+        """Tell every worker to stop (:func:`serve` returns) and close the connections."""
         for conn in self._conns:
             with contextlib.suppress(OSError):
                 conn.send(None)
+            conn.close()
+        self._conns = []
 
 
 class ProcessExecutor(_Connections, Executor):
@@ -306,9 +304,7 @@ class ProcessExecutor(_Connections, Executor):
             if proc.is_alive():
                 proc.terminate()
                 proc.join()
-        for conn in self._conns:
-            conn.close()
-        self._conns, self._procs = [], []
+        self._procs = []
 
 
 class _RayWorker:
@@ -335,7 +331,7 @@ class _RayWorker:
         listener = Listener((ray.util.get_node_ip_address(), 0), authkey=authkey)
 
         def accept_and_serve() -> None:
-            _one_thread()
+            single_threaded()
             with listener:
                 conn = _no_delay(listener.accept())
             with conn:
@@ -420,12 +416,12 @@ class RayExecutor(_Connections, Executor):
             thread.start()
         for thread in threads:
             thread.join(timeout)
-        if any(thread.is_alive() for thread in threads) or None in conns:
-            for conn in conns:
-                if conn is not None:
-                    conn.close()
+        made = [conn for conn in conns if conn is not None]
+        if len(made) < len(conns) or any(thread.is_alive() for thread in threads):
+            for conn in made:
+                conn.close()
             return []
-        return [conn for conn in conns if conn is not None]
+        return made
 
     @property
     def direct(self) -> bool:
@@ -448,9 +444,6 @@ class RayExecutor(_Connections, Executor):
 
     def close(self) -> None:
         self._hang_up()
-        for conn in self._conns:
-            conn.close()
-        self._conns = []
         for a in self._actors:
             self._ray.kill(a)
         self._actors = []
@@ -496,5 +489,6 @@ __all__ = [
     "evaluate_slice",
     "make_executor",
     "serve",
+    "single_threaded",
     "split",
 ]

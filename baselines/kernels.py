@@ -411,9 +411,7 @@ def _ann_cartpole(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk, state,
                   life, term, div):  # fmt: skip
     """Whole CartPole lifetimes of an ANN population (see :func:`cartpole_lifetimes`)."""
     n_out = len(xs) - 1
-    wide = 0
-    for k in range(n_out + 1):
-        wide = max(wide, xs[k].shape[1])
+    wide = acc.shape[1]  # the widest layer
     for b in prange(chk.shape[0]):
         st, lf, obs, out = state[b], life[b], xs[0][b], xs[n_out][b]
         nb = lf.shape[0]

@@ -10,12 +10,17 @@ picklable. Results are the same whichever kind runs them (every job is seeded).
 from __future__ import annotations
 
 import multiprocessing
-import sys
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any, TypeVar
 
-from timegen.baselines.executors import EXECUTORS, _import_ray, available_cores, die_with_parent
+from timegen.baselines.executors import (
+    EXECUTORS,
+    _import_ray,
+    available_cores,
+    die_with_parent,
+    single_threaded,
+)
 
 Job = TypeVar("Job")
 Result = TypeVar("Result")
@@ -23,10 +28,7 @@ Result = TypeVar("Result")
 
 def _single_threaded() -> None:
     die_with_parent()
-    numba = sys.modules.get("numba")
-    if numba is None:
-        import numba
-    numba.set_num_threads(1)
+    single_threaded()
 
 
 def iter_jobs(
