@@ -83,6 +83,18 @@ def problem(tmp_path_factory):
     return fitness, result, run_dir
 
 
+EXECUTOR_KINDS = ["process", "ray"]
+
+
+@pytest.fixture
+def kind(request) -> str:
+    """The executor kind of a test parametrised over :data:`EXECUTOR_KINDS` (``indirect``);
+    Ray's tests are skipped where Ray is not installed."""
+    if request.param == "ray":
+        pytest.importorskip("ray", reason='Ray is not installed (pip install "timegen[ray]")')
+    return request.param
+
+
 _SPEC = AgentFitness("ann-abcd", "timegen/CartPole-v1", HORIZON).agent.spec
 
 
@@ -96,11 +108,9 @@ def _train_more(fitness, executor, run_dir: Path, generations: int):
 
 
 @pytest.mark.parametrize("workers", [1, 2])
-@pytest.mark.parametrize("kind", ["process", "ray"])
+@pytest.mark.parametrize("kind", EXECUTOR_KINDS, indirect=True)
 @pytest.mark.benchmark(group="es-executors")
 def test_generations_per_second(benchmark, problem, kind, workers):
-    if kind == "ray":
-        pytest.importorskip("ray", reason='Ray is not installed (pip install "timegen[ray]")')
     fitness, _, trained_dir = problem
     copies = iter(range(1000))
 
@@ -119,7 +129,7 @@ def test_generations_per_second(benchmark, problem, kind, workers):
         benchmark.pedantic(_train_more, setup=fresh_copy, rounds=3, iterations=1)
 
 
-@pytest.mark.parametrize("kind", ["process", "ray"])
+@pytest.mark.parametrize("kind", EXECUTOR_KINDS, indirect=True)
 def test_two_worker_speedup(problem, kind, rounds: int = 4):
     """Generations/s with 2 workers over 1, the two measured in alternation.
 
@@ -128,8 +138,6 @@ def test_two_worker_speedup(problem, kind, rounds: int = 4):
     worker and round r of 2 workers are adjacent, each with a freshly started, warmed-up
     executor (start-up excluded), and the ratio of each pair is reported.
     """
-    if kind == "ray":
-        pytest.importorskip("ray", reason='Ray is not installed (pip install "timegen[ray]")')
     fitness, _, trained_dir = problem
     rates: dict[int, list[float]] = {1: [], 2: []}
     for r in range(rounds):
@@ -231,7 +239,7 @@ def _worker_seconds(directory: Path) -> float:
 
 
 @pytest.mark.parametrize("workers", [1, 2])
-@pytest.mark.parametrize("kind", ["process", "ray"])
+@pytest.mark.parametrize("kind", EXECUTOR_KINDS, indirect=True)
 def test_executor_overhead_measured_in_the_workers(problem, kind, workers, tmp_path):
     """Per generation, the executor's ``evaluate`` wall time over the evaluation time the
     workers measure themselves (the slowest worker), median of 15 generations.
@@ -245,7 +253,8 @@ def test_executor_overhead_measured_in_the_workers(problem, kind, workers, tmp_p
     driver.
     """
     if kind == "ray":
-        ray = pytest.importorskip("ray", reason='Ray is not installed (pip install "timegen[ray]")')
+        import ray
+
         ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])  # actors cannot import it
     fitness, trained, _ = problem
     population = OpenES(fitness.num_params, HYPER).ask(trained.params, trained.state)
@@ -268,10 +277,8 @@ def test_executor_overhead_measured_in_the_workers(problem, kind, workers, tmp_p
 
 
 @pytest.mark.parametrize("workers", [1, 2])
-@pytest.mark.parametrize("kind", ["process", "ray"])
+@pytest.mark.parametrize("kind", EXECUTOR_KINDS, indirect=True)
 def test_executor_overhead(problem, kind, workers):
-    if kind == "ray":
-        pytest.importorskip("ray", reason='Ray is not installed (pip install "timegen[ray]")')
     fitness, trained, _ = problem
     strategy = OpenES(fitness.num_params, HYPER)
     population = strategy.ask(trained.params, trained.state)
