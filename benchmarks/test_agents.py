@@ -136,8 +136,8 @@ KERNEL_CASES = [
 
 
 def kernel_case(kernel: str, kind: str, topology: str, pop: int):
-    """``(run, agent_steps)``: one round of whole lifetimes of ``pop`` hand-wired balancers
-    (every lifetime lasts the horizon), compiled and warmed up."""
+    """``(run, agent_steps, agent)``: one round of whole lifetimes of ``pop`` hand-wired
+    balancers (every lifetime lasts the horizon), compiled and warmed up."""
     agent = make_agent(kind, 4, 2, True, topology)  # SNNs: LIF, 4 sub-steps (defaults)
     params = np.tile(balancing_params(agent), (pop, 1))
     horizon = 2_000 if agent.snn is None else 1_000
@@ -148,14 +148,13 @@ def kernel_case(kernel: str, kind: str, topology: str, pop: int):
         res = lifetimes(agent, params, horizon=horizon, seeds=list(range(pop)))
         assert (res.lifespan == horizon).all()
 
-    return run, pop * horizon
+    return run, pop * horizon, agent
 
 
 @pytest.mark.benchmark(group="agents-cartpole")
 @pytest.mark.parametrize(("kernel", "kind", "topology", "pop"), KERNEL_CASES)
 def test_kernel(benchmark, kernel, kind, topology, pop):
-    run, steps = kernel_case(kernel, kind, topology, pop)
-    agent = make_agent(kind, 4, 2, True, topology)
+    run, steps, agent = kernel_case(kernel, kind, topology, pop)
     benchmark.extra_info.update(items=steps, flops_per_item=flops_per_step(agent))
     benchmark.pedantic(run, rounds=3, iterations=1)
 
@@ -177,7 +176,7 @@ def test_targets_interleaved(rounds: int = 9):
     (the kernel ``fastest_cartpole_lifetimes`` picks for it), so each ratio compares the two
     under the same load. Reports the median over ``rounds`` of each round's ratio and rate.
     """
-    cases = {key: kernel_case(*key) for key in TARGETS}
+    cases = {key: kernel_case(*key)[:2] for key in TARGETS}
     _naive_loop(300)  # warm up
     naive, rates = [], {key: [] for key in cases}
     for _ in range(rounds):
