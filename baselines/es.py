@@ -209,20 +209,44 @@ class Population:
         """``(k(i), s_i)``: the noise index and sign of candidate ``i``."""
         return (i // 2, 1.0 - 2.0 * (i % 2)) if self.antithetic else (i, 1.0)
 
-    def params(self, start: int = 0, stop: int | None = None) -> np.ndarray:
-        """Candidates ``start .. stop-1`` as a ``(stop - start, M)`` float64 array."""
+    def _bounds(self, start: int, stop: int | None) -> tuple[int, int]:
         stop = self.size if stop is None else stop
         if not 0 <= start <= stop <= self.size:
             raise ValueError(f"bad slice {start}:{stop} of a population of {self.size}")
-        out = np.empty((stop - start, self.num_params))
+        return start, stop
+
+    def perturbations(
+        self, start: int = 0, stop: int | None = None, out: np.ndarray | None = None
+    ) -> np.ndarray:
+        """``v_i = s_i σ ε_{k(i)}`` of candidates ``start .. stop-1``, ``(stop - start, M)``
+        float64 (written into ``out`` when given). They do not depend on θ."""
+        start, stop = self._bounds(start, stop)
+        if out is None:
+            out = np.empty((stop - start, self.num_params))
         eps, last = None, None
         for row, i in enumerate(range(start, stop)):
             k, sign = self.noise_index(i)
             if k != last:
                 eps, last = perturbation(self.seed, self.generation, k, self.num_params), k
             np.multiply(eps, sign * self.sigma, out=out[row])
-            out[row] += self.mean  # θ + s σ ε (IEEE addition is commutative)
         return out
+
+    def params(
+        self,
+        start: int = 0,
+        stop: int | None = None,
+        out: np.ndarray | None = None,
+        perturbations: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Candidates ``start .. stop-1``, ``θ + v_i``, as a ``(stop - start, M)`` float64 array.
+
+        ``out``: write them there. ``perturbations``: the slice's :meth:`perturbations`, when
+        already computed (a worker computes them ahead, while it waits for θ).
+        """
+        start, stop = self._bounds(start, stop)
+        if perturbations is None:
+            perturbations = self.perturbations(start, stop, out=out)
+        return np.add(perturbations, self.mean, out=out)  # IEEE addition is commutative
 
 
 def centered_ranks(fitness: np.ndarray) -> np.ndarray:

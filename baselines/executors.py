@@ -12,7 +12,8 @@ Every worker builds the fitness function once, when it starts, and runs compiled
 thread (a worker is one core; the serial executor lets numba use every core). Each generation
 it then receives a :class:`~timegen.baselines.es.Population` (θ, σ and integer seeds) and a slice
 ``start:stop`` of candidate indices, regenerates those candidates from the seeds and returns
-their fitnesses; no candidate matrix crosses the wire. A candidate's fitness depends only on
+their fitnesses; no candidate matrix crosses the wire. While the driver updates θ, a worker
+computes the next generation's perturbations ahead (:class:`Candidates`). A candidate's fitness depends only on
 its parameters and the generation's evaluation seed, so the result is bit-identical
 whichever executor and however many workers compute it.
 
@@ -30,6 +31,7 @@ import pickle
 import socket
 import sys
 from collections.abc import Callable
+from dataclasses import replace
 from multiprocessing.connection import Connection
 from typing import Any, Protocol
 
@@ -65,11 +67,62 @@ def split(population: Population, chunks: int) -> list[tuple[int, int]]:
     return [(a, b) for a, b in itertools.pairwise(bounds) if b > a]
 
 
+class Candidates:
+    """A worker's candidates, rebuilt from the seeds into buffers kept from one generation to
+    the next, with the next generation's perturbations computed ahead.
+
+    - Buffers: a fresh multi-megabyte array costs a page fault per 4 KiB page, about 1 ms per
+      generation for 64 ``ann-abcd`` candidates on this project's 2-core VM.
+    - Ahead: the perturbations ``v_i = s_i σ ε_{k(i)}`` do not depend on θ. After replying,
+      while the driver updates θ, a worker computes those of generation ``g + 1`` (σ guessed
+      unchanged); when θ arrives only ``θ + v_i`` remains. A wrong guess (σ decayed, another
+      generation) is detected by the key and the perturbations are recomputed: same numbers.
+    """
+
+    def __init__(self) -> None:
+        self._buffers: dict[tuple[object, int, int], np.ndarray] = {}
+        self._ahead: dict[tuple[object, ...], np.ndarray] = {}
+
+    def _buffer(self, use: object, rows: int, cols: int) -> np.ndarray:
+        key = (use, rows, cols)
+        if key not in self._buffers:
+            self._buffers[key] = np.empty((rows, cols))
+        return self._buffers[key]
+
+    @staticmethod
+    def _key(population: Population, start: int, stop: int) -> tuple[object, ...]:
+        p = population
+        return (p.seed, p.generation, p.sigma, p.size, p.antithetic, p.num_params, start, stop)
+
+    def params(self, population: Population, start: int, stop: int) -> np.ndarray:
+        """Candidates ``start:stop`` (valid until the next call)."""
+        ahead = self._ahead.pop(self._key(population, start, stop), None)
+        out = self._buffer("params", stop - start, population.num_params)
+        return population.params(start, stop, out=out, perturbations=ahead)
+
+    def compute_ahead(self, population: Population, slices: list[tuple[int, int]]) -> None:
+        """Compute the perturbations of the generation after ``population`` for ``slices``."""
+        upcoming = replace(population, generation=population.generation + 1)
+        self._ahead.clear()
+        for n, (a, b) in enumerate(slices):
+            out = self._buffer(("ahead", n), b - a, population.num_params)
+            self._ahead[self._key(upcoming, a, b)] = upcoming.perturbations(a, b, out=out)
+
+
 def evaluate_slice(
-    fitness: FitnessFunction, population: Population, start: int, stop: int
+    fitness: FitnessFunction,
+    population: Population,
+    start: int,
+    stop: int,
+    candidates: Candidates | None = None,
 ) -> np.ndarray:
-    """Rebuild candidates ``start:stop`` from the seeds; their fitnesses ``(stop - start,)``."""
-    values = np.asarray(fitness(population.params(start, stop), population.eval_seed), np.float64)
+    """Rebuild candidates ``start:stop`` from the seeds (through ``candidates`` when given);
+    their fitnesses ``(stop - start,)``."""
+    if candidates is None:
+        params = population.params(start, stop)
+    else:
+        params = candidates.params(population, start, stop)
+    values = np.asarray(fitness(params, population.eval_seed), np.float64)
     if values.shape != (stop - start,):
         raise ValueError(f"fitness returned shape {values.shape}, expected ({stop - start},)")
     return values
@@ -161,7 +214,11 @@ def _worker_loop(conn: Connection, fitness: FitnessFunction) -> None:
 
 def serve(conn: Connection, fitness: FitnessFunction) -> None:
     """Answer ``(population, slices)`` messages on ``conn`` with ``("ok", [fitnesses per
-    slice])`` or ``("error", exception)`` until ``None`` arrives or the driver is gone."""
+    slice])`` or ``("error", exception)`` until ``None`` arrives or the driver is gone.
+
+    Between a reply and the next message the worker computes the next generation's
+    perturbations (:class:`Candidates`), unless that message is already waiting."""
+    candidates = Candidates()
     while True:
         try:
             message = conn.recv()
@@ -171,10 +228,17 @@ def serve(conn: Connection, fitness: FitnessFunction) -> None:
             return
         population, slices = message
         try:
-            reply = ("ok", [evaluate_slice(fitness, population, a, b) for a, b in slices])
+            values = [evaluate_slice(fitness, population, a, b, candidates) for a, b in slices]
+            reply: tuple[str, Any] = ("ok", values)
         except BaseException as error:  # reported to the driver
             reply = ("error", _picklable(error))
-        conn.send(reply)
+        try:
+            conn.send(reply)
+            waiting = conn.poll(0)
+        except (EOFError, OSError):  # the driver is gone
+            return
+        if reply[0] == "ok" and not waiting:
+            candidates.compute_ahead(population, slices)
 
 
 def _picklable(error: BaseException) -> BaseException:
@@ -313,9 +377,10 @@ class _RayWorker:
     def __init__(self, fitness: FitnessFunction):
         _init_worker(fitness)
         self.fitness = fitness
+        self.candidates = Candidates()
 
     def evaluate(self, population: Population, start: int, stop: int) -> np.ndarray:
-        return evaluate_slice(self.fitness, population, start, stop)
+        return evaluate_slice(self.fitness, population, start, stop, self.candidates)
 
     def ready(self) -> bool:
         return True
@@ -478,6 +543,7 @@ def make_executor(
 
 __all__ = [
     "EXECUTORS",
+    "Candidates",
     "Executor",
     "FitnessFunction",
     "Pending",

@@ -20,9 +20,9 @@ evaluation time the workers measure themselves in the same call.
 ``test_executor_overhead`` reports, per generation, the executor's ``evaluate`` wall time
 minus the ideal time (the same fitness call made in-process on one thread, divided by the
 number of workers), relative to that ideal time (each the fastest of 15 calls, the two
-kinds of call interleaved). Start-up excluded, it is what the executor costs per generation:
-transfer, scheduling, rebuilding the candidates from seeds, and with 2 workers also load
-imbalance.
+kinds of call interleaved, one generation after another). Start-up excluded, it is what the
+executor costs per generation: transfer, scheduling, and with 2 workers also load imbalance,
+less what the workers save by computing perturbations ahead (the driver rebuilds them).
 """
 
 from __future__ import annotations
@@ -31,13 +31,14 @@ import os
 import shutil
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numba
 import numpy as np
 import pytest
 
-from timegen.baselines.es import ESHyperParams, OpenES
+from timegen.baselines.es import ESHyperParams, OpenES, Population
 from timegen.baselines.executors import make_executor
 from timegen.baselines.fitness import AgentFitness
 from timegen.baselines.training import run_es, save_agent_checkpoints
@@ -170,21 +171,21 @@ def test_machine_two_process_scaling(problem, rounds: int = 9, generations: int 
     an ideal machine gives x2.00). A 2-worker run of the ES loop cannot beat it.
     """
     fitness, trained, _ = problem
-    population = OpenES(fitness.num_params, HYPER).ask(trained.params, trained.state)
+    populations = _successive(trained, generations)
     with (
         make_executor("process", fitness, workers=1) as first,
         make_executor("process", fitness, workers=1) as second,
     ):
         for executor in (first, second):
-            executor.evaluate(population)
+            executor.evaluate(populations[0])
         ratios = []
         for _ in range(rounds):
             start = time.perf_counter()
-            for _ in range(generations):
+            for population in populations:
                 first.evaluate(population)
             alone = time.perf_counter() - start
             start = time.perf_counter()
-            for _ in range(generations):
+            for population in populations:
                 waits = [first.submit(population), second.submit(population)]
                 for wait in waits:
                     wait()
@@ -211,12 +212,24 @@ def _best_times(fns, repeat: int = 15) -> list[float]:
     return [min(spent) for spent in times]
 
 
+def _successive(trained, count: int) -> list[Population]:
+    """``count`` populations of successive generations around the trained θ (as a training
+    run sends them: a worker computes the next generation's perturbations ahead)."""
+    first = OpenES(trained.params.mean.shape[0], HYPER).ask(trained.params, trained.state)
+    return [replace(first, generation=first.generation + g) for g in range(count)]
+
+
 class _TimedInWorker:
     """A fitness function that appends, in the process that runs it, the seconds each call
-    took to ``<directory>/<pid>.txt``: the evaluation time measured where it happens."""
+    took to ``<directory>/<pid>.txt`` (one unbuffered write to a file opened once): the
+    evaluation time measured where it happens."""
 
     def __init__(self, inner: AgentFitness, directory: Path):
         self.inner, self.directory, self.num_params = inner, str(directory), inner.num_params
+        self._fd: int | None = None
+
+    def __getstate__(self) -> dict:
+        return {**self.__dict__, "_fd": None}
 
     def warm_up(self) -> None:
         self.inner.warm_up()
@@ -225,48 +238,49 @@ class _TimedInWorker:
         start = time.perf_counter()
         values = self.inner(params, seed)
         spent = time.perf_counter() - start
-        with open(Path(self.directory) / f"{os.getpid()}.txt", "a") as f:
-            f.write(f"{spent}\n")
+        if self._fd is None:
+            path = Path(self.directory) / f"{os.getpid()}.txt"
+            self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_APPEND)
+        os.write(self._fd, f"{spent}\n".encode())
         return values
 
 
 def _worker_seconds(directory: Path) -> float:
-    """The slowest worker's time for the last call, and forget it."""
-    spent = [float(p.read_text().split()[-1]) for p in directory.glob("*.txt")]
-    for p in directory.glob("*.txt"):
-        p.unlink()
-    return max(spent)
+    """The slowest worker's time for the last call."""
+    return max(float(p.read_text().split()[-1]) for p in directory.glob("*.txt"))
 
 
 @pytest.mark.parametrize("workers", [1, 2])
 @pytest.mark.parametrize("kind", EXECUTOR_KINDS, indirect=True)
 def test_executor_overhead_measured_in_the_workers(problem, kind, workers, tmp_path):
-    """Per generation, the executor's ``evaluate`` wall time over the evaluation time the
-    workers measure themselves (the slowest worker), median of 15 generations.
+    """Per generation of the ES loop (ask, evaluate, tell; no checkpoint), the executor's
+    ``evaluate`` wall time over the evaluation time the workers measure themselves (the
+    slowest worker), median of 15 generations.
 
     ``test_executor_overhead`` compares with the same work done in the driver process, which
     on this VM also counts the difference between two processes' speeds (the workers run on
     the other vCPU, and a vCPU's speed varies); here both times come from the same call.
     The workers time only the fitness call, so what remains is everything else the executor
-    does: sending the population, rebuilding the candidates from the seeds (which
-    ``test_executor_overhead`` counts as evaluation), returning the fitnesses, waking the
-    driver.
+    does: sending the population, adding θ to the perturbations (computed ahead while the
+    driver ran the previous ``tell``), returning the fitnesses, waking the driver.
     """
     if kind == "ray":
         import ray
 
         ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])  # actors cannot import it
     fitness, trained, _ = problem
-    population = OpenES(fitness.num_params, HYPER).ask(trained.params, trained.state)
+    strategy = OpenES(fitness.num_params, HYPER)
+    params, state = trained.params, trained.state
     with make_executor(kind, _TimedInWorker(fitness, tmp_path), workers=workers) as executor:
-        executor.evaluate(population)
-        _worker_seconds(tmp_path)
         ratios = []
-        for _ in range(15):
+        for g in range(16):
+            population = strategy.ask(params, state)
             start = time.perf_counter()
-            executor.evaluate(population)
+            values = executor.evaluate(population)
             wall = time.perf_counter() - start
-            ratios.append(wall / _worker_seconds(tmp_path) - 1)
+            if g:  # the first call is a warm-up
+                ratios.append(wall / _worker_seconds(tmp_path) - 1)
+            params, state = strategy.tell(params, state, population, values)
     overhead = float(np.median(ratios))
     print(
         f"\n{kind}, {workers} worker(s): executor overhead over the workers' own evaluation "
@@ -282,17 +296,20 @@ def test_executor_overhead(problem, kind, workers):
     fitness, trained, _ = problem
     strategy = OpenES(fitness.num_params, HYPER)
     population = strategy.ask(trained.params, trained.state)
+    populations = iter(_successive(trained, 16))
     threads = numba.get_num_threads()
+    now: list[Population] = []
 
-    def compute_here() -> None:  # the same work in this process, on one thread
+    def compute_here() -> None:  # the next generation in this process, on one thread
+        now[:] = [next(populations)]
         numba.set_num_threads(1)
         try:
-            fitness(population.params(), population.eval_seed)
+            fitness(now[0].params(), now[0].eval_seed)
         finally:
             numba.set_num_threads(threads)
 
     with make_executor(kind, fitness, workers=workers) as executor:
-        compute, wall = _best_times([compute_here, lambda: executor.evaluate(population)])
+        compute, wall = _best_times([compute_here, lambda: executor.evaluate(now[0])])
     start = time.perf_counter()
     strategy.tell(trained.params, trained.state, population, np.zeros(POPULATION))
     tell = time.perf_counter() - start

@@ -15,6 +15,7 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +34,7 @@ from timegen.baselines.es import (
     to_arrays,
 )
 from timegen.baselines.executors import (
+    Candidates,
     ProcessExecutor,
     SerialExecutor,
     make_executor,
@@ -220,6 +222,41 @@ def test_population_slices_match_the_whole():
     for a, b in [(0, 3), (3, 8), (5, 6)]:
         np.testing.assert_array_equal(pop.params(a, b), whole[a:b])
     assert pop.eval_seed == evaluation_seed(3, 2) != evaluation_seed(3, 3)
+
+
+def test_perturbations_are_the_candidates_minus_the_mean():
+    pop = Population(np.arange(5.0), 0.3, seed=3, generation=2, size=6, antithetic=True)
+    v = pop.perturbations(1, 5)
+    eps1 = perturbation(3, 2, 1, 5)
+    np.testing.assert_array_equal(v[1], 0.3 * eps1)  # candidate 2 = θ + σ ε_1
+    np.testing.assert_array_equal(v[2], -0.3 * eps1)  # candidate 3 = θ - σ ε_1
+    np.testing.assert_array_equal(pop.params(1, 5, perturbations=v), pop.params(1, 5))
+    out = np.empty((4, 5))
+    assert pop.params(1, 5, out=out) is out
+    np.testing.assert_array_equal(out, pop.params()[1:5])
+
+
+def test_worker_candidates_computed_ahead_are_used_and_equal(monkeypatch):
+    import timegen.baselines.es as es
+
+    pop = Population(np.arange(7.0), 0.2, seed=5, generation=3, size=8, antithetic=True)
+    slices = [(0, 4), (4, 8)]
+    upcoming = replace(pop, mean=np.arange(7.0) - 1.0, generation=4)
+    expected = [upcoming.params(a, b) for a, b in slices]
+    candidates = Candidates()
+    candidates.compute_ahead(pop, slices)
+
+    def no_noise(*args):
+        raise AssertionError("the perturbations were computed again")
+
+    monkeypatch.setattr(es, "perturbation", no_noise)
+    for (a, b), want in zip(slices, expected, strict=True):
+        np.testing.assert_array_equal(candidates.params(upcoming, a, b), want)
+    monkeypatch.undo()
+    # a generation that was not computed ahead (here σ decayed) is rebuilt from the seeds
+    candidates.compute_ahead(upcoming, slices)
+    decayed = replace(upcoming, generation=5, sigma=0.1)
+    np.testing.assert_array_equal(candidates.params(decayed, 0, 4), decayed.params(0, 4))
 
 
 def test_split_keeps_pairs_and_covers_everything():
