@@ -13,9 +13,9 @@ thread (a worker is one core; the serial executor lets numba use every core). Ea
 it then receives a :class:`~timegen.baselines.es.Population` (θ, σ and integer seeds) and a slice
 ``start:stop`` of candidate indices, regenerates those candidates from the seeds and returns
 their fitnesses; no candidate matrix crosses the wire. While the driver updates θ, a worker
-computes the next generation's perturbations ahead (:class:`Candidates`). A candidate's fitness depends only on
-its parameters and the generation's evaluation seed, so the result is bit-identical
-whichever executor and however many workers compute it.
+computes the next generation's perturbations ahead (:class:`Candidates`). A candidate's
+fitness depends only on its parameters and the generation's evaluation seed, so the result
+is bit-identical whichever executor and however many workers compute it.
 
 A fitness function is any picklable callable ``fitness(params (n, M) float64, seed: int) ->
 (n,) float64`` with a ``num_params`` attribute (see :mod:`timegen.baselines.fitness`).

@@ -339,50 +339,18 @@ class TrainConfig:
     """``lif`` or ``if`` (SNN agents; ignored for ANNs)."""
     hidden: tuple[int, ...] = (32, 32)
     """Hidden layer sizes."""
-    population: int = 64
-    """N, candidates per generation."""
     generations: int = 100
     """Generations to run (not part of the run's identity: a run can be extended)."""
     seed: int = 0
     """Integer seed: θ₀, every perturbation and every episode derive from it."""
     episodes: int = 1
     """Episodes per candidate (fitness = their mean)."""
-    sigma: float = 0.1
-    """σ₀."""
-    lr: float = 0.01
-    """α₀."""
-    antithetic: bool = False
-    """Mirrored sampling."""
-    shaping: str = "none"
-    """``none`` (raw fitness) or ``centered_rank``."""
-    optimizer: str = "sgd"
-    """``sgd`` or ``adam``."""
-    weight_decay: float = 0.0
-    """L2 coefficient."""
-    lr_decay: float = 1.0
-    """Learning-rate decay per generation."""
-    lr_min: float = 0.0
-    """Learning-rate floor."""
-    sigma_decay: float = 1.0
-    """σ decay per generation."""
-    sigma_min: float = 0.0
-    """σ floor."""
+    es: ESHyperParams = field(default_factory=lambda: ESHyperParams(population=64))
+    """The ES hyper-parameters (population, σ, α, sampling, shaping, optimizer, decays)."""
 
     def hyper(self) -> ESHyperParams:
         """The ES hyper-parameters of this run."""
-        return ESHyperParams(
-            population=self.population,
-            sigma=self.sigma,
-            lr=self.lr,
-            antithetic=self.antithetic,
-            shaping=self.shaping,  # type: ignore[arg-type]
-            optimizer=self.optimizer,  # type: ignore[arg-type]
-            weight_decay=self.weight_decay,
-            lr_decay=self.lr_decay,
-            lr_min=self.lr_min,
-            sigma_decay=self.sigma_decay,
-            sigma_min=self.sigma_min,
-        )
+        return self.es
 
     def fitness(self) -> AgentFitness:
         """The fitness function of this run (agent on env at horizon H)."""
@@ -461,7 +429,7 @@ def train_agent(
         return fitness.init_params(rng)
 
     spec = fitness.agent.spec
-    extra = {"es_seed": config.seed, "es_population": config.population}
+    extra = {"es_seed": config.seed, "es_population": config.es.population}
 
     def on_checkpoint(path: Path, params: EvolvedParams, state: ESState) -> None:
         save_agent_checkpoints(path, spec, params, state, config.env, config.horizon, extra)

@@ -158,6 +158,7 @@ RULE_PANELS = {
 def run_cell(job: tuple[Cell, str]) -> dict[str, Any]:
     """Train one cell (resuming an interrupted run) and evaluate it; returns its timings."""
     from timegen.baselines.checkpoint import load_checkpoint
+    from timegen.baselines.es import ESHyperParams
     from timegen.baselines.training import TrainConfig, train_agent
     from timegen.evaluate import evaluate
 
@@ -171,15 +172,17 @@ def run_cell(job: tuple[Cell, str]) -> dict[str, Any]:
         horizon=cell.horizon,
         topology=cell.topology,
         neuron=exp.neuron,
-        population=exp.population,
         generations=exp.generations,
         seed=cell.seed,
         episodes=exp.train_episodes,
-        sigma=exp.sigma,
-        lr=exp.lr,
-        antithetic=exp.antithetic,
-        shaping=exp.shaping,
-        optimizer=exp.optimizer,
+        es=ESHyperParams(
+            population=exp.population,
+            sigma=exp.sigma,
+            lr=exp.lr,
+            antithetic=exp.antithetic,
+            shaping=exp.shaping,  # type: ignore[arg-type]
+            optimizer=exp.optimizer,  # type: ignore[arg-type]
+        ),
     )
     start = time.perf_counter()
     if exp.shipped:

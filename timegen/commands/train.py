@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import fields
 from pathlib import Path
 
 _DEFAULTS = {"population": 64, "generations": 100, "seed": 0, "sigma": 0.1, "lr": 0.01}
@@ -205,32 +206,25 @@ def run(args: argparse.Namespace) -> int:
         if importlib.util.find_spec("ray") is None:
             return _error('--executor ray needs Ray: pip install "timegen[ray]"')
 
+    from timegen.baselines.es import ESHyperParams
     from timegen.baselines.training import RunDirectoryError, TrainConfig, train_agent
 
-    config = TrainConfig(
-        agent=args.agent,
-        env=args.env,
-        horizon=args.horizon,
-        topology=args.topology,
-        neuron=args.neuron,
-        hidden=tuple(args.hidden),
-        population=args.population,
-        generations=args.generations,
-        seed=args.seed,
-        episodes=args.episodes,
-        sigma=args.sigma,
-        lr=args.lr,
-        antithetic=args.antithetic,
-        shaping=args.shaping,
-        optimizer=args.optimizer,
-        weight_decay=args.weight_decay,
-        lr_decay=args.lr_decay,
-        lr_min=args.lr_min,
-        sigma_decay=args.sigma_decay,
-        sigma_min=args.sigma_min,
-    )
     try:
-        config.hyper()
+        hyper = ESHyperParams(
+            **{f.name: getattr(args, f.name) for f in fields(ESHyperParams) if f.name in args}
+        )
+        config = TrainConfig(
+            agent=args.agent,
+            env=args.env,
+            horizon=args.horizon,
+            topology=args.topology,
+            neuron=args.neuron,
+            hidden=tuple(args.hidden),
+            generations=args.generations,
+            seed=args.seed,
+            episodes=args.episodes,
+            es=hyper,
+        )
         fitness = config.fitness()
         result = train_agent(
             config,
