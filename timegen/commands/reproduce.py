@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
+
+from timegen.commands.options import add_executor_options, executor_problem
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -21,12 +24,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--out", type=Path, default=None,
         help="output folder (default: reproduce-<experiment>[-quick])",
     )  # fmt: skip
-    parser.add_argument(
-        "--executor", choices=["serial", "process", "ray"], default="process",
-        help="where cells run (default: a local process pool on all cores)",
-    )  # fmt: skip
-    parser.add_argument("--workers", type=int, default=None, help="worker count (default: cores)")
-    parser.add_argument("--address", default=None, help="Ray cluster address (--executor ray)")
+    add_executor_options(parser, "cells")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
 
@@ -34,9 +32,14 @@ def run(args: argparse.Namespace) -> int:
     """Run the experiment and print its results table."""
     from timegen.reproduce import CARTPOLE_SHIPPED, EXPERIMENTS, format_report, run_experiment
 
+    problem = executor_problem(args)
+    if problem:
+        print(f"timegen reproduce: error: {problem}", file=sys.stderr)
+        return 2
     if args.shipped:
         if args.experiment != "cartpole" or args.quick:
-            print("--shipped evaluates the shipped CartPole checkpoints; it takes no --quick")
+            print("timegen reproduce: error: --shipped evaluates the shipped CartPole checkpoints; "
+                  "it takes no --quick", file=sys.stderr)  # fmt: skip
             return 2
         experiment = CARTPOLE_SHIPPED
     else:

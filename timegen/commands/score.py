@@ -7,6 +7,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from timegen.commands.options import add_executor_options, executor_problem
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``timegen score``."""
@@ -18,12 +20,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="seconds a third-party agent may take for one action (default 10)",
     )  # fmt: skip
     parser.add_argument("--progress", action="store_true", help="show progress bars")
-    parser.add_argument(
-        "--executor", choices=["serial", "process", "ray"], default="process",
-        help="where the checkpoints' evaluations run (default: local processes, all cores)",
-    )  # fmt: skip
-    parser.add_argument("--workers", type=int, default=None, help="worker count (default: cores)")
-    parser.add_argument("--address", default=None, help="Ray cluster address (--executor ray)")
+    add_executor_options(parser, "the checkpoints' evaluations")
 
 
 def _fmt(value: Any, spec: str = ",.1f") -> str:
@@ -74,6 +71,10 @@ def run(args: argparse.Namespace) -> int:
     from timegen.scoring import score_submission, write_results
     from timegen.submission import SubmissionError, load_submission
 
+    problem = executor_problem(args)
+    if problem:
+        print(f"timegen score: error: {problem}", file=sys.stderr)
+        return 2
     try:
         submission = load_submission(args.submission)
     except SubmissionError as exc:

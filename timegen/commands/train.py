@@ -15,17 +15,9 @@ import sys
 from dataclasses import fields
 from pathlib import Path
 
+from timegen.commands.options import add_executor_options, executor_problem, positive_int
+
 _DEFAULTS = {"population": 64, "generations": 100, "seed": 0, "sigma": 0.1, "lr": 0.01}
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive int, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive int, got {text!r}")
-    return value
 
 
 def _nonnegative_int(text: str) -> int:
@@ -86,13 +78,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     run.add_argument(
         "--horizon",
         required=True,
-        type=_positive_int,
+        type=positive_int,
         metavar="H",
         help="training horizon: every lifetime is truncated at step H",
     )
     run.add_argument(
         "--episodes",
-        type=_positive_int,
+        type=positive_int,
         default=1,
         help="episodes per candidate; fitness is their mean (default: 1)",
     )
@@ -158,22 +150,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="continue the run in --out (exactly as if never interrupted)",
     )
-    where.add_argument(
-        "--executor",
-        choices=("serial", "process", "ray"),
-        default="process",
-        help="where fitness is computed (default: process, a local pool)",
-    )
-    where.add_argument(
-        "--address", default=None, help="Ray cluster address (default: start a local Ray instance)"
-    )
-    where.add_argument(
-        "--workers",
-        type=_positive_int,
-        default=None,
-        metavar="N",
-        help="worker processes / Ray actors (default: all cores / cluster CPUs)",
-    )
+    add_executor_options(where, "fitness evaluations")
     where.add_argument("--checkpoint-interval", type=float, default=0.0, metavar="SECONDS",
                        help="least time between checkpoints (default 0: every generation; "
                        "the last one is always written)")  # fmt: skip
@@ -198,13 +175,9 @@ def run(args: argparse.Namespace) -> int:
         return _error(str(error))
     if args.population < 2:
         return _error(f"--population must be at least 2, got {args.population}")
-    if args.address is not None and args.executor != "ray":
-        return _error("--address needs --executor ray")
-    if args.executor == "ray":
-        import importlib.util
-
-        if importlib.util.find_spec("ray") is None:
-            return _error('--executor ray needs Ray: pip install "timegen[ray]"')
+    problem = executor_problem(args)
+    if problem:
+        return _error(problem)
 
     from timegen.baselines.es import ESHyperParams
     from timegen.baselines.training import RunDirectoryError, TrainConfig, train_agent
