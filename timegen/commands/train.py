@@ -15,19 +15,14 @@ import sys
 from dataclasses import fields
 from pathlib import Path
 
-from timegen.commands.options import add_executor_options, executor_problem, positive_int
+from timegen.commands.options import (
+    add_executor_options,
+    executor_problem,
+    nonnegative_int,
+    positive_int,
+)
 
 _DEFAULTS = {"population": 64, "generations": 100, "seed": 0, "sigma": 0.1, "lr": 0.01}
-
-
-def _nonnegative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an int >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be an int >= 0, got {text!r}")
-    return value
 
 
 def _hidden(text: str) -> tuple[int, ...]:
@@ -98,14 +93,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     es.add_argument(
         "--generations",
-        type=_nonnegative_int,
+        type=nonnegative_int,
         default=_DEFAULTS["generations"],
         metavar="G",
         help="generations in total (default: 100)",
     )
     es.add_argument(
         "--seed",
-        type=_nonnegative_int,
+        type=nonnegative_int,
         default=_DEFAULTS["seed"],
         metavar="S",
         help="integer seed of the run (default: 0)",
