@@ -217,7 +217,10 @@ def serve(conn: Connection, fitness: FitnessFunction) -> None:
     slice])`` or ``("error", exception)`` until ``None`` arrives or the driver is gone.
 
     Between a reply and the next message the worker computes the next generation's
-    perturbations (:class:`Candidates`), unless that message is already waiting."""
+    perturbations (:class:`Candidates`), unless that message is already waiting. Compiled
+    code runs on one thread here (numba's setting is per thread, and a Ray actor serves from
+    a thread of its own)."""
+    single_threaded()
     candidates = Candidates()
     while True:
         try:
@@ -396,7 +399,6 @@ class _RayWorker:
         listener = Listener((ray.util.get_node_ip_address(), 0), authkey=authkey)
 
         def accept_and_serve() -> None:
-            single_threaded()
             with listener:
                 conn = _no_delay(listener.accept())
             with conn:

@@ -348,10 +348,6 @@ class TrainConfig:
     es: ESHyperParams = field(default_factory=lambda: ESHyperParams(population=64))
     """The ES hyper-parameters (population, σ, α, sampling, shaping, optimizer, decays)."""
 
-    def hyper(self) -> ESHyperParams:
-        """The ES hyper-parameters of this run."""
-        return self.es
-
     def fitness(self) -> AgentFitness:
         """The fitness function of this run (agent on env at horizon H)."""
         return AgentFitness(
@@ -418,7 +414,7 @@ def train_agent(
     from timegen.baselines.executors import make_executor
 
     fitness = fitness or config.fitness()
-    hyper = config.hyper()
+    hyper = config.es
     problem = config.problem(fitness)
     out = Path(out)
     identity = run_identity(hyper, config.seed, fitness.num_params, problem)

@@ -198,7 +198,11 @@ def test_machine_two_process_scaling(problem, rounds: int = 9, generations: int 
     )
 
 
-def _best_times(fns, repeat: int = 15) -> list[float]:
+CALLS = 15
+"""Timed executor calls per overhead measurement (each after one warm-up call)."""
+
+
+def _best_times(fns, repeat: int = CALLS) -> list[float]:
     """The fastest of ``repeat`` timed calls of each function, the calls interleaved (so that
     a slower or faster spell of the shared machine affects every function alike)."""
     for fn in fns:
@@ -255,7 +259,7 @@ def _worker_seconds(directory: Path) -> float:
 def test_executor_overhead_measured_in_the_workers(problem, kind, workers, tmp_path):
     """Per generation of the ES loop (ask, evaluate, tell; no checkpoint), the executor's
     ``evaluate`` wall time over the evaluation time the workers measure themselves (the
-    slowest worker), median of 15 generations.
+    slowest worker), median of :data:`CALLS` generations.
 
     ``test_executor_overhead`` compares with the same work done in the driver process, which
     on this VM also counts the difference between two processes' speeds (the workers run on
@@ -273,7 +277,7 @@ def test_executor_overhead_measured_in_the_workers(problem, kind, workers, tmp_p
     params, state = trained.params, trained.state
     with make_executor(kind, _TimedInWorker(fitness, tmp_path), workers=workers) as executor:
         ratios = []
-        for g in range(16):
+        for g in range(1 + CALLS):
             population = strategy.ask(params, state)
             start = time.perf_counter()
             values = executor.evaluate(population)
@@ -284,7 +288,7 @@ def test_executor_overhead_measured_in_the_workers(problem, kind, workers, tmp_p
     overhead = float(np.median(ratios))
     print(
         f"\n{kind}, {workers} worker(s): executor overhead over the workers' own evaluation "
-        f"time {overhead:+.1%} (median of 15 generations; {min(ratios):+.1%} to "
+        f"time {overhead:+.1%} (median of {CALLS} generations; {min(ratios):+.1%} to "
         f"{max(ratios):+.1%})"
     )
     print("  target <= 10%:", "OK" if overhead <= 0.10 else "ABOVE TARGET")
@@ -296,7 +300,7 @@ def test_executor_overhead(problem, kind, workers):
     fitness, trained, _ = problem
     strategy = OpenES(fitness.num_params, HYPER)
     population = strategy.ask(trained.params, trained.state)
-    populations = iter(_successive(trained, 16))
+    populations = iter(_successive(trained, 1 + CALLS))  # _best_times' warm-up, then CALLS
     threads = numba.get_num_threads()
     now: list[Population] = []
 

@@ -7,7 +7,9 @@ from pathlib import Path
 
 import pytest
 
+from timegen.baselines.executors import EXECUTORS
 from timegen.cli import main
+from timegen.commands.options import EXECUTOR_CHOICES
 
 
 def _command(name: str, out: Path) -> list[str]:
@@ -44,3 +46,7 @@ def test_unknown_executor_is_refused(command, tmp_path, capsys):
     with pytest.raises(SystemExit):
         main([*_command(command, tmp_path / "out"), "--executor", "slurm"])
     assert "invalid choice: 'slurm'" in capsys.readouterr().err
+
+
+def test_the_cli_offers_every_executor():
+    assert EXECUTOR_CHOICES == EXECUTORS

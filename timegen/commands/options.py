@@ -13,6 +13,8 @@ from collections.abc import Callable
 from typing import Any
 
 EXECUTOR_CHOICES = ("serial", "process", "ray")
+"""``timegen.baselines.executors.EXECUTORS``, spelled out so that building the CLI does not
+import the compiled kernels (a test holds the two equal)."""
 
 
 def _int_at_least(minimum: int, what: str) -> Callable[[str], int]:
@@ -20,10 +22,10 @@ def _int_at_least(minimum: int, what: str) -> Callable[[str], int]:
 
     def parse(text: str) -> int:
         try:
-            value = int(text)
+            value: int | None = int(text)
         except ValueError:
-            value = minimum - 1
-        if value < minimum:
+            value = None
+        if value is None or value < minimum:
             raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}")
         return value
 
