@@ -33,6 +33,7 @@ from timegen.baselines.networks import (
     make_groups,
 )
 from timegen.baselines.neurons import SNNSettings, decode_continuous, decode_discrete
+from timegen.baselines.parameters import initial_theta
 
 BACKENDS = ("numpy", "numba")
 """``numpy``: the readable reference; ``numba``: the compiled kernels (same numbers)."""
@@ -94,7 +95,7 @@ class PlasticAgent:
             n_in, n_out = self.obs_dim, self.action_dim
             coefficients = ANN_RULES[self.rule]
         self.sizes = (n_in, *self.hidden, n_out)
-        self.layout = Layout(make_groups(self.sizes, topology), coefficients)
+        self.layout = Layout(make_groups(self.sizes, topology), coefficients, self.family)
         self.backend = backend
         self.net: AnnPopulation | SnnPopulation | KernelPopulation
         if backend == "numba":
@@ -126,26 +127,14 @@ class PlasticAgent:
         return self.layout.size
 
     def init_params(self, rng: np.random.Generator) -> np.ndarray:
-        """A random individual ``(M,)`` (float64).
-
-        Weights ``N(0, (s/√n_pre)²)`` with ``s = 1`` (ANN) or ``6`` (SNN, so the layers
-        spike at the default settings); ``α``/``η`` ``U(0, 0.1)``; ``A₊``/``A₋``
-        ``U(0, 0.01)``; ABCD's ``A, B, C, D`` ``U(−0.1, 0.1)``.
-        """
-        scale = 6.0 if self.family == "snn" else 1.0
-        out = []
-        for key, (r, c) in self.layout.entries:
-            name = key.split(".")[-1] if "." in key else "W"
-            if name == "W":
-                block = rng.normal(0.0, scale / np.sqrt(c), (r, c))
-            elif name in ("alpha", "eta"):
-                block = rng.uniform(0.0, 0.1, (r, c))
-            elif name in ("A_plus", "A_minus"):
-                block = rng.uniform(0.0, 0.01, (r, c))
-            else:  # ABCD's A, B, C, D
-                block = rng.uniform(-0.1, 0.1, (r, c))
-            out.append(block.ravel())
-        return np.concatenate(out)
+        """A random individual θ₀ ``(M,)`` (float64), drawn per group as
+        :func:`timegen.baselines.parameters.initial_theta` says: a nearly static network."""
+        return np.concatenate(
+            [
+                initial_theta(key, shape, self.family, rng).ravel()
+                for key, shape in self.layout.entries
+            ]
+        )
 
     def init_population(self, rng: np.random.Generator, n: int) -> np.ndarray:
         """``n`` random individuals ``(n, M)``."""
@@ -202,7 +191,7 @@ class PlasticAgent:
             actions = np.where(dead, 0, actions).astype(np.int64)
         else:
             if self.snn is not None:
-                out = decode_continuous(out * np.float32(1.0 / self.snn.substeps))
+                out = decode_continuous(out, self.snn.substeps)
             actions = out
             actions = np.clip(np.where(dead[:, None], 0.0, actions), -1.0, 1.0).astype(np.float32)
         return (int(actions[0]) if self.discrete else actions[0]) if self._single else actions

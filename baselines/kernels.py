@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit, prange
 
 from timegen.baselines.networks import Layout
-from timegen.baselines.neurons import SNNSettings, encode_observation
+from timegen.baselines.neurons import TIE_WEIGHT, SNNSettings, encode_observation
 from timegen.baselines.numerics import DTYPE, TINY, fast_tanh
 from timegen.baselines.rules import trace_decay
 
@@ -267,16 +267,27 @@ def _ann_step(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk, b, deferre
 
 
 @njit(cache=True)
-def _fire(v, cur, new, consts):
-    """Membrane step ``V = decay V + gain I + bias`` (flushed), spike where ``V > V_th``, reset."""
+def _fire(v, cur, new, consts, free, keep):
+    """Membrane step ``V = decay V + gain I + bias`` (flushed), spike where ``V > V_th``, reset.
+
+    With ``keep``, the potentials before the reset are left in ``free`` (for the score).
+    """
     decay, gain, bias, v_th, v_rest = consts[0], consts[1], consts[2], consts[3], consts[4]
     nb = v.shape[1]
     for i in range(v.shape[0]):
         for p in range(nb):
             vv = _flush(decay * v[i, p] + gain * cur[i, p] + bias)
+            if keep:
+                free[i, p] = vv
             spike = vv > v_th
             new[i, p] = ONE if spike else ZERO
             v[i, p] = v_rest if spike else vv
+
+
+@njit(cache=True, inline="always")
+def _score(count, v):
+    """``n + ½·V/(1 + |V|)``: an output neuron's score (as ``neurons.output_score``)."""
+    return count + TIE_WEIGHT * (v / (ONE + abs(v)))
 
 
 @njit(cache=True)
@@ -291,13 +302,14 @@ def _trace(x, s, d):
 @njit(cache=True)
 def _snn_step(
     rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv, rt, acc, acc2, ydec, u,
-    chk, substeps, consts, b,
+    chk, sc, substeps, consts, b,
 ):  # fmt: skip
     """One env step (``substeps`` sub-steps) of the SNN for block ``b``.
 
-    ``cur0[b]`` holds the input currents; leaves spike counts in ``cnt`` (and, for the rate
-    rules, rates in ``rt`` and delivered recurrent rates in ``dlv``).
-    ``consts`` = (decay, gain, bias, v_th, v_rest, d_plus, d_minus, 1/N, input gain).
+    ``cur0[b]`` holds the input currents; leaves spike counts in ``cnt``, the output scores
+    in ``sc[b]`` (and, for the rate rules, rates in ``rt`` and delivered recurrent rates in
+    ``dlv``). ``consts`` = (decay, gain, bias, v_th, v_rest, d_plus, d_minus, 1/N, input
+    gain of each observation component).
     """
     n_layers = len(ws)
     d_plus, d_minus, inv_n = consts[5], consts[6], consts[7]
@@ -312,7 +324,7 @@ def _snn_step(
                 c[i, p] = ZERO
                 d[i, p] = ZERO
     for _ in range(substeps):
-        _fire(v[0][b], cur0[b], new[0][b], consts)
+        _fire(v[0][b], cur0[b], new[0][b], consts, sc[b], False)
         if rule == STDP:
             _trace(xp[0][b], new[0][b], d_plus)
         for k in range(1, n_layers + 1):
@@ -325,7 +337,7 @@ def _snn_step(
                     a = ac[i, p] + ac2[i, p] if rec else ac[i, p]
                     ck[p] += a - a
                     ac[i, p] = a
-            _fire(v[k][b], ac, new[k][b], consts)
+            _fire(v[k][b], ac, new[k][b], consts, sc[b], k == n_layers)
             if rule == STDP:
                 y = ym[k][b]
                 for i in range(n):
@@ -355,6 +367,10 @@ def _snn_step(
             _update(rule, ws[k][b], cw[k][b], rt[k][b], rt[k + 1][b], ub)
             if rec:
                 _update(rule, rs[k][b], cr[k][b], dlv[k + 1][b], rt[k + 1][b], ub)
+    c, so = cnt[n_layers][b], sc[b]  # sc held the output potentials before the last reset
+    for i in range(c.shape[0]):
+        for p in range(nb):
+            so[i, p] = _score(c[i, p], so[i, p])
 
 
 @njit(parallel=True, cache=True)
@@ -368,11 +384,11 @@ def _ann_step_all(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk):
 
 @njit(parallel=True, cache=True)
 def _snn_step_all(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv, rt, acc, acc2,
-                  ydec, u, chk, substeps, consts):  # fmt: skip
+                  ydec, u, chk, sc, substeps, consts):  # fmt: skip
     """One env step of the SNN for every block (in parallel)."""
     for b in prange(chk.shape[0]):
         _snn_step(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv, rt, acc, acc2,
-                  ydec, u, chk, substeps, consts, b)  # fmt: skip
+                  ydec, u, chk, sc, substeps, consts, b)  # fmt: skip
 
 
 # ---------------------------------------------------------------- CartPole (Gymnasium physics)
@@ -436,12 +452,10 @@ def _ann_cartpole(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk, state,
 
 @njit(parallel=True, cache=True)
 def _snn_cartpole(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv, rt, acc, acc2,
-                  ydec, u, chk, substeps, consts, state, cap, life, term, div):  # fmt: skip
+                  ydec, u, chk, sc, substeps, consts, state, cap, life, term, div):  # fmt: skip
     """Whole CartPole lifetimes of an SNN population (see :func:`cartpole_lifetimes`)."""
-    gain = consts[8]
-    n_out = len(cnt) - 1
     for b in prange(chk.shape[0]):
-        st, lf, cur, out = state[b], life[b], cur0[b], cnt[n_out][b]
+        st, lf, cur, out = state[b], life[b], cur0[b], sc[b]
         nb = lf.shape[0]
         alive = 0
         for p in range(nb):
@@ -450,11 +464,11 @@ def _snn_cartpole(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv
         while t < cap and alive > 0:
             for k in range(4):
                 for p in range(nb):
-                    o = np.float32(st[k, p])
-                    cur[k, p] = max(o, ZERO) * gain
-                    cur[k + 4, p] = max(-o, ZERO) * gain
+                    o, g = np.float32(st[k, p]), consts[8 + k]
+                    cur[k, p] = max(o, ZERO) * g
+                    cur[k + 4, p] = max(-o, ZERO) * g
             _snn_step(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv, rt, acc,
-                      acc2, ydec, u, chk, substeps, consts, b)  # fmt: skip
+                      acc2, ydec, u, chk, sc, substeps, consts, b)  # fmt: skip
             alive -= _cartpole_env_step(st, out, chk[b], lf, term[b], div[b], t)
             t += 1
         for p in range(nb):
@@ -465,15 +479,17 @@ def _snn_cartpole(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv
 # ---------------------------------------------------------------- Python side
 
 
-def snn_constants(s: SNNSettings) -> np.ndarray:
-    """The SNN kernels' ``consts``: (decay, gain, bias, v_th, v_rest, d₊, d₋, 1/N, input
-    gain) of the membrane and trace equations, float32."""
+def snn_constants(s: SNNSettings, n_obs: int) -> np.ndarray:
+    """The SNN kernels' ``consts``: (decay, gain, bias, v_th, v_rest, d₊, d₋, 1/N) of the
+    membrane and trace equations, then the ``n_obs`` input gains
+    (:meth:`~timegen.baselines.neurons.SNNSettings.input_gains`), float32."""
     decay, gain, bias = s.membrane_coefficients()
-    return np.array(
+    head = np.array(
         [decay, gain, bias, s.v_th, s.v_rest, trace_decay(s.tau_plus, s.dt),
-         trace_decay(s.tau_minus, s.dt), 1.0 / s.substeps, s.input_gain],
+         trace_decay(s.tau_minus, s.dt), 1.0 / s.substeps],
         dtype=DTYPE,
     )  # fmt: skip
+    return np.concatenate([head, s.input_gains(n_obs)])
 
 
 BLOCK_BYTES = 1 << 20
@@ -578,8 +594,10 @@ class KernelPopulation:
             return
         s = self.snn
         self.substeps = int(s.substeps)
-        self.consts = snn_constants(s)
+        self.consts = snn_constants(s, n[0] // 2)
+        self.gains = s.input_gains(n[0] // 2)
         self.cur0 = np.zeros((nbk, n[0], block), DTYPE)
+        self.score = np.zeros((nbk, n[-1], block), DTYPE)
         self.v = tuple(np.full((nbk, k, block), s.v_rest, DTYPE) for k in n)
         self.spk, self.new, self.xp, self.ym = layers(), layers(), layers(), layers()
         self.cnt, self.dlv, self.rt = layers(), layers(), layers()
@@ -589,7 +607,7 @@ class KernelPopulation:
         return (
             self.code, self.rec, self.ws, self.rs, self.cw, self.cr, self.cur0, self.v, self.spk,
             self.new, self.xp, self.ym, self.cnt, self.dlv, self.rt, self.acc, self.acc2,
-            self.ydec, self.u, self.chk, self.substeps, self.consts,
+            self.ydec, self.u, self.chk, self.score, self.substeps, self.consts,
         )  # fmt: skip
 
     def _ann_args(self) -> tuple:
@@ -606,9 +624,9 @@ class KernelPopulation:
             _ann_step_all(*self._ann_args())
             out = self.xs[-1]
         else:
-            self.cur0[:] = to_blocks(encode_observation(obs, self.snn.input_gain), self.block)
+            self.cur0[:] = to_blocks(encode_observation(obs, self.gains), self.block)
             _snn_step_all(*self._snn_args())
-            out = self.cnt[-1]
+            out = self.score
         bad = np.isnan(from_blocks(self.chk, self.n_pop))
         return np.ascontiguousarray(from_blocks(out, self.n_pop)), bad
 

@@ -51,6 +51,7 @@ from timegen.baselines.kernels import (
     _abcd_rule,
     _cartpole_step,
     _linear_rule,
+    _score,
     _tanh,
     cartpole_arguments,
     cartpole_initial_states,
@@ -308,10 +309,11 @@ def _snn_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p, st, cap, substeps, 
     """One SNN lifetime of individual ``p`` (state column ``st[:, p]``):
     ``(lifespan, terminated, diverged)``.
 
-    ``consts`` = (decay, gain, bias, v_th, v_rest, d_plus, d_minus, 1/N, input gain).
+    ``consts`` = (decay, gain, bias, v_th, v_rest, d_plus, d_minus, 1/N, input gain of each
+    observation component).
     """
     decay, gain, bias, v_th, v_rest = consts[0], consts[1], consts[2], consts[3], consts[4]
-    d_plus, d_minus, inv_n, in_gain = consts[5], consts[6], consts[7], consts[8]
+    d_plus, d_minus, inv_n = consts[5], consts[6], consts[7]
     n_layers = sizes.shape[0] - 1
     wide = sizes.max()
     nfw = np.zeros(n_layers, np.bool_)  # matrix k holds a non-finite weight
@@ -332,6 +334,7 @@ def _snn_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p, st, cap, substeps, 
     ac2 = np.zeros((1, wide), DTYPE)  # recurrent input sums
     yd = np.zeros(wide, DTYPE)
     u = np.zeros(wide, DTYPE)
+    sc = np.zeros((1, wide), DTYPE)  # output scores
     # spike index lists: row k for this sub-step's spikes of layer k, the last row for the
     # previous sub-step's spikes of the layer being computed (rnn)
     idx = np.zeros((n_layers + 2, wide), np.int64)
@@ -344,9 +347,9 @@ def _snn_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p, st, cap, substeps, 
     t = 0
     while t < cap:
         for k in range(n_obs):
-            o = np.float32(st[k, p])
-            cur[0, k] = max(o, ZERO) * in_gain
-            cur[0, k + n_obs] = max(-o, ZERO) * in_gain
+            o, g = np.float32(st[k, p]), consts[8 + k]
+            cur[0, k] = max(o, ZERO) * g
+            cur[0, k + n_obs] = max(-o, ZERO) * g
         finite = True  # every input sum of this step is finite
         for k in range(n_layers + 1):
             for i in range(sizes[k]):
@@ -372,6 +375,8 @@ def _snn_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p, st, cap, substeps, 
                     a = cur[k, i]
                     finite &= unchecked | _finite(a)
                     vv = _flush(decay * v[k, i] + gain * a + bias)
+                    if k == n_layers:
+                        sc[0, i] = vv  # the output potential before the reset (score)
                     spike = vv > v_th
                     s = ONE if spike else ZERO
                     new[k, i] = s
@@ -398,10 +403,12 @@ def _snn_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p, st, cap, substeps, 
                     for i in range(n):
                         dlv[k, i] += spk[k, i]
                         spk[k, i] = new[k, i]
+        for i in range(n_out):  # the scores come from the counts, before they become rates
+            sc[0, i] = _score(cnt[n_layers, i], sc[0, i])
         if rate_rule:
             for k in range(n_layers + 1):
                 for i in range(sizes[k]):
-                    cnt[k, i] = cnt[k, i] * inv_n  # rates (counts of the output kept below)
+                    cnt[k, i] = cnt[k, i] * inv_n  # rates
                     dlv[k, i] = dlv[k, i] * inv_n
             for k in range(n_layers):
                 n_pre, n_post = sizes[k], sizes[k + 1]
@@ -410,8 +417,7 @@ def _snn_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p, st, cap, substeps, 
                 if rec and _update(rule, r, cr, p, roff[k], dlv, k + 1, cnt, k + 1, u, n_post,
                                    n_post):  # fmt: skip
                     nfr[k] = True
-        # rates = counts / N: the argmax of the counts is the action
-        outcome = _act(finite, cnt, n_layers, n_out, st, p, t, actions)
+        outcome = _act(finite, sc, 0, n_out, st, p, t, actions)
         if outcome == DIVERGED:
             return t, False, True
         if outcome == TERMINATED:
@@ -511,7 +517,7 @@ def cartpole_lifetimes_single(
                        actions)  # fmt: skip
     else:
         s = agent.snn
-        consts = snn_constants(s)
+        consts = snn_constants(s, int(sizes[0]) // 2)
         _snn_lifetimes(code, rec, w, r, cw, cr, sizes, woff, roff, int(s.substeps), consts,
                        state, cap, life, term, div, actions)  # fmt: skip
     res = CartPoleLifetimes(life, term, ~(term | div), div)

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from timegen.baselines import neurons, rules
+from timegen.baselines import neurons, parameters, rules
 from timegen.baselines.numerics import DTYPE, fast_tanh, matvec, nonfinite_rows
 
 TOPOLOGIES = ("ff", "rnn")
@@ -65,14 +65,19 @@ def make_groups(sizes: tuple[int, ...], topology: str) -> tuple[Group, ...]:
 
 @dataclass(frozen=True)
 class Layout:
-    """Flat parameter vector <-> per-group matrices ``{"W1": w, "W1.alpha": alpha, ...}``.
+    """Evolved vector θ <-> per-group matrices ``{"W1": w, "W1.alpha": alpha, ...}``.
 
     Order: for each group in :func:`make_groups` order, its initial weights, then its
-    coefficient matrices in the rule's order; each matrix row-major ``(post, pre)``.
+    coefficient matrices in the rule's order; each matrix row-major ``(post, pre)``. θ is
+    in the units of :mod:`timegen.baselines.parameters`; :meth:`unflatten` maps it to the
+    network's values (the one place where that happens, for the numpy reference and the
+    kernels), :meth:`flatten` back.
     """
 
     groups: tuple[Group, ...]
     coefficients: tuple[str, ...]
+    family: str = "ann"
+    """``ann`` or ``snn``: which weight scale applies (:func:`parameters.weight_scale`)."""
 
     @property
     def entries(self) -> list[tuple[str, tuple[int, int]]]:
@@ -88,22 +93,32 @@ class Layout:
         """Number of parameters M of one individual."""
         return sum(r * c for _, (r, c) in self.entries)
 
-    def unflatten(self, params: np.ndarray) -> dict[str, np.ndarray]:
-        """``params (P, M)`` -> ``{key: (P, post, pre) float32}`` (copies)."""
+    def split(self, params: np.ndarray) -> dict[str, np.ndarray]:
+        """θ ``(P, M)`` -> ``{key: (P, post, pre)}`` views of θ itself (no mapping)."""
         params = np.asarray(params)
         if params.ndim != 2 or params.shape[1] != self.size:
             raise ValueError(f"params must be shaped (P, {self.size}), got {params.shape}")
         out, start = {}, 0
         for key, (r, c) in self.entries:
-            block = params[:, start : start + r * c].reshape(-1, r, c)
-            out[key] = np.ascontiguousarray(block, dtype=DTYPE)
+            out[key] = params[:, start : start + r * c].reshape(-1, r, c)
             start += r * c
         return out
 
+    def unflatten(self, params: np.ndarray) -> dict[str, np.ndarray]:
+        """θ ``(P, M)`` -> the network's values ``{key: (P, post, pre) float32}`` (copies)."""
+        return {
+            key: np.ascontiguousarray(parameters.to_values(key, theta, self.family), dtype=DTYPE)
+            for key, theta in self.split(params).items()
+        }
+
     def flatten(self, mats: dict[str, np.ndarray]) -> np.ndarray:
-        """Inverse of :meth:`unflatten`: ``{key: (P, post, pre)}`` -> ``(P, M)``."""
+        """Inverse of :meth:`unflatten`: values ``{key: (P, post, pre)}`` -> θ ``(P, M)``."""
         return np.concatenate(
-            [mats[k].reshape(mats[k].shape[0], -1) for k, _ in self.entries], axis=1
+            [
+                parameters.to_theta(k, mats[k], self.family).reshape(mats[k].shape[0], -1)
+                for k, _ in self.entries
+            ],
+            axis=1,
         )
 
 
@@ -166,7 +181,8 @@ class SnnPopulation:
     ``V > V_th`` and resets to ``v_rest``. ``stdp`` updates every group each sub-step from
     spikes and traces; ``oja``/``abcd`` update once per env step from spike rates (counts /
     substeps; for ``R_l`` the presynaptic rate counts the spikes delivered, i.e. one sub-step
-    late). Output: spike counts of the last layer.
+    late). Output: :func:`neurons.output_score` of the last layer (spike counts, ties
+    broken by the membrane potentials).
     """
 
     def __init__(
@@ -175,6 +191,7 @@ class SnnPopulation:
         self.layout, self.rule, self.sizes, self.s = layout, rule, sizes, settings
         self.d_plus = rules.trace_decay(settings.tau_plus, settings.dt)
         self.d_minus = rules.trace_decay(settings.tau_minus, settings.dt)
+        self.gains = settings.input_gains(sizes[0] // 2)
 
     def reset(self, params: np.ndarray) -> None:
         """Start lifetimes: weights from params, membranes at rest, spikes and traces zero."""
@@ -187,10 +204,10 @@ class SnnPopulation:
         self.y_minus = [a.copy() for a in z]
 
     def step(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """One env step: returns output spike counts ``(P, n_L)`` and ``bad (P,)``."""
+        """One env step: returns the output scores ``(P, n_L)`` and ``bad (P,)``."""
         s, m = self.s, self.mats
         recurrent = any(g.recurrent for g in self.layout.groups)
-        current0 = neurons.encode_observation(obs, s.input_gain)
+        current0 = neurons.encode_observation(obs, self.gains)
         bad = np.zeros(current0.shape[0], dtype=bool)
         counts = [np.zeros_like(v) for v in self.v]
         delivered = [np.zeros_like(v) for v in self.v]
@@ -214,11 +231,13 @@ class SnnPopulation:
             for g in self.layout.groups:
                 pre = rec_rate[g.layer] if g.recurrent else rate[g.layer - 1]
                 m[g.name] = snn_rate_update(self.rule, m, g.name, pre, rate[g.layer])
-        return counts[-1], bad
+        return neurons.output_score(counts[-1], self.v_free), bad
 
     def _fire(self, k: int, current: np.ndarray) -> np.ndarray:
         """Membrane step, spike and reset for layer ``k``; updates its presynaptic trace."""
         v = neurons.membrane_step(self.v[k], current, self.s)
+        if k == len(self.sizes) - 1:
+            self.v_free = v  # the output layer's potential before the reset (for the score)
         spikes, self.v[k] = neurons.fire(v, self.s.v_th, self.s.v_rest)
         if k == 0 and self.rule == "stdp":
             self.x_plus[0] = rules.stdp_trace(self.x_plus[0], spikes, self.d_plus)

@@ -5,9 +5,13 @@ step runs ``substeps`` sub-steps of duration ``dt``. Both membrane equations are
 exactly for an input current held constant over a sub-step, so a neuron driven by a constant
 current follows the closed-form solution at every sub-step.
 
-Observations become currents through :func:`encode_observation` (two input neurons per
-observation component, one for its positive and one for its negative part); spikes become
-actions through :func:`decode_discrete` / :func:`decode_continuous`. Shapes: ``(P, n)``.
+Observations become currents through :func:`encode_observation`: two input neurons per
+observation component, one for its positive and one for its negative part, each component
+first divided by its scale (``obs_scale``) so that a small but decisive value (a nearly
+balanced pole, |θ| ≈ 0.02 rad) still drives its neuron above threshold. Spikes become
+actions through :func:`output_score` and :func:`decode_discrete` / :func:`decode_continuous`:
+spike counts, with ties (two silent outputs included) broken by the membrane potentials,
+never by index. Shapes: ``(P, n)``.
 """
 
 from __future__ import annotations
@@ -40,7 +44,13 @@ class SNNSettings:
     v_rest: float = 0.0
     """Resting potential: the initial potential, the LIF fixed point, the reset value."""
     input_gain: float = 20.0
-    """Current per unit of observation fed to the input neurons."""
+    """Current per unit of scaled observation ``o_k / obs_scale_k`` fed to the input neurons
+    (an input neuron at rest then spikes, within the N sub-steps of a step or over several
+    steps, where ``|o_k| / obs_scale_k`` exceeds about ``V_th / (R_m·input_gain)`` = 1/20)."""
+    obs_scale: tuple[float, ...] | None = None
+    """Per observation component, the size of its useful range (CartPole: the termination
+    thresholds 2.4 and 0.21 for position and angle, 2.0 for the velocities); None: 1 for
+    every component. Training fills it in from the env (``timegen.baselines.fitness``)."""
     tau_plus: float = 4.0
     """STDP presynaptic trace time constant τ₊."""
     tau_minus: float = 4.0
@@ -54,10 +64,30 @@ class SNNSettings:
         for name in ("dt", "tau_m", "tau_plus", "tau_minus"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
+        if self.obs_scale is not None:
+            scale = tuple(float(x) for x in self.obs_scale)
+            if not scale or not all(np.isfinite(x) and x > 0 for x in scale):
+                raise ValueError(
+                    f"obs_scale must be positive finite numbers, one per observation "
+                    f"component, got {self.obs_scale!r}"
+                )
+            object.__setattr__(self, "obs_scale", scale)  # a JSON list becomes a tuple
 
     def to_dict(self) -> dict:
         """Plain dict of the settings (for checkpoints)."""
-        return asdict(self)
+        d = asdict(self)
+        d["obs_scale"] = None if self.obs_scale is None else list(self.obs_scale)
+        return d
+
+    def input_gains(self, n_obs: int) -> np.ndarray:
+        """Current per unit of each raw observation component, ``input_gain / obs_scale_k``:
+        ``(n_obs,)`` float32."""
+        scale = np.ones(n_obs) if self.obs_scale is None else np.asarray(self.obs_scale)
+        if scale.shape != (n_obs,):
+            raise ValueError(
+                f"obs_scale has {scale.size} components, the observation has {n_obs}"
+            )
+        return (self.input_gain / scale).astype(np.float32)
 
     def membrane_coefficients(self) -> tuple[np.float32, np.float32, np.float32]:
         """``(decay, gain, bias)`` with ``V(t+dt) = decay·V(t) + gain·I + bias`` for this neuron."""
@@ -98,10 +128,14 @@ def fire(v: np.ndarray, v_th: float, v_rest: float) -> tuple[np.ndarray, np.ndar
     return spikes.astype(np.float32), np.where(spikes, np.float32(v_rest), v)
 
 
-def encode_observation(obs: np.ndarray, gain: float) -> np.ndarray:
-    """Input currents ``[g·max(o, 0), g·max(−o, 0)]``: ``(P, n_obs)`` -> ``(P, 2 n_obs)``."""
+def encode_observation(obs: np.ndarray, gains: np.ndarray) -> np.ndarray:
+    """Input currents ``[g_k·max(o_k, 0), g_k·max(−o_k, 0)]``: ``(P, n_obs)`` -> ``(P, 2 n_obs)``.
+
+    ``gains``: ``(n_obs,)`` float32 from :meth:`SNNSettings.input_gains` (``input_gain /
+    obs_scale_k``).
+    """
     obs = np.asarray(obs, dtype=np.float32)
-    g = np.float32(gain)
+    g = np.asarray(gains, dtype=np.float32)
     zero = np.float32(0.0)
     return np.concatenate([np.maximum(obs, zero) * g, np.maximum(-obs, zero) * g], axis=-1)
 
@@ -111,12 +145,36 @@ def spike_rate(counts: np.ndarray, substeps: int) -> np.ndarray:
     return counts * np.float32(1.0 / substeps)
 
 
-def decode_discrete(counts: np.ndarray) -> np.ndarray:
-    """Discrete action: the output neuron with most spikes (ties -> lowest index): ``(P,)``."""
-    return np.argmax(counts, axis=-1)
+TIE_WEIGHT = np.float32(0.5)
+"""Weight of the membrane term in :func:`output_score`: the term stays within (−½, ½), so
+it only breaks ties between spike counts."""
 
 
-def decode_continuous(rates: np.ndarray) -> np.ndarray:
-    """Continuous action ``a_k = r_k − r_{k+n}`` in ``[-1, 1]`` from ``2n`` output rates."""
-    n = rates.shape[-1] // 2
-    return rates[..., :n] - rates[..., n:]
+def output_score(counts: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Output neuron score ``s_k = n_k + ½·V_k / (1 + |V_k|)``.
+
+    ``n_k``: spikes of output neuron k in this env step; ``V_k``: its membrane potential at
+    the last sub-step *before* the reset (for a neuron that just fired, the potential that
+    crossed the threshold). The membrane term lies in (−½, ½), so a neuron with more spikes
+    always scores higher, and among equal counts the one driven harder wins: two silent
+    outputs by which is closer to firing, two saturated ones (firing every sub-step) by
+    which crossed the threshold further. Float32, the same operations in the numpy
+    reference and both kernels.
+    """
+    one = np.float32(1.0)
+    return counts + TIE_WEIGHT * (v / (one + np.abs(v)))
+
+
+def decode_discrete(score: np.ndarray) -> np.ndarray:
+    """Discrete action: the output neuron with the highest :func:`output_score`: ``(P,)``."""
+    return np.argmax(score, axis=-1)
+
+
+def decode_continuous(score: np.ndarray, substeps: int) -> np.ndarray:
+    """Continuous action ``a_k = (s_k − s_{k+n}) / (N + 1)`` in (−1, 1) from ``2n`` scores.
+
+    ``s`` is :func:`output_score`, ``N`` the sub-steps per env step: spike-count differences
+    in units of the most spikes a neuron can fire, refined by the membrane potentials.
+    """
+    n = score.shape[-1] // 2
+    return (score[..., :n] - score[..., n:]) * np.float32(1.0 / (substeps + 1))

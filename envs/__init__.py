@@ -50,6 +50,9 @@ class Task:
     """For a perturbation-suite id: the spec string its kwargs fix (None otherwise)."""
     base_id: str | None = None
     """For a perturbation-suite id: the unperturbed id (agents are trained on it)."""
+    observation_scale: tuple[float, ...] | None = None
+    """Per observation component, the size of its useful range, for agents that encode
+    observations (spiking inputs); None: take the observation space's finite bounds."""
 
     @property
     def trained_on(self) -> str:
@@ -67,6 +70,8 @@ TASKS: dict[str, Task] = {
             "timegen.envs.factories:make_cartpole",
             "timegen.envs.cartpole:CartPoleVectorEnv",
             summary="Gymnasium CartPole-v1 physics; the paper's balancing task",
+            # the termination thresholds of position and angle; velocities rarely exceed 2
+            observation_scale=(2.4, 2.0, 0.21, 2.0),
         ),
         Task(
             "timegen/Ant-v5",

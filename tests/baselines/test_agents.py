@@ -37,10 +37,13 @@ def test_unknown_kind_and_bad_arguments():
 def test_parameter_layout_round_trip(agent_config):
     kind, topology, neuron = agent_config
     agent = make_agent(kind, 4, 2, True, topology, neuron)
-    params = agent.init_population(np.random.default_rng(0), 3).astype(np.float32)
+    params = agent.init_population(np.random.default_rng(0), 3)
     mats = agent.layout.unflatten(params)
     assert all(m.shape[0] == 3 for m in mats.values())
-    np.testing.assert_array_equal(agent.layout.flatten(mats), params)
+    theta = agent.layout.flatten(mats)  # values -> θ -> the same float32 values
+    np.testing.assert_allclose(theta, params, rtol=1e-6, atol=1e-12)
+    for key, values in agent.layout.unflatten(theta).items():
+        np.testing.assert_array_equal(values, mats[key], err_msg=key)
     assert agent.num_params == params.shape[1]
 
 

@@ -24,7 +24,7 @@ def _population(agent, seed: int) -> np.ndarray:
     scales = np.repeat([1e-4, 3e-4, 1e-3, 1e-2], 3)[:, None]
     long = bp + scales * rng.normal(size=(len(scales), bp.size))
     random = agent.init_population(rng, 3)
-    wild = agent.layout.unflatten(50.0 * agent.init_population(rng, 3))  # rates far above 1
+    wild = agent.layout.unflatten(5000.0 * agent.init_population(rng, 3))  # rates far above 1
     for g in agent.layout.groups:
         wild[g.name] *= np.float32(1e30)  # huge weights: overflow within a few steps
     wild = agent.layout.flatten(wild).astype(np.float64)
