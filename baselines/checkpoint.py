@@ -1,12 +1,21 @@
 """Checkpoints: evolved parameters plus metadata in one ``.npz`` file, no pickle.
 
 A checkpoint holds two arrays: ``params`` (float64, ``(M,)`` for one individual or
-``(P, M)``) and ``metadata``, a JSON string (0-d unicode array) with ``format``, ``kind``,
-``obs_dim``, ``action_dim``, ``discrete``, ``topology``, ``neuron``, ``hidden``, ``settings``
-(the agent spec), ``env_id``, ``horizon`` (training horizon H, or null), ``timegen_version``,
-``params_sha256`` and any ``extra`` the caller adds (e.g. ES generation, fitness). Files
-are read with ``allow_pickle=False``; anything truncated, corrupt or mismatched raises
-:class:`CheckpointError` naming the file and the problem.
+``(P, M)``) and ``metadata``, a JSON string (0-d unicode array) with ``format``
+(:data:`FORMAT`), ``parameter_map``, ``kind``, ``obs_dim``, ``action_dim``, ``discrete``,
+``topology``, ``neuron``, ``hidden``, ``settings`` (the agent spec), ``env_id``, ``horizon``
+(training horizon H, or null), ``timegen_version``, ``params_sha256`` and any ``extra`` the
+caller adds (e.g. ES generation, fitness). Files are read with ``allow_pickle=False``;
+anything truncated, corrupt or mismatched raises :class:`CheckpointError` naming the file
+and the problem.
+
+``params`` is the evolved vector θ, which becomes the network's values through the mapping
+of :mod:`timegen.baselines.parameters`; ``parameter_map`` records that mapping's version
+(:data:`~timegen.baselines.parameters.PARAMETER_MAP`), and a checkpoint written for another
+mapping is refused. Format 1 (``timegen-agent-checkpoint/1``) stored θ in the units before
+the mapping existed (rates and SNN weights as raw θ entries); there is no exact conversion,
+so a format-1 file is refused with an error saying so: retrain it with ``timegen train`` or
+use the checkpoints shipped with this version.
 """
 
 from __future__ import annotations
@@ -22,8 +31,12 @@ from typing import Any
 import numpy as np
 
 from timegen.baselines.agents import AGENTS, AgentSpec, PlasticAgent, make_agent
+from timegen.baselines.parameters import PARAMETER_MAP
 
-FORMAT = "timegen-agent-checkpoint/1"
+FORMAT = "timegen-agent-checkpoint/2"
+"""The format written and read; format 2 adds ``parameter_map`` (θ's mapping to values)."""
+FORMAT_1 = "timegen-agent-checkpoint/1"
+"""The format before the parameter-units change, refused on load (θ in other units)."""
 SPEC_FIELDS = ("kind", "obs_dim", "action_dim", "discrete", "topology", "neuron", "hidden")
 
 
@@ -82,6 +95,7 @@ def save_checkpoint(
         raise CheckpointError(f"{path}: params shaped {params.shape}, {spec.kind} needs ({m},)")
     meta = {
         "format": FORMAT,
+        "parameter_map": PARAMETER_MAP,
         **spec.to_dict(),
         "env_id": str(env_id),
         "horizon": None if horizon is None else int(horizon),
@@ -119,9 +133,23 @@ def load_checkpoint(path: str | Path, **expect: Any) -> Checkpoint:
         meta = json.loads(str(text))
     except json.JSONDecodeError as e:
         raise CheckpointError(f"{path}: metadata is not valid JSON: {e}") from e
+    if isinstance(meta, dict) and meta.get("format") == FORMAT_1:
+        raise CheckpointError(
+            f"{path}: format {FORMAT_1!r} predates the parameter-units change (its θ maps to "
+            f"network values in other units than parameter map {PARAMETER_MAP!r}, and there "
+            "is no exact conversion); retrain the agent with `timegen train`, or use the "
+            "checkpoints shipped with this version of timegen"
+        )
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         found = meta.get("format") if isinstance(meta, dict) else type(meta).__name__
         raise CheckpointError(f"{path}: format is {found!r}, expected {FORMAT!r}")
+    if meta.get("parameter_map") != PARAMETER_MAP:
+        raise CheckpointError(
+            f"{path}: parameter map is {meta.get('parameter_map')!r}, this timegen maps θ "
+            f"with {PARAMETER_MAP!r} (θ would mean other network values; there is no exact "
+            "conversion); retrain the agent with `timegen train`, or use the checkpoints "
+            "shipped with this version of timegen"
+        )
     lacking = [k for k in (*SPEC_FIELDS, "env_id", "horizon", "params_sha256") if k not in meta]
     if lacking:
         raise CheckpointError(f"{path}: metadata lacks {lacking}")

@@ -18,7 +18,9 @@ fitness depends only on its parameters and the generation's evaluation seed, so 
 is bit-identical whichever executor and however many workers compute it.
 
 A fitness function is any picklable callable ``fitness(params (n, M) float64, seed: int) ->
-(n,) float64`` with a ``num_params`` attribute (see :mod:`timegen.baselines.fitness`).
+(n,) or (n, k) float64`` with a ``num_params`` attribute (see :mod:`timegen.baselines.fitness`;
+``(n, 2)`` is [fitness, episodes that ended by divergence]). Executors return what it returns,
+the slices joined along the first axis.
 """
 
 from __future__ import annotations
@@ -43,7 +45,8 @@ EXECUTORS: tuple[str, ...] = ("serial", "process", "ray")
 
 
 class FitnessFunction(Protocol):
-    """Fitness of a batch of candidates: ``(n, M)`` float64 parameters and a seed -> ``(n,)``."""
+    """Fitness of a batch of candidates: ``(n, M)`` float64 parameters and a seed -> ``(n,)``
+    fitnesses, or ``(n, k)`` rows (column 0 the fitness; see :func:`evaluate_slice`)."""
 
     num_params: int
 
@@ -117,19 +120,22 @@ def evaluate_slice(
     candidates: Candidates | None = None,
 ) -> np.ndarray:
     """Rebuild candidates ``start:stop`` from the seeds (through ``candidates`` when given);
-    their fitnesses ``(stop - start,)``."""
+    their fitnesses ``(stop - start,)``, or ``(stop - start, k)`` rows when the fitness
+    function returns more than the fitness (e.g. the count of diverged episodes)."""
     if candidates is None:
         params = population.params(start, stop)
     else:
         params = candidates.params(population, start, stop)
     values = np.asarray(fitness(params, population.eval_seed), np.float64)
-    if values.shape != (stop - start,):
-        raise ValueError(f"fitness returned shape {values.shape}, expected ({stop - start},)")
+    n = stop - start
+    if values.ndim not in (1, 2) or values.shape[0] != n or values.shape[1:] == (0,):
+        raise ValueError(f"fitness returned shape {values.shape}, expected ({n},) or ({n}, k)")
     return values
 
 
 Pending = Callable[[], np.ndarray]
-"""What :meth:`Executor.submit` returns: call it to wait for the fitnesses ``(N,)``."""
+"""What :meth:`Executor.submit` returns: call it to wait for the fitnesses ``(N,)`` (or
+``(N, k)``, as the fitness function returns them)."""
 
 
 class Executor:
@@ -147,7 +153,7 @@ class Executor:
         raise NotImplementedError
 
     def evaluate(self, population: Population) -> np.ndarray:
-        """Fitnesses ``(N,)`` float64 of ``population``."""
+        """Fitnesses ``(N,)`` (or ``(N, k)``) float64 of ``population``."""
         return self.submit(population)()
 
     def close(self) -> None:

@@ -3,7 +3,9 @@
 The ES is OpenAI-ES (Salimans et al. 2017, "Evolution Strategies as a Scalable Alternative
 to Reinforcement Learning"); this module is what it maximises. A fitness function is a
 picklable callable ``fitness(params (n, M) float64, seed) -> (n,) float64`` with a
-``num_params`` attribute; executors ship it to their workers once.
+``num_params`` attribute, or one returning ``(n, 2)`` rows ``[fitness, number of the
+candidate's episodes that ended by divergence]`` (what the trainer logs as ``diverged``);
+executors ship it to their workers once.
 
 :class:`AgentFitness` evaluates agents from :data:`timegen.baselines.AGENTS` on a
 ``timegen/`` id with training horizon ``H``:
@@ -13,10 +15,12 @@ picklable callable ``fitness(params (n, M) float64, seed) -> (n,) float64`` with
   forward-progress reward, not the survival bonus), or of the reward when it is None.
 
 An agent whose network diverges (a non-finite plastic state) has failed on that step: its
-lifetime ends there. With several episodes per candidate the fitness is their mean. Every
-candidate of a call sees the same episodes: episode ``e`` starts from ``env.reset(seed=s_e)``
-with ``s_e`` derived from ``seed`` and ``e`` only (common random numbers), so a candidate's
-fitness does not depend on which other candidates share its batch.
+lifetime ends there, and it is counted. With several episodes per candidate the fitness is
+their mean. :class:`AgentFitness` returns ``(n, 2)``: the fitness and the count of diverged
+episodes. Every candidate of a call sees the same episodes: episode ``e`` starts from
+``env.reset(seed=s_e)`` with ``s_e`` derived from ``seed`` and ``e`` only (common random
+numbers), so a candidate's fitness does not depend on which other candidates share its
+batch.
 
 Two paths, equal in their results: the CartPole kernel of ``timegen.baselines`` (compiled,
 whole population at once) when the agent and env support it, and the generic Gymnasium path
@@ -156,14 +160,18 @@ class AgentFitness:
     # -- evaluation ---------------------------------------------------------------------
 
     def __call__(self, params: np.ndarray, seed: int) -> np.ndarray:
-        """``(n,)`` fitnesses of ``params (n, M)``: mean over episodes of steps or reward."""
+        """``(n, 2)`` of ``params (n, M)``: column 0 the fitness (mean over episodes of steps
+        or reward), column 1 how many of the candidate's episodes ended by divergence."""
         params = np.asarray(params, dtype=np.float64)
         if params.ndim != 2 or params.shape[1] != self.num_params:
             raise ValueError(f"params must be shaped (n, {self.num_params}), got {params.shape}")
         total = np.zeros(params.shape[0])
+        diverged = np.zeros(params.shape[0])
         for s in episode_seeds(seed, self.episodes):
-            total += self.episode(params, s)
-        return total / self.episodes
+            fitness, ended = self.episode(params, s)
+            total += fitness
+            diverged += ended
+        return np.stack([total / self.episodes, diverged], axis=1)
 
     @property
     def uses_kernel(self) -> bool:
@@ -177,24 +185,28 @@ class AgentFitness:
             and len(agent.hidden) == 2  # the kernels' network shape
         )
 
-    def episode(self, params: np.ndarray, seed: int) -> np.ndarray:
-        """One lifetime per candidate, all started from ``reset(seed=seed)``: ``(n,)`` fitnesses."""
+    def episode(self, params: np.ndarray, seed: int) -> tuple[np.ndarray, np.ndarray]:
+        """One lifetime per candidate, all started from ``reset(seed=seed)``: fitnesses
+        ``(n,)`` and whether each lifetime ended by divergence ``(n,)`` bool."""
         if self.uses_kernel:
             return self.kernel_episode(params, seed)
         return self.gym_episode(params, seed)
 
-    def kernel_episode(self, params: np.ndarray, seed: int) -> np.ndarray:
-        """CartPole lifetimes of the whole batch in compiled code: steps survived, ``(n,)``.
+    def kernel_episode(self, params: np.ndarray, seed: int) -> tuple[np.ndarray, np.ndarray]:
+        """CartPole lifetimes of the whole batch in compiled code: steps survived ``(n,)`` and
+        diverged ``(n,)`` bool.
 
         The kernel is the faster one for this agent and batch size (same numbers either way).
         """
         from timegen.baselines.kernels_single import fastest_cartpole_lifetimes
 
         result = fastest_cartpole_lifetimes(self.agent, params, self.horizon, seeds=seed)
-        return result.lifespan.astype(np.float64)
+        return result.lifespan.astype(np.float64), np.asarray(result.diverged, bool)
 
-    def gym_episode(self, params: np.ndarray, seed: int) -> np.ndarray:
-        """The generic path: ``n`` scalar envs stepped in lockstep with the batched agent."""
+    def gym_episode(self, params: np.ndarray, seed: int) -> tuple[np.ndarray, np.ndarray]:
+        """The generic path: ``n`` scalar envs stepped in lockstep with the batched agent;
+        fitnesses ``(n,)`` and diverged ``(n,)`` bool (the agent's state became non-finite
+        while its lifetime ran; a simulation that blows up ends the lifetime uncounted)."""
         n = params.shape[0]
         agent, envs = self.agent, self._envs(n)
         key = self.task.fitness_key
@@ -203,11 +215,14 @@ class AgentFitness:
         agent.set_params(params)
         agent.reset(seed)
         alive = np.ones(n, dtype=bool)
+        diverged = np.zeros(n, dtype=bool)
         fitness = np.zeros(n)
         scale = self._cache.get("action_scale")
         while alive.any():
             actions = np.asarray(agent.act(obs))
-            alive &= np.asarray(agent.diverged_at) < 0
+            newly = alive & (np.asarray(agent.diverged_at) >= 0)
+            diverged |= newly
+            alive &= ~newly
             for i in np.flatnonzero(alive):
                 a = actions[i]
                 if scale is not None:
@@ -227,7 +242,7 @@ class AgentFitness:
                 obs[i] = o
                 if terminated or truncated:
                     alive[i] = False
-        return fitness
+        return fitness, diverged
 
 
 __all__ = ["CARTPOLE_ID", "AgentFitness", "Sphere", "episode_seeds"]

@@ -7,10 +7,13 @@ output directory:
 - ``run.json``: what defines the run (problem, hyper-parameters, seed); written once;
 - ``es_state.npz``: the whole ES state and the per-generation history, replaced atomically
   (temporary file, fsync, ``os.replace``) after every generation;
-- ``log.csv``: one row per generation: ``generation, mean, max, min, sigma, seconds`` (raw
-  fitness of the generation's candidates, the σ they were sampled with, wall seconds of the
-  generation: ask, evaluate (during which the previous generation's files are written) and
-  tell), rewritten atomically from the state after it;
+- ``log.csv``: one row per generation: ``generation, mean, max, min, sigma, seconds,
+  diverged, tied``: the raw fitness of the generation's candidates (mean, max, min), the σ
+  they were sampled with, wall seconds of the generation (ask, evaluate (during which the
+  previous generation's files are written) and tell), how many candidate lifetimes ended by
+  divergence (the agent's plastic state became non-finite; 0 for a fitness that does not
+  report it), and ``tied``: 1 when every candidate scored the same fitness (ES has no
+  gradient there), else 0. Rewritten atomically from the state after it;
 - ``agent_mean.npz`` and ``agent_best.npz`` (agent runs): the mean θ and the best candidate
   so far, as :func:`timegen.baselines.save_checkpoint` files (load them with
   :func:`timegen.baselines.load_checkpoint`), rewritten atomically after the state, at most
@@ -24,6 +27,18 @@ restarted with ``resume=True`` ends with exactly the numbers of an uninterrupted
 generation's files are written while the workers evaluate the next generation (so they are
 one generation behind at most; :func:`run_es` returns only when the last state is on disk).
 Only the ``seconds`` column and timing fields differ.
+
+What ES cannot see is reported: tied generations are counted on the progress bar and, at
+the end of :func:`run_es`, in one warning on the ``timegen.baselines.training`` logger
+(printed to stderr when logging is not configured); diverged lifetimes are on the bar too.
+
+A fitness function returns ``(n,)`` fitnesses, or ``(n, 2)``: column 0 the fitness (what ES
+maximises), column 1 the number of the candidate's episodes that ended by divergence
+(:class:`~timegen.baselines.fitness.AgentFitness` does).
+
+:data:`RECIPE` is the ES recipe that learns the reference agents (population 64, σ 0.1,
+lr 0.02, antithetic sampling, centred ranks, Adam): the default of :class:`TrainConfig`
+and of ``timegen train``.
 """
 
 from __future__ import annotations
@@ -31,6 +46,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import logging
 import os
 import time
 from collections.abc import Callable
@@ -46,13 +62,26 @@ from timegen.baselines.es import from_arrays as es_from_arrays
 from timegen.baselines.es import to_arrays as es_to_arrays
 from timegen.baselines.executors import Executor, FitnessFunction, SerialExecutor
 from timegen.baselines.fitness import AgentFitness
+from timegen.baselines.parameters import PARAMETER_MAP
 
 RUN_FILE = "run.json"
 STATE_FILE = "es_state.npz"
 LOG_FILE = "log.csv"
 AGENT_FILES = {"mean": "agent_mean.npz", "best": "agent_best.npz"}
-LOG_COLUMNS = ("generation", "mean", "max", "min", "sigma", "seconds")
-HISTORY = ("mean", "max", "min", "sigma", "seconds")
+LOG_COLUMNS = ("generation", "mean", "max", "min", "sigma", "seconds", "diverged", "tied")
+HISTORY = ("mean", "max", "min", "sigma", "seconds", "diverged", "tied")
+"""Per-generation history, stored in ``es_state.npz`` as ``history_<key>`` (float64)."""
+_COUNTS = ("diverged", "tied")  # history columns written to log.csv as ints
+
+RECIPE = ESHyperParams(
+    population=64, sigma=0.1, lr=0.02, antithetic=True, shaping="centered_rank", optimizer="adam"
+)
+"""The ES recipe that learns the reference agents on CartPole (Salimans et al.'s options:
+mirrored sampling, centred-rank shaping, Adam); the default of :class:`TrainConfig` and of
+``timegen train``. :class:`~timegen.baselines.es.ESHyperParams`' own defaults are the paper's
+plain update (raw fitness, SGD), whose step grows with the fitness scale."""
+
+log = logging.getLogger(__name__)
 
 
 class RunDirectoryError(ValueError):
@@ -162,7 +191,8 @@ class TrainResult:
     state: ESState
     """Final ES state."""
     history: dict[str, np.ndarray] = field(repr=False)
-    """Per-generation ``mean, max, min, sigma, seconds`` arrays (length = generations)."""
+    """Per-generation float64 arrays of :data:`HISTORY` (``mean, max, min, sigma, seconds,
+    diverged, tied``; length = generations)."""
     out: Path | None = None
     """The run directory."""
 
@@ -174,9 +204,42 @@ def _log_csv(history: dict[str, np.ndarray], start: int = 0, header: bool = True
         writer.writerow(LOG_COLUMNS)
     for g in range(start, len(history["mean"])):
         writer.writerow(
-            [g, *(repr(float(history[k][g])) for k in HISTORY[:-1]), f"{history['seconds'][g]:.6f}"]
+            [
+                g,
+                *(repr(float(history[k][g])) for k in ("mean", "max", "min", "sigma")),
+                f"{history['seconds'][g]:.6f}",
+                *(int(history[k][g]) for k in _COUNTS),
+            ]
         )
     return text.getvalue().encode()
+
+
+def split_fitness(values: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """A fitness function's result ``(n,)`` or ``(n, k)`` as (fitness ``(n,)``: column 0,
+    diverged episodes per candidate ``(n,)``: column 1, zeros when not reported)."""
+    values = np.asarray(values, np.float64)
+    if values.shape == (size,):
+        return values, np.zeros(size)
+    if values.ndim == 2 and values.shape[0] == size and values.shape[1] >= 1:
+        diverged = values[:, 1] if values.shape[1] > 1 else np.zeros(size)
+        return values[:, 0], diverged
+    raise ValueError(f"fitness must be shaped ({size},) or ({size}, 2), got {values.shape}")
+
+
+def _report_ties(history: dict[str, list[float]]) -> None:
+    """One warning for the run's tied generations (every candidate with the same fitness)."""
+    tied = np.flatnonzero(np.asarray(history["tied"]) > 0)
+    if len(tied):
+        first = int(tied[0])
+        log.warning(
+            "%d of %d generations had every candidate score the same fitness (first: "
+            "generation %d, fitness %.6g): ES has no gradient there; see the tied column "
+            "of log.csv",
+            len(tied),
+            len(history["tied"]),
+            first,
+            history["mean"][first],
+        )
 
 
 def run_es(
@@ -224,6 +287,13 @@ def run_es(
         assert out_path is not None
         arrays = load_npz(out_path / STATE_FILE)
         params, state = es_from_arrays(arrays)
+        lacking = [f"history_{k}" for k in HISTORY if f"history_{k}" not in arrays]
+        if lacking:
+            raise RunDirectoryError(
+                f"{out_path / STATE_FILE} was written by an older timegen (it lacks "
+                f"{', '.join(lacking)}) and cannot be resumed exactly; start the run again "
+                "in another output directory (--out)"
+            )
         for k in HISTORY:
             history[k] = [float(x) for x in arrays[f"history_{k}"]]
     else:
@@ -290,7 +360,7 @@ def run_es(
             pending_values = executor.submit(population)
             if write(unsaved, last=False):
                 unsaved = None
-            values = pending_values()
+            values, diverged = split_fitness(pending_values(), population.size)
             params, state = strategy.tell(params, state, population, values)
             seconds = time.perf_counter() - start
             for key, value in (
@@ -299,19 +369,25 @@ def run_es(
                 ("min", values.min()),
                 ("sigma", population.sigma),
                 ("seconds", seconds),
+                ("diverged", diverged.sum()),
+                ("tied", values.max() == values.min()),
             ):
                 history[key].append(float(value))
             if out_path is not None:
                 unsaved = (save, snapshot())
             if bar is not None:
-                bar.set_postfix(
-                    mean=f"{values.mean():.4g}", max=f"{values.max():.4g}", refresh=False
-                )
+                postfix = {"mean": f"{values.mean():.4g}", "max": f"{values.max():.4g}"}
+                postfix["diverged"] = str(int(history["diverged"][-1]))
+                ties = int(sum(history["tied"]))
+                if ties:
+                    postfix["tied"] = str(ties)
+                bar.set_postfix(postfix, refresh=False)
                 bar.update(1)
         write(unsaved, last=True)
     finally:
         if bar is not None:
             bar.close()
+    _report_ties(history)
     return TrainResult(
         params=params,
         state=state,
@@ -325,7 +401,7 @@ _INIT_STREAM = 2
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """One agent training run (what ``timegen train`` takes); defaults are the paper's ES."""
+    """One agent training run (what ``timegen train`` takes); the ES defaults to :data:`RECIPE`."""
 
     agent: str
     """Agent kind, a key of :data:`timegen.baselines.AGENTS`."""
@@ -345,7 +421,7 @@ class TrainConfig:
     """Integer seed: θ₀, every perturbation and every episode derive from it."""
     episodes: int = 1
     """Episodes per candidate (fitness = their mean)."""
-    es: ESHyperParams = field(default_factory=lambda: ESHyperParams(population=64))
+    es: ESHyperParams = RECIPE
     """The ES hyper-parameters (population, σ, α, sampling, shaping, optimizer, decays)."""
 
     def fitness(self) -> AgentFitness:
@@ -365,6 +441,7 @@ class TrainConfig:
         spec = fitness.agent.spec
         return {
             "agent": spec.to_dict(),
+            "parameter_map": PARAMETER_MAP,
             "env": self.env,
             "horizon": self.horizon,
             "episodes": self.episodes,
@@ -449,8 +526,10 @@ def train_agent(
 
 __all__ = [
     "AGENT_FILES",
+    "HISTORY",
     "LOG_COLUMNS",
     "LOG_FILE",
+    "RECIPE",
     "RUN_FILE",
     "STATE_FILE",
     "RunDirectoryError",
@@ -463,5 +542,6 @@ __all__ = [
     "run_es",
     "run_identity",
     "save_agent_checkpoints",
+    "split_fitness",
     "train_agent",
 ]

@@ -1,9 +1,10 @@
 """The learning table: does each reference kind learn CartPole at horizon H?
 
-For every kind × topology × seed, OpenAI-ES (the default recipe of ``timegen train``:
-population 64, σ 0.1, lr 0.02, mirrored sampling, centred ranks, Adam) runs until the
-generation mean fitness first reaches ``target`` (a fraction of H) or ``generations`` have
-run; the cell records that first generation (0-based, as in ``log.csv``), or none.
+For every kind × topology × seed, OpenAI-ES (the default recipe of ``timegen train``,
+:data:`timegen.baselines.training.RECIPE`: population 64, σ 0.1, lr 0.02, mirrored sampling,
+centred ranks, Adam) runs until the generation mean fitness first reaches ``target`` (a
+fraction of H) or ``generations`` have run; the cell records that first generation
+(0-based, as in ``log.csv``), or none.
 
     python benchmarks/learning_table.py --horizon 200 --out runs/learning-h200
     python benchmarks/learning_table.py --horizon 800 --generations 300 --target 0.95 \\
@@ -27,15 +28,12 @@ from pathlib import Path
 import numpy as np
 
 from timegen.baselines import AGENTS
-from timegen.baselines.es import ESHyperParams, OpenES
+from timegen.baselines.es import OpenES
 from timegen.baselines.executors import SerialExecutor
-from timegen.baselines.training import TrainConfig
+from timegen.baselines.training import RECIPE, TrainConfig, split_fitness
 
 COLUMNS = ("kind", "topology", "seed", "horizon", "target", "first", "generations", "last_mean",
            "best_mean", "seconds")  # fmt: skip
-RECIPE = ESHyperParams(
-    population=64, sigma=0.1, lr=0.02, antithetic=True, shaping="centered_rank", optimizer="adam"
-)
 _INIT_STREAM = 2  # the θ₀ stream of timegen.baselines.training.train_agent
 
 
@@ -51,8 +49,7 @@ def run_cell(kind: str, topology: str, seed: int, horizon: int, target: float,
     start, first, means = time.perf_counter(), None, []
     while state.generation < generations:
         population = strategy.ask(params, state)
-        values = np.asarray(executor.submit(population)())
-        values = values[:, 0] if values.ndim == 2 else values
+        values, _ = split_fitness(executor.submit(population)(), population.size)
         means.append(float(values.mean()))
         if means[-1] >= target:
             first = state.generation
@@ -135,8 +132,12 @@ def main(argv: list[str] | None = None) -> None:
                     continue
                 row = run_cell(kind, topo, seed, args.horizon, target, args.generations)
                 append_cell(path, row)
-                print(f"{kind:11s} {topo:3s} seed {seed}: first={row['first'] or '-':>4} "
-                      f"best={row['best_mean']:8.1f} {row['seconds']:7.1f}s", flush=True)  # fmt: skip
+                first = "-" if row["first"] == "" else row["first"]
+                print(
+                    f"{kind:11s} {topo:3s} seed {seed}: first={first:>4} "
+                    f"best={row['best_mean']:8.1f} {row['seconds']:7.1f}s",
+                    flush=True,
+                )
     before = read_cells(args.before / "cells.csv") if args.before else {}
     text = table(read_cells(path), before, args.kinds, args.topologies, args.seeds,
                  args.generations)  # fmt: skip

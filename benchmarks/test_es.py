@@ -284,7 +284,7 @@ def test_executor_overhead_measured_in_the_workers(problem, kind, workers, tmp_p
             wall = time.perf_counter() - start
             if g:  # the first call is a warm-up
                 ratios.append(wall / _worker_seconds(tmp_path) - 1)
-            params, state = strategy.tell(params, state, population, values)
+            params, state = strategy.tell(params, state, population, values[:, 0])
     overhead = float(np.median(ratios))
     print(
         f"\n{kind}, {workers} worker(s): executor overhead over the workers' own evaluation "

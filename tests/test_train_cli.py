@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 
 from timegen.baselines import AGENTS, load_checkpoint
-from timegen.baselines.training import load_npz
+from timegen.baselines.es import ESHyperParams
+from timegen.baselines.training import HISTORY, RECIPE, TrainConfig, load_npz
 from timegen.cli import main
 
 REPO = Path(__file__).resolve().parents[1]
@@ -48,6 +49,8 @@ def test_smoke_training_run_for_every_agent_kind(kind, tmp_path, capsys):
     for r in rows:
         assert 1 <= float(r["min"]) <= float(r["mean"]) <= float(r["max"]) <= 20
         assert float(r["sigma"]) == 0.1
+        assert 0 <= int(r["diverged"]) <= 4
+        assert int(r["tied"]) == (r["min"] == r["max"])
     state = load_npz(tmp_path / "es_state.npz")
     mean = load_checkpoint(tmp_path / "agent_mean.npz", kind=kind, horizon=20, env_id=CARTPOLE)
     best = load_checkpoint(tmp_path / "agent_best.npz", kind=kind, es_params="best")
@@ -66,6 +69,7 @@ def test_smoke_training_run_for_every_agent_kind(kind, tmp_path, capsys):
         (["--env", "timegen/CartPol-v1"], "unknown timegen env id"),
         (["--population", "1"], "at least 2"),
         (["--population", "5", "--antithetic"], "even"),
+        (["--population", "5"], "pass --no-antithetic for an odd population"),
         (["--address", "auto"], "--address needs --executor ray"),
         (["--sigma", "0"], "sigma"),
     ],
@@ -77,6 +81,53 @@ def test_bad_input_is_refused_before_any_work(args, message, tmp_path, capsys):
     assert main(argv) == 2
     assert message in capsys.readouterr().err
     assert not (tmp_path / "run.json").exists()
+
+
+class _Captured(Exception):
+    """Raised by the stand-in trainer with the config ``timegen train`` built."""
+
+
+def _config_of(monkeypatch, tmp_path, *extra: str) -> TrainConfig:
+    """The :class:`TrainConfig` that ``timegen train ... *extra`` would train."""
+    import timegen.baselines.training as training
+
+    def capture(config, *args, **kwargs):
+        raise _Captured(config)
+
+    monkeypatch.setattr(training, "train_agent", capture)
+    with pytest.raises(_Captured) as captured:
+        main(_train(tmp_path, *extra))
+    return captured.value.args[0]
+
+
+def test_the_recipe_that_learns_is_the_default(monkeypatch, tmp_path):
+    issue = ESHyperParams(population=64, sigma=0.1, lr=0.02, antithetic=True,
+                          shaping="centered_rank", optimizer="adam")  # fmt: skip
+    assert issue == RECIPE
+    assert TrainConfig(agent="ann-abcd").es == RECIPE
+    config = _config_of(monkeypatch, tmp_path)
+    assert config.es == RECIPE
+    assert (config.generations, config.seed) == (100, 0)
+
+
+def test_the_papers_plain_update_and_every_option_still_apply(monkeypatch, tmp_path):
+    config = _config_of(monkeypatch, tmp_path, "--no-antithetic", "--shaping", "none",
+                        "--optimizer", "sgd", "--population", "5", "--lr", "0.001",
+                        "--generations", "7", "--seed", "3", "--sigma-decay", "0.99")  # fmt: skip
+    assert config.es == ESHyperParams(population=5, sigma=0.1, lr=0.001, sigma_decay=0.99)
+    assert (config.generations, config.seed) == (7, 3)
+    assert _config_of(monkeypatch, tmp_path, "--antithetic").es == RECIPE
+
+
+def test_help_shows_the_recipes_numbers(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["train", "--help"])
+    assert exit_info.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())
+    for shown in ("antithetic sampling (default: 64)", "generations in total (default: 100)",
+                  "learning rate α (default: 0.02)", "std σ (default: 0.1)", "(default: True)",
+                  "(default: centered_rank)", "(default: adam)", "--no-antithetic"):  # fmt: skip
+        assert shown in text, shown
 
 
 @pytest.mark.parametrize("horizon", ["0", "-3", "2.5", "abc"])
@@ -108,7 +159,7 @@ def _arrays(out: Path) -> dict[str, np.ndarray]:
         "best": load_checkpoint(out / "agent_best.npz").params,
         "best_fitness": state["best_fitness"],
         **{k: state[k] for k in ("adam_m", "adam_v", "sigma", "lr", "generation")},
-        **{f"history_{k}": state[f"history_{k}"] for k in ("mean", "max", "min", "sigma")},
+        **{f"history_{k}": state[f"history_{k}"] for k in HISTORY if k != "seconds"},
     }
 
 
@@ -176,8 +227,7 @@ LEARNING_BUDGET = {"ann-abcd": 150, "snn-stdp": 300}
 @pytest.mark.parametrize("kind", list(LEARNING_BUDGET))
 def test_learns_cartpole_to_the_training_horizon(kind, tmp_path):
     budget = LEARNING_BUDGET[kind]
-    args = _train(tmp_path, "--population", "64", "--generations", str(budget), "--sigma",
-                  "0.1", "--lr", "0.02", *SALIMANS, agent=kind, horizon="200")  # fmt: skip
+    args = _train(tmp_path, "--generations", str(budget), agent=kind, horizon="200")  # the recipe
     assert main(args) == 0
     means = [float(r["mean"]) for r in _log(tmp_path)]
     first = next((g for g, m in enumerate(means) if m >= 195), None)

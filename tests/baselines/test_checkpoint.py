@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from timegen.baselines import CheckpointError, load_checkpoint, make_agent, save_checkpoint
+from timegen.baselines.parameters import PARAMETER_MAP
 
 
 @pytest.fixture
@@ -48,6 +49,8 @@ def test_is_plain_npz_without_pickle(saved):
         meta = json.loads(str(data["metadata"]))
     assert meta["kind"] == "snn-stdp" and meta["neuron"] == "if" and meta["horizon"] == 400
     assert meta["settings"]["substeps"] == 3
+    assert meta["format"] == "timegen-agent-checkpoint/2"
+    assert meta["parameter_map"] == PARAMETER_MAP
 
 
 def test_missing_file(tmp_path):
@@ -126,3 +129,31 @@ def test_expectations_must_match(saved):
         load_checkpoint(path, env_id="Ant")
     with pytest.raises(CheckpointError, match="horizon is 400, expected 200"):
         load_checkpoint(path, horizon=200)
+
+
+def test_format_1_is_refused_as_predating_the_parameter_units(saved, tmp_path):
+    _, params, path = saved
+    with np.load(path, allow_pickle=False) as data:
+        meta = json.loads(str(data["metadata"]))
+    del meta["parameter_map"]  # a format-1 file has none
+    meta["format"] = "timegen-agent-checkpoint/1"
+    old = tmp_path / "old-v1.npz"
+    np.savez(old, params=params, metadata=np.array(json.dumps(meta)))
+    with pytest.raises(CheckpointError) as error:
+        load_checkpoint(old)
+    message = str(error.value)
+    assert message.startswith(f"{old}: ")  # names the file
+    for part in ("predates the parameter-units change", "no exact conversion",
+                 "timegen train", "shipped"):  # fmt: skip
+        assert part in message, part
+
+
+@pytest.mark.parametrize("parameter_map", ["timegen-units/1", None])
+def test_another_parameter_map_is_refused(saved, parameter_map):
+    _, _, path = saved
+    _rewrite(path, parameter_map=parameter_map)
+    with pytest.raises(CheckpointError) as error:
+        load_checkpoint(path)
+    message = str(error.value)
+    assert message.startswith(f"{path}: parameter map is {parameter_map!r}")
+    assert PARAMETER_MAP in message and "timegen train" in message

@@ -42,9 +42,11 @@ from timegen.baselines.executors import (
 )
 from timegen.baselines.fitness import Sphere
 from timegen.baselines.training import (
+    HISTORY,
     LOG_COLUMNS,
     RunDirectoryError,
     load_npz,
+    npz_bytes,
     run_es,
 )
 
@@ -306,12 +308,37 @@ def _assert_same_run(a, b):
     ):
         np.testing.assert_array_equal(x, y)
     assert a.params.best_fitness == b.params.best_fitness
-    for key in ("mean", "max", "min", "sigma"):
-        np.testing.assert_array_equal(a.history[key], b.history[key])
+    for key in ("mean", "max", "min", "sigma", "diverged", "tied"):
+        np.testing.assert_array_equal(a.history[key], b.history[key], err_msg=key)
 
 
-def test_process_pool_is_bit_identical_to_serial_for_any_worker_count():
-    fitness = Sphere(6)
+class _DivergingSphere:
+    """:class:`Sphere` that reports, per candidate, ``episodes`` diverged episodes where
+    ``x_0 > 0`` (module level: workers import it): rows ``[fitness, diverged]``."""
+
+    def __init__(self, num_params: int, episodes: int = 2):
+        self.sphere, self.episodes, self.num_params = Sphere(num_params), episodes, num_params
+
+    def __call__(self, params, seed):
+        diverged = self.episodes * (np.asarray(params)[:, 0] > 0)
+        return np.stack([self.sphere(params, seed), diverged], axis=1)
+
+
+def _diverged_by_hand(fitness, hyper, mean0, seed, generations):
+    """The ``diverged`` column of a run, counted here from the candidates (ask/tell by hand)."""
+    strategy = OpenES(fitness.num_params, hyper)
+    params, state = strategy.init(mean0, seed)
+    counts = []
+    for _ in range(generations):
+        population = strategy.ask(params, state)
+        candidates = population.params()
+        counts.append(fitness.episodes * int(np.sum(candidates[:, 0] > 0)))
+        params, state = strategy.tell(params, state, population, fitness.sphere(candidates, 0))
+    return counts
+
+
+@pytest.mark.parametrize("fitness", [Sphere(6), _DivergingSphere(6)], ids=["1d", "2d"])
+def test_process_pool_is_bit_identical_to_serial_for_any_worker_count(fitness):
     serial = run_es(fitness, HYPER, np.zeros(6), seed=1, generations=4)
     for workers, chunks in ((1, 1), (2, 1), (2, 3)):
         with ProcessExecutor(fitness, workers=workers, chunks_per_worker=chunks) as ex:
@@ -363,9 +390,9 @@ def ray_local():
     ray.shutdown()
 
 
+@pytest.mark.parametrize("fitness", [Sphere(6), _DivergingSphere(6)], ids=["1d", "2d"])
 @pytest.mark.parametrize("direct", [True, False])
-def test_ray_is_bit_identical_to_serial_for_any_worker_count(ray_local, direct):
-    fitness = Sphere(6)
+def test_ray_is_bit_identical_to_serial_for_any_worker_count(ray_local, direct, fitness):
     serial = run_es(fitness, HYPER, np.zeros(6), seed=1, generations=4)
     for workers in (1, 2):
         with make_executor("ray", fitness, workers=workers, direct=direct) as ex:
@@ -396,11 +423,12 @@ def test_run_directory_files_and_log(tmp_path):
     assert tuple(lines[0].split(",")) == LOG_COLUMNS
     assert [int(line.split(",")[0]) for line in lines[1:]] == [0, 1, 2]
     for g, line in enumerate(lines[1:]):
-        _, mean, mx, mn, sigma, seconds = (float(x) for x in line.split(","))
-        assert (mean, mx, mn, sigma) == tuple(
+        _, mean, mx, mn, sigma, seconds, diverged, tied = line.split(",")
+        assert tuple(float(x) for x in (mean, mx, mn, sigma)) == tuple(
             result.history[k][g] for k in ("mean", "max", "min", "sigma")
         )
-        assert mn <= mean <= mx and seconds >= 0
+        assert float(mn) < float(mean) < float(mx) and float(seconds) >= 0
+        assert (diverged, tied) == ("0", "0")  # Sphere reports no divergence; no ties
     state = load_npz(tmp_path / "es_state.npz")
     assert int(state["generation"]) == 3
     np.testing.assert_array_equal(state["mean"], result.params.mean)
@@ -416,13 +444,88 @@ def test_run_directory_refuses_other_runs_and_unasked_resume(tmp_path):
         run_es(Sphere(3), HYPER, np.zeros(3), seed=3, generations=2, out=tmp_path, resume=True)
 
 
+def _log_without_seconds(out: Path) -> list[list[str]]:
+    rows = [line.split(",") for line in (out / "log.csv").read_text().splitlines()]
+    i = rows[0].index("seconds")
+    return [row[:i] + row[i + 1 :] for row in rows]
+
+
 def test_resume_extends_a_finished_run_exactly(tmp_path):
-    full = run_es(Sphere(4), HYPER, np.zeros(4), seed=5, generations=6)
-    run_es(Sphere(4), HYPER, np.zeros(4), seed=5, generations=2, out=tmp_path)
+    fitness = _DivergingSphere(4)
+    full = run_es(fitness, HYPER, np.zeros(4), seed=5, generations=6, out=tmp_path / "full")
+    run_es(fitness, HYPER, np.zeros(4), seed=5, generations=2, out=tmp_path / "resumed")
     resumed = run_es(
-        Sphere(4), HYPER, np.zeros(4), seed=5, generations=6, out=tmp_path, resume=True
+        fitness, HYPER, np.zeros(4), seed=5, generations=6, out=tmp_path / "resumed", resume=True
     )
     _assert_same_run(full, resumed)
+    assert _log_without_seconds(tmp_path / "full") == _log_without_seconds(tmp_path / "resumed")
+    assert full.history["diverged"].sum() > 0  # the diverged column survived the resume
+
+
+def test_the_log_counts_diverged_lifetimes(tmp_path):
+    fitness = _DivergingSphere(3, episodes=2)
+    result = run_es(fitness, HYPER, np.zeros(3), seed=4, generations=8, out=tmp_path)
+    expected = _diverged_by_hand(fitness, HYPER, np.zeros(3), seed=4, generations=8)
+    assert expected[0] == HYPER.population  # θ₀ = 0: one of each mirrored pair has x_0 > 0
+    assert any(0 < e < 2 * HYPER.population for e in expected)  # not all or nothing
+    np.testing.assert_array_equal(result.history["diverged"], expected)
+    lines = (tmp_path / "log.csv").read_text().splitlines()
+    column = lines[0].split(",").index("diverged")
+    assert [int(line.split(",")[column]) for line in lines[1:]] == expected
+
+
+class _Plateau:
+    """``f(x) = min(x_0, 0)``: flat (every candidate ties at 0) wherever ``x_0 > 0``."""
+
+    num_params = 2
+
+    def __call__(self, params, seed):
+        return np.minimum(np.asarray(params)[:, 0], 0.0)
+
+
+def test_a_generation_whose_candidates_all_tie_is_logged_and_reported(tmp_path, caplog):
+    with caplog.at_level("WARNING", logger="timegen.baselines.training"):
+        result = run_es(_Plateau(), HYPER, np.array([5.0, 0.0]), seed=0, generations=3,
+                        out=tmp_path)  # fmt: skip
+    np.testing.assert_array_equal(result.history["tied"], [1, 1, 1])
+    np.testing.assert_array_equal(result.history["max"], [0, 0, 0])
+    lines = (tmp_path / "log.csv").read_text().splitlines()
+    column = lines[0].split(",").index("tied")
+    assert [line.split(",")[column] for line in lines[1:]] == ["1", "1", "1"]
+    (record,) = caplog.records  # one report per run, not one per generation
+    assert "3 of 3 generations" in record.getMessage()
+    assert "first: generation 0" in record.getMessage()
+    caplog.clear()
+    with caplog.at_level("WARNING", logger="timegen.baselines.training"):
+        slope = run_es(_Plateau(), HYPER, np.array([-5.0, 0.0]), seed=0, generations=3)
+    np.testing.assert_array_equal(slope.history["tied"], [0, 0, 0])
+    assert not caplog.records
+
+
+def test_resuming_a_state_without_the_new_history_is_refused(tmp_path):
+    run_es(Sphere(3), HYPER, np.zeros(3), seed=2, generations=2, out=tmp_path)
+    state = load_npz(tmp_path / "es_state.npz")
+    old = {k: v for k, v in state.items() if k not in ("history_diverged", "history_tied")}
+    (tmp_path / "es_state.npz").write_bytes(npz_bytes(old))
+    with pytest.raises(RunDirectoryError, match=r"older timegen.*history_diverged"):
+        run_es(Sphere(3), HYPER, np.zeros(3), seed=2, generations=4, out=tmp_path, resume=True)
+
+
+def test_fitness_rows_pass_through_executors_and_bad_shapes_are_refused():
+    from timegen.baselines.executors import evaluate_slice
+
+    population = OpenES(3, HYPER).ask(*OpenES(3, HYPER).init(np.zeros(3), 0))
+
+    def rows(k):
+        return lambda params, seed: np.tile(params[:, :1], (1, k))
+
+    np.testing.assert_array_equal(
+        evaluate_slice(rows(3), population, 2, 6), np.tile(population.params(2, 6)[:, :1], 3)
+    )
+    for bad in (lambda p, s: np.zeros(p.shape[0] + 1), lambda p, s: np.zeros((p.shape[0], 0)),
+                lambda p, s: np.zeros((p.shape[0], 2, 2)), lambda p, s: np.zeros(())):  # fmt: skip
+        with pytest.raises(ValueError, match=r"fitness returned shape"):
+            evaluate_slice(bad, population, 0, 4)
 
 
 _KILLABLE = """
@@ -468,8 +571,9 @@ def test_sigkill_and_resume_equals_an_uninterrupted_run(tmp_path):
     np.testing.assert_array_equal(resumed["mean"], full.params.mean)
     np.testing.assert_array_equal(resumed["best"], full.params.best)
     np.testing.assert_array_equal(resumed["adam_v"], full.state.v)
-    for key in ("mean", "max", "min", "sigma"):
-        np.testing.assert_array_equal(resumed[f"history_{key}"], full.history[key])
+    for key in HISTORY:
+        if key != "seconds":
+            np.testing.assert_array_equal(resumed[f"history_{key}"], full.history[key])
     assert len((tmp_path / "log.csv").read_text().splitlines()) == generations + 1
 
 
@@ -524,10 +628,53 @@ def test_cartpole_fitness_is_steps_survived_on_both_paths(kind):
     a, b = kernel(params, 11), generic(params, 11)
     (s,) = episode_seeds(11, 1)
     expected = [_by_hand(kind, "timegen/CartPole-v1", 60, p, s) for p in params]
-    np.testing.assert_array_equal(a, expected)
-    np.testing.assert_array_equal(b, expected)
+    np.testing.assert_array_equal(a[:, 0], expected)
+    np.testing.assert_array_equal(b, a)
+    np.testing.assert_array_equal(a[:, 1], 0)  # no divergence
     assert len(set(expected)) > 1  # candidates differ
     np.testing.assert_array_equal(kernel(params[2:4], 11), a[2:4])  # batch-independent
+
+
+_NAN_NEIGHBOURS = pytest.mark.xfail(
+    strict=True,
+    reason="known bug: on the generic path a diverged snn-stdp candidate changes the lifetimes "
+    "of others in its batch of 4 (the kernel is unaffected)",
+)
+
+
+@pytest.mark.parametrize("kind", ["ann-abcd", pytest.param("snn-stdp", marks=_NAN_NEIGHBOURS)])
+def test_fitness_counts_the_episodes_that_diverged_on_both_paths(kind):
+    from timegen.baselines.fitness import AgentFitness
+
+    options = {"agent_options": {"hidden": (8, 8)}, "episodes": 3}
+    kernel = AgentFitness(kind, "timegen/CartPole-v1", 60, **options)
+    generic = AgentFitness(kind, "timegen/CartPole-v1", 60, use_kernel=False, **options)
+    rng = np.random.default_rng(5)
+    params = np.stack([kernel.init_params(rng) for _ in range(4)])
+    params[1] = np.nan  # a non-finite network: diverges on its first step, in every episode
+    a, b = kernel(params, 2), generic(params, 2)
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(a[:, 1], [0, 3, 0, 0])
+    assert a[1, 0] == 0  # the lifetime ended at step 0
+    finite = kernel(params[[0, 2, 3]], 2)
+    np.testing.assert_array_equal(a[[0, 2, 3]], finite)  # batch-independent
+
+
+def test_a_diverging_agent_run_logs_its_diverged_lifetimes(tmp_path):
+    from timegen.baselines.fitness import AgentFitness
+
+    fitness = AgentFitness("ann-abcd", "timegen/CartPole-v1", 20, episodes=2,
+                           agent_options={"hidden": (4, 4)})  # fmt: skip
+    hyper = ESHyperParams(population=4, antithetic=True)
+    theta0 = np.full(fitness.num_params, np.nan)  # every candidate diverges
+    result = run_es(fitness, hyper, theta0, seed=0, generations=2, out=tmp_path)
+    np.testing.assert_array_equal(result.history["diverged"], [8, 8])  # 4 candidates × 2
+    np.testing.assert_array_equal(result.history["tied"], [1, 1])
+    lines = (tmp_path / "log.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    for line in lines[1:]:
+        row = dict(zip(header, line.split(","), strict=True))
+        assert (row["diverged"], row["tied"]) == ("8", "1")
 
 
 def test_several_episodes_average_their_lifetimes():
@@ -540,7 +687,7 @@ def test_several_episodes_average_their_lifetimes():
         [_by_hand("ann-abcd", "timegen/CartPole-v1", 60, p, s) for s in episode_seeds(5, 3)]
         for p in params
     ]
-    np.testing.assert_array_equal(f(params, 5), [sum(e) / 3 for e in per_episode])
+    np.testing.assert_array_equal(f(params, 5)[:, 0], [sum(e) / 3 for e in per_episode])
 
 
 def test_ant_fitness_is_the_forward_reward_not_the_survival_bonus():
@@ -551,7 +698,7 @@ def test_ant_fitness_is_the_forward_reward_not_the_survival_bonus():
     params = np.stack([f.init_params(np.random.default_rng(i)) for i in range(2)])
     (s,) = episode_seeds(2, 1)
     expected = [_by_hand("ann-hebbian", "timegen/Ant-v5", 8, p, s, hidden=(4, 4)) for p in params]
-    np.testing.assert_allclose(f(params, 2), expected, rtol=1e-12)
+    np.testing.assert_allclose(f(params, 2)[:, 0], expected, rtol=1e-12)
 
 
 def test_a_failing_checkpoint_write_stops_the_run(tmp_path):

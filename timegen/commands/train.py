@@ -1,19 +1,27 @@
 """``timegen train``: train a reference plastic agent with OpenAI-ES at a training horizon.
 
 OpenAI-ES is Salimans et al. 2017, "Evolution Strategies as a Scalable Alternative to
-Reinforcement Learning"; the defaults are the paper's plain update (raw fitness, SGD), the
-options switch on Salimans et al.'s antithetic sampling, centred ranks, Adam and decays.
-Writes ``run.json``, ``es_state.npz``, ``log.csv``, ``agent_mean.npz`` and ``agent_best.npz``
-(checkpoints of the mean θ and of the best candidate) to ``--out`` (see
-:mod:`timegen.baselines.training`). Every argument is checked before any work starts.
+Reinforcement Learning"; the defaults are the recipe that learns the reference agents,
+:data:`timegen.baselines.training.RECIPE` (population 64, σ 0.1, lr 0.02, antithetic
+sampling, centred ranks, Adam). ``--no-antithetic --shaping none --optimizer sgd`` gives
+the paper's plain update. Writes ``run.json``, ``es_state.npz``, ``log.csv``,
+``agent_mean.npz`` and ``agent_best.npz`` (checkpoints of the mean θ and of the best
+candidate) to ``--out`` (see :mod:`timegen.baselines.training`). Every argument is checked
+before any work starts.
+
+The defaults are read from ``RECIPE`` and :class:`~timegen.baselines.training.TrainConfig`
+(not repeated here): an ES option left out stays None and is filled in :func:`run`, and
+``--help`` looks them up when it is printed (building the parser imports no baselines, so
+``timegen --help`` stays fast).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
-from dataclasses import fields
+from dataclasses import fields, replace
 from pathlib import Path
+from typing import Any
 
 from timegen.commands.options import (
     add_executor_options,
@@ -22,7 +30,31 @@ from timegen.commands.options import (
     positive_int,
 )
 
-_DEFAULTS = {"population": 64, "generations": 100, "seed": 0, "sigma": 0.1, "lr": 0.01}
+_FROM_CONFIG = ("generations", "seed")
+"""Options whose defaults are :class:`~timegen.baselines.training.TrainConfig`'s; the other
+ES options default to :data:`~timegen.baselines.training.RECIPE`'s fields."""
+
+
+def _defaults() -> dict[str, Any]:
+    """The defaults of the ES options (imports the baselines)."""
+    from timegen.baselines.training import RECIPE, TrainConfig
+
+    recipe = {f.name: getattr(RECIPE, f.name) for f in fields(RECIPE)}
+    config = {f.name: f.default for f in fields(TrainConfig) if f.name in _FROM_CONFIG}
+    return {**recipe, **config}
+
+
+def _help_shows_defaults(parser: argparse.ArgumentParser, actions: list[argparse.Action]) -> None:
+    """Have ``parser``'s help show the real defaults of ``actions`` (looked up when printed)."""
+    format_help = parser.format_help
+
+    def with_defaults() -> str:
+        defaults = _defaults()
+        for action in actions:
+            action.default = defaults[action.dest]
+        return format_help()
+
+    parser.format_help = with_defaults  # type: ignore[method-assign]
 
 
 def _hidden(text: str) -> tuple[int, ...]:
@@ -38,10 +70,12 @@ def _hidden(text: str) -> tuple[int, ...]:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``timegen train``."""
     parser.epilog = (
-        "The ES defaults are the paper's plain update (raw fitness, SGD), whose step grows "
-        "with the fitness scale: on CartPole at H=200 it needs --lr 0.001. The recipe of the "
-        "learning test (ann-abcd and snn-stdp reach H=200): --antithetic --shaping "
-        "centered_rank --optimizer adam --sigma 0.1 --lr 0.02 --population 64."
+        "The ES defaults are the recipe that learns the reference agents on CartPole "
+        "(timegen.baselines.training.RECIPE: antithetic sampling, centred ranks, Adam). "
+        "--no-antithetic --shaping none --optimizer sgd gives the paper's plain update, whose "
+        "step grows with the fitness scale (on CartPole at H=200 it needs --lr 0.001). log.csv "
+        "counts per generation the lifetimes that diverged and marks tied generations (every "
+        "candidate with the same fitness: ES has no gradient there)."
     )
     run = parser.add_argument_group("what to train")
     run.add_argument(
@@ -83,55 +117,57 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=1,
         help="episodes per candidate; fitness is their mean (default: 1)",
     )
-    es = parser.add_argument_group("evolution strategy (defaults: the paper's update)")
-    es.add_argument(
-        "--population",
-        type=int,
-        default=_DEFAULTS["population"],
-        metavar="P",
-        help="candidates per generation, >= 2 (default: 64)",
-    )
-    es.add_argument(
-        "--generations",
-        type=nonnegative_int,
-        default=_DEFAULTS["generations"],
-        metavar="G",
-        help="generations in total (default: 100)",
-    )
-    es.add_argument(
-        "--seed",
-        type=nonnegative_int,
-        default=_DEFAULTS["seed"],
-        metavar="S",
-        help="integer seed of the run (default: 0)",
-    )
-    es.add_argument(
-        "--sigma",
-        type=float,
-        default=_DEFAULTS["sigma"],
-        help="initial perturbation std σ (default: 0.1)",
-    )
-    es.add_argument(
-        "--lr", type=float, default=_DEFAULTS["lr"], help="initial learning rate α (default: 0.01)"
-    )
-    es.add_argument("--antithetic", action="store_true", help="mirrored sampling (even P)")
-    es.add_argument(
-        "--shaping",
-        choices=("none", "centered_rank"),
-        default="none",
-        help="fitness shaping (default: none, the raw fitness)",
-    )
-    es.add_argument(
-        "--optimizer",
-        choices=("sgd", "adam"),
-        default="sgd",
-        help="update rule (default: sgd, the paper's)",
-    )
-    es.add_argument("--weight-decay", type=float, default=0.0, help="L2 coefficient (default 0)")
-    es.add_argument("--lr-decay", type=float, default=1.0, help="α decay per generation")
-    es.add_argument("--lr-min", type=float, default=0.0, help="α floor")
-    es.add_argument("--sigma-decay", type=float, default=1.0, help="σ decay per generation")
-    es.add_argument("--sigma-min", type=float, default=0.0, help="σ floor")
+    es = parser.add_argument_group("evolution strategy (defaults: the recipe that learns)")
+    actions = [
+        es.add_argument(
+            "--population",
+            type=int,
+            metavar="P",
+            help="candidates per generation, >= 2, even with antithetic sampling "
+            "(default: %(default)s)",
+        ),
+        es.add_argument(
+            "--generations",
+            type=nonnegative_int,
+            metavar="G",
+            help="generations in total (default: %(default)s)",
+        ),
+        es.add_argument(
+            "--seed",
+            type=nonnegative_int,
+            metavar="S",
+            help="integer seed of the run (default: %(default)s)",
+        ),
+        es.add_argument(
+            "--sigma", type=float, help="initial perturbation std σ (default: %(default)s)"
+        ),
+        es.add_argument("--lr", type=float, help="initial learning rate α (default: %(default)s)"),
+        es.add_argument(
+            "--antithetic",
+            action=argparse.BooleanOptionalAction,
+            help="mirrored sampling, even P (default: %(default)s)",
+        ),
+        es.add_argument(
+            "--shaping",
+            choices=("none", "centered_rank"),
+            help="fitness shaping; none is the raw fitness (default: %(default)s)",
+        ),
+        es.add_argument(
+            "--optimizer",
+            choices=("sgd", "adam"),
+            help="update rule; sgd is the paper's (default: %(default)s)",
+        ),
+        es.add_argument("--weight-decay", type=float, help="L2 coefficient (default: %(default)s)"),
+        es.add_argument(
+            "--lr-decay", type=float, help="α decay per generation (default: %(default)s)"
+        ),
+        es.add_argument("--lr-min", type=float, help="α floor (default: %(default)s)"),
+        es.add_argument(
+            "--sigma-decay", type=float, help="σ decay per generation (default: %(default)s)"
+        ),
+        es.add_argument("--sigma-min", type=float, help="σ floor (default: %(default)s)"),
+    ]
+    _help_shows_defaults(parser, actions)
     where = parser.add_argument_group("where")
     where.add_argument(
         "--out",
@@ -168,19 +204,25 @@ def run(args: argparse.Namespace) -> int:
         get_task(args.env)
     except ValueError as error:
         return _error(str(error))
-    if args.population < 2:
+    if args.population is not None and args.population < 2:
         return _error(f"--population must be at least 2, got {args.population}")
     problem = executor_problem(args)
     if problem:
         return _error(problem)
 
-    from timegen.baselines.es import ESHyperParams
-    from timegen.baselines.training import RunDirectoryError, TrainConfig, train_agent
+    from timegen.baselines.training import RECIPE, RunDirectoryError, TrainConfig, train_agent
 
-    try:
-        hyper = ESHyperParams(
-            **{f.name: getattr(args, f.name) for f in fields(ESHyperParams) if f.name in args}
+    given = {f.name: getattr(args, f.name) for f in fields(RECIPE) if f.name in args}
+    given = {name: value for name, value in given.items() if value is not None}
+    population = given.get("population", RECIPE.population)
+    if given.get("antithetic", RECIPE.antithetic) and population % 2:
+        return _error(
+            f"--population must be even with antithetic sampling (the default), got "
+            f"{population}; pass --no-antithetic for an odd population"
         )
+    run_options = {k: getattr(args, k) for k in _FROM_CONFIG if getattr(args, k) is not None}
+    try:
+        hyper = replace(RECIPE, **given)
         config = TrainConfig(
             agent=args.agent,
             env=args.env,
@@ -188,10 +230,9 @@ def run(args: argparse.Namespace) -> int:
             topology=args.topology,
             neuron=args.neuron,
             hidden=tuple(args.hidden),
-            generations=args.generations,
-            seed=args.seed,
             episodes=args.episodes,
             es=hyper,
+            **run_options,
         )
         fitness = config.fitness()
         result = train_agent(
