@@ -46,6 +46,21 @@ def episode_seeds(seed: int, episodes: int) -> list[int]:
     return [int(s) for s in ss.generate_state(episodes, np.uint32)]
 
 
+def observation_scale(task: Any, space: Any) -> tuple[float, ...]:
+    """Per-component observation scale for spiking inputs (``SNNSettings.obs_scale``).
+
+    The task's ``observation_scale`` where the task table gives one (CartPole); else
+    ``max(|low|, |high|)`` of each component whose bounds are finite, and 1 where they are not
+    (MuJoCo observations are unbounded).
+    """
+    if task.observation_scale is not None:
+        return tuple(float(x) for x in task.observation_scale)
+    low = np.asarray(space.low, np.float64).ravel()
+    high = np.asarray(space.high, np.float64).ravel()
+    bound = np.maximum(np.abs(low), np.abs(high))
+    return tuple(float(b) if np.isfinite(b) and b > 0 else 1.0 for b in bound)
+
+
 @dataclass(frozen=True)
 class Sphere:
     """Test problem: ``f(x) = -Σ_j (x_j - target)²``, maximal (0) at ``x = target · 1``.
@@ -130,6 +145,9 @@ class AgentFitness:
             obs_space, act_space = env.observation_space, env.action_space
             discrete = isinstance(act_space, spaces.Discrete)
             action_dim = int(act_space.n) if discrete else int(np.prod(act_space.shape))
+            options = dict(self.agent_options)
+            if self.kind.startswith("snn-") and options.get("obs_scale") is None:
+                options["obs_scale"] = observation_scale(self.task, obs_space)
             self._cache["agent"] = make_agent(
                 self.kind,
                 obs_dim=int(np.prod(obs_space.shape)),
@@ -137,7 +155,7 @@ class AgentFitness:
                 discrete=discrete,
                 topology=self.topology,
                 neuron=self.neuron,
-                **self.agent_options,
+                **options,
             )
             if not discrete:
                 low, high = act_space.low.astype(np.float64), act_space.high.astype(np.float64)
@@ -245,4 +263,4 @@ class AgentFitness:
         return fitness, diverged
 
 
-__all__ = ["CARTPOLE_ID", "AgentFitness", "Sphere", "episode_seeds"]
+__all__ = ["CARTPOLE_ID", "AgentFitness", "Sphere", "episode_seeds", "observation_scale"]

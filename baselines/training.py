@@ -399,6 +399,12 @@ def run_es(
 _INIT_STREAM = 2
 
 
+def initial_mean(fitness: AgentFitness, seed: int) -> np.ndarray:
+    """θ₀ of a run with ``seed``: the agent's initial individual from the run's own stream."""
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(_INIT_STREAM,)))
+    return fitness.init_params(rng)
+
+
 @dataclass(frozen=True)
 class TrainConfig:
     """One agent training run (what ``timegen train`` takes); the ES defaults to :data:`RECIPE`."""
@@ -498,8 +504,7 @@ def train_agent(
     check_run_directory(out, identity, resume)  # before any worker starts
 
     def init() -> np.ndarray:
-        rng = np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(_INIT_STREAM,)))
-        return fitness.init_params(rng)
+        return initial_mean(fitness, config.seed)
 
     spec = fitness.agent.spec
     extra = {"es_seed": config.seed, "es_population": config.es.population}
@@ -537,6 +542,7 @@ __all__ = [
     "TrainResult",
     "atomic_write",
     "check_run_directory",
+    "initial_mean",
     "load_npz",
     "npz_bytes",
     "run_es",

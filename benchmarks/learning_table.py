@@ -13,8 +13,8 @@ fraction of H) or ``generations`` have run; the cell records that first generati
 Each finished cell is appended to ``OUT/cells.csv`` at once (a rerun skips finished cells);
 ``OUT/table.md`` is the table. ``--before DIR`` adds the cells of another run (e.g. the same
 command on an older checkout) as a "before" column. The ES loop is the trainer's own
-(:class:`~timegen.baselines.es.OpenES` ask/tell, the run's θ₀ stream), evaluated in this
-process (numba uses every core).
+(:func:`timegen.baselines.learning.first_generation`), evaluated in this process (numba uses
+every core).
 """
 
 from __future__ import annotations
@@ -22,44 +22,28 @@ from __future__ import annotations
 import argparse
 import csv
 import os
-import time
 from pathlib import Path
 
-import numpy as np
-
 from timegen.baselines import AGENTS
-from timegen.baselines.es import OpenES
-from timegen.baselines.executors import SerialExecutor
-from timegen.baselines.training import RECIPE, TrainConfig, split_fitness
+from timegen.baselines.learning import first_generation
+from timegen.baselines.training import TrainConfig
 
 COLUMNS = ("kind", "topology", "seed", "horizon", "target", "first", "generations", "last_mean",
-           "best_mean", "seconds")  # fmt: skip
-_INIT_STREAM = 2  # the θ₀ stream of timegen.baselines.training.train_agent
+           "best_mean", "diverged", "seconds")  # fmt: skip
 
 
 def run_cell(kind: str, topology: str, seed: int, horizon: int, target: float,
              generations: int) -> dict:  # fmt: skip
     """Train one cell until the generation mean reaches ``target``; its table row."""
-    config = TrainConfig(agent=kind, horizon=horizon, topology=topology, seed=seed, es=RECIPE)
-    fitness = config.fitness()
-    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(_INIT_STREAM,)))
-    strategy = OpenES(fitness.num_params, RECIPE)
-    params, state = strategy.init(fitness.init_params(rng), seed)
-    executor = SerialExecutor(fitness)
-    start, first, means = time.perf_counter(), None, []
-    while state.generation < generations:
-        population = strategy.ask(params, state)
-        values, _ = split_fitness(executor.submit(population)(), population.size)
-        means.append(float(values.mean()))
-        if means[-1] >= target:
-            first = state.generation
-            break
-        params, state = strategy.tell(params, state, population, values)
+    config = TrainConfig(agent=kind, horizon=horizon, topology=topology, seed=seed,
+                         generations=generations)  # fmt: skip
+    r = first_generation(config, target)
     return {
         "kind": kind, "topology": topology, "seed": seed, "horizon": horizon,
-        "target": target, "first": "" if first is None else first, "generations": len(means),
-        "last_mean": round(means[-1], 2), "best_mean": round(max(means), 2),
-        "seconds": round(time.perf_counter() - start, 2),
+        "target": target, "first": "" if r.first is None else r.first,
+        "generations": len(r.means), "last_mean": round(r.means[-1], 2),
+        "best_mean": round(max(r.means), 2), "diverged": r.diverged,
+        "seconds": round(r.seconds, 2),
     }  # fmt: skip
 
 
