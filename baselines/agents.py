@@ -198,21 +198,7 @@ class PlasticAgent:
 
     def _zero_state(self, rows: np.ndarray) -> None:
         """Zero every state array of the individuals in ``rows`` (after divergence)."""
-        if isinstance(self.net, KernelPopulation):
-            self.net.zero(rows)
-            return
-        for arrays in vars(self.net).values():
-            if isinstance(arrays, dict):
-                arrays = list(arrays.values())
-            if isinstance(arrays, np.ndarray):
-                arrays = [arrays]
-            if not isinstance(arrays, list | tuple):
-                continue
-            for a in arrays:
-                if not isinstance(a, np.ndarray) or a.dtype != np.float32 or a.ndim == 0:
-                    continue
-                if a.shape[0] == rows.shape[0]:
-                    a[rows] = 0
+        self.net.zero(rows)
 
 
 def _agent_class(kind: str, family: str, rule: str) -> type[PlasticAgent]:

@@ -140,6 +140,11 @@ class AnnPopulation:
         p = params.shape[0]
         self.prev = [np.zeros((p, n), DTYPE) for n in self.sizes]
 
+    def zero(self, rows: np.ndarray) -> None:
+        """Zero the state (weights, activities) of the individuals ``rows`` (bool ``(P,)``)."""
+        for a in (*self.mats.values(), *self.prev):
+            a[rows] = 0
+
     def step(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One env step: returns output activity ``(P, n_L)`` in (-1, 1) and ``bad (P,)``."""
         m, groups = self.mats, {g.name: g for g in self.layout.groups}
@@ -202,6 +207,11 @@ class SnnPopulation:
         self.spikes = [a.copy() for a in z]
         self.x_plus = [a.copy() for a in z]
         self.y_minus = [a.copy() for a in z]
+
+    def zero(self, rows: np.ndarray) -> None:
+        """Zero the state (weights, membranes, spikes, traces) of the individuals ``rows``."""
+        for a in (*self.mats.values(), *self.v, *self.spikes, *self.x_plus, *self.y_minus):
+            a[rows] = 0
 
     def step(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One env step: returns the output scores ``(P, n_L)`` and ``bad (P,)``."""

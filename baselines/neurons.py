@@ -84,9 +84,7 @@ class SNNSettings:
         ``(n_obs,)`` float32."""
         scale = np.ones(n_obs) if self.obs_scale is None else np.asarray(self.obs_scale)
         if scale.shape != (n_obs,):
-            raise ValueError(
-                f"obs_scale has {scale.size} components, the observation has {n_obs}"
-            )
+            raise ValueError(f"obs_scale has {scale.size} components, the observation has {n_obs}")
         return (self.input_gain / scale).astype(np.float32)
 
     def membrane_coefficients(self) -> tuple[np.float32, np.float32, np.float32]:

@@ -592,13 +592,16 @@ def _by_hand(kind, env_id, horizon, params, seed, hidden=(8, 8)):
 
     import timegen
     from timegen.baselines import make_agent
+    from timegen.baselines.fitness import observation_scale
 
     task = timegen.get_task(env_id)
     env = gym.make(env_id, horizon=horizon)
     discrete = isinstance(env.action_space, spaces.Discrete)
+    spiking = {"obs_scale": observation_scale(task, env.observation_space)}
     agent = make_agent(kind, int(np.prod(env.observation_space.shape)),
                        int(env.action_space.n) if discrete else env.action_space.shape[0],
-                       discrete, hidden=hidden)  # fmt: skip
+                       discrete, hidden=hidden,
+                       **(spiking if kind.startswith("snn-") else {}))  # fmt: skip
     agent.set_params(params)
     agent.reset(seed)
     obs, _ = env.reset(seed=seed)
@@ -635,14 +638,7 @@ def test_cartpole_fitness_is_steps_survived_on_both_paths(kind):
     np.testing.assert_array_equal(kernel(params[2:4], 11), a[2:4])  # batch-independent
 
 
-_NAN_NEIGHBOURS = pytest.mark.xfail(
-    strict=True,
-    reason="known bug: on the generic path a diverged snn-stdp candidate changes the lifetimes "
-    "of others in its batch of 4 (the kernel is unaffected)",
-)
-
-
-@pytest.mark.parametrize("kind", ["ann-abcd", pytest.param("snn-stdp", marks=_NAN_NEIGHBOURS)])
+@pytest.mark.parametrize("kind", ["ann-abcd", "snn-stdp"])
 def test_fitness_counts_the_episodes_that_diverged_on_both_paths(kind):
     from timegen.baselines.fitness import AgentFitness
 
