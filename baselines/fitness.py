@@ -163,6 +163,12 @@ class AgentFitness:
         return self._cache["agent"]
 
     @property
+    def max_fitness(self) -> float | None:
+        """The best fitness possible: H on a lifespan task (every lifetime reached the
+        horizon), None on a reward task."""
+        return float(self.horizon) if self.task.kind == "lifespan" else None
+
+    @property
     def num_params(self) -> int:
         """M, evolved parameters per candidate."""
         return int(self.agent.num_params)

@@ -226,9 +226,12 @@ def split_fitness(values: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray
     raise ValueError(f"fitness must be shaped ({size},) or ({size}, 2), got {values.shape}")
 
 
-def _report_ties(history: dict[str, list[float]]) -> None:
-    """One warning for the run's tied generations (every candidate with the same fitness)."""
+def _report_ties(history: dict[str, list[float]], ceiling: float | None = None) -> None:
+    """One warning for the run's tied generations (every candidate with the same fitness),
+    leaving out those tied at ``ceiling``, the best fitness possible (all reached H)."""
     tied = np.flatnonzero(np.asarray(history["tied"]) > 0)
+    if ceiling is not None:
+        tied = tied[np.asarray(history["mean"])[tied] < ceiling]
     if len(tied):
         first = int(tied[0])
         log.warning(
@@ -387,7 +390,7 @@ def run_es(
     finally:
         if bar is not None:
             bar.close()
-    _report_ties(history)
+    _report_ties(history, getattr(fitness, "max_fitness", None))
     return TrainResult(
         params=params,
         state=state,

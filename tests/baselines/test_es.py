@@ -502,6 +502,19 @@ def test_a_generation_whose_candidates_all_tie_is_logged_and_reported(tmp_path, 
     assert not caplog.records
 
 
+class _Ceiling(_Plateau):
+    """The plateau at 0 is the best fitness possible: ties there are success, not a warning."""
+
+    max_fitness = 0.0
+
+
+def test_ties_at_the_best_fitness_possible_are_logged_but_not_reported(caplog):
+    with caplog.at_level("WARNING", logger="timegen.baselines.training"):
+        result = run_es(_Ceiling(), HYPER, np.array([5.0, 0.0]), seed=0, generations=3)
+    np.testing.assert_array_equal(result.history["tied"], [1, 1, 1])
+    assert not caplog.records
+
+
 def test_resuming_a_state_without_the_new_history_is_refused(tmp_path):
     run_es(Sphere(3), HYPER, np.zeros(3), seed=2, generations=2, out=tmp_path)
     state = load_npz(tmp_path / "es_state.npz")

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
 from pathlib import Path
 
-from timegen.commands.options import add_executor_options, executor_problem
+from timegen.commands.options import add_executor_options, executor_problem, positive_int
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -23,6 +24,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--out", type=Path, default=None,
         help="output folder (default: reproduce-<experiment>[-quick])",
+    )  # fmt: skip
+    parser.add_argument(
+        "--max-lifetime", type=positive_int, default=None, metavar="STEPS",
+        help="cap of each uncapped evaluation lifetime (default: the experiment's, "
+        "10,000,000 for the full CartPole grid)",
     )  # fmt: skip
     add_executor_options(parser, "cells")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -44,6 +50,8 @@ def run(args: argparse.Namespace) -> int:
         experiment = CARTPOLE_SHIPPED
     else:
         experiment = EXPERIMENTS[(args.experiment, args.quick)]
+    if args.max_lifetime is not None:
+        experiment = replace(experiment, max_lifetime=args.max_lifetime)
     suffix = "-shipped" if args.shipped else "-quick" if args.quick else ""
     out = args.out or Path(f"reproduce-{args.experiment}{suffix}")
     report = run_experiment(
