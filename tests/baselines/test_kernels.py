@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from gymnasium.envs.classic_control.cartpole import CartPoleEnv
 
+from tests.baselines.options import cartpole_options
 from timegen.baselines import make_agent
 from timegen.baselines.kernels import (
     _cartpole_step,
@@ -17,8 +18,9 @@ from timegen.baselines.kernels import (
 def test_kernel_equals_reference_over_1000_steps(agent_config):
     """Same actions every step and bit-identical weights after 1,000 CartPole steps."""
     kind, topology, neuron = agent_config
-    ref = make_agent(kind, 4, 2, True, topology, neuron, backend="numpy")
-    fast = make_agent(kind, 4, 2, True, topology, neuron, backend="numba")
+    opts = cartpole_options(kind)  # SNNs: one input gain per observation component
+    ref = make_agent(kind, 4, 2, True, topology, neuron, backend="numpy", **opts)
+    fast = make_agent(kind, 4, 2, True, topology, neuron, backend="numba", **opts)
     params = ref.init_population(np.random.default_rng(7), 3)
     ref.set_params(params)
     fast.set_params(params)
@@ -57,7 +59,7 @@ def _reference_lifetime(agent, params, cap, seed):
 
 def test_cartpole_kernel_equals_gymnasium_lifetimes(agent_config):
     kind, topology, neuron = agent_config
-    agent = make_agent(kind, 4, 2, True, topology, neuron)
+    agent = make_agent(kind, 4, 2, True, topology, neuron, **cartpole_options(kind))
     params = agent.init_population(np.random.default_rng(8), 4)
     seeds = [3, 1, 4, 1]
     res = cartpole_lifetimes(agent, params, horizon=200, seeds=seeds)

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from gymnasium.envs.classic_control.cartpole import CartPoleEnv
 
+from tests.baselines.options import cartpole_options
 from timegen.baselines import make_agent
 from timegen.baselines.controllers import balancing_params
 from timegen.baselines.kernels import cartpole_lifetimes
@@ -24,7 +25,7 @@ def _population(agent, seed: int) -> np.ndarray:
     scales = np.repeat([1e-4, 3e-4, 1e-3, 1e-2], 3)[:, None]
     long = bp + scales * rng.normal(size=(len(scales), bp.size))
     random = agent.init_population(rng, 3)
-    wild = agent.layout.unflatten(5000.0 * agent.init_population(rng, 3))  # rates far above 1
+    wild = agent.layout.unflatten(5e4 * agent.init_population(rng, 3))  # rates up to 5
     for g in agent.layout.groups:
         wild[g.name] *= np.float32(1e30)  # huge weights: overflow within a few steps
     wild = agent.layout.flatten(wild).astype(np.float64)
@@ -53,7 +54,8 @@ def test_single_equals_throughput_kernel(agent_config):
 def test_single_actions_equal_numpy_reference(agent_config):
     """Per-step actions of the latency kernel = the numpy reference agent on Gymnasium."""
     kind, topology, neuron = agent_config
-    agent = make_agent(kind, 4, 2, True, topology, neuron, backend="numpy")
+    agent = make_agent(kind, 4, 2, True, topology, neuron, backend="numpy",
+                       **cartpole_options(kind))  # fmt: skip
     params = _population(agent, 12)[[1, 4, 8]]
     n = 300
     got = cartpole_lifetimes_single(agent, params, n, seeds=[5, 6, 7], record_actions=n)

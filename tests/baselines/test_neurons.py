@@ -56,10 +56,14 @@ def test_spike_times_match_closed_form(neuron):
 
 def test_encode_and_decode():
     obs = np.array([[0.5, -0.25]], np.float32)
-    np.testing.assert_allclose(neurons.encode_observation(obs, 4.0), [[2.0, 0.0, 0.0, 1.0]])
-    assert neurons.decode_discrete(np.array([[1, 3, 3]])).tolist() == [1]
-    rates = neurons.spike_rate(np.array([[4, 1, 0, 3]], np.float32), 4)
-    np.testing.assert_allclose(neurons.decode_continuous(rates), [[1.0, -0.5]])
+    gains = np.float32([4.0, 4.0])
+    np.testing.assert_allclose(neurons.encode_observation(obs, gains), [[2.0, 0.0, 0.0, 1.0]])
+    scaled = neurons.SNNSettings(input_gain=4.0, obs_scale=(0.5, 2.0)).input_gains(2)
+    np.testing.assert_allclose(neurons.encode_observation(obs, scaled), [[4.0, 0.0, 0.0, 0.5]])
+    assert neurons.decode_discrete(np.array([[1, 3, 3]])).tolist() == [1]  # counts, V = 0
+    # counts (4, 1 | 0, 3) with resting membranes: ((4 − 0)/5, (1 − 3)/5)
+    score = neurons.output_score(np.float32([[4, 1, 0, 3]]), np.zeros((1, 4), np.float32))
+    np.testing.assert_allclose(neurons.decode_continuous(score, 4), [[0.8, -0.4]])
 
 
 def test_settings_validate():

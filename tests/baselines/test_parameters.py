@@ -7,6 +7,7 @@ the LIF equation of the paper and the score of ``neurons.output_score``.
 import numpy as np
 import pytest
 
+from tests.baselines.options import CARTPOLE_OBS_SCALE as CARTPOLE_SCALE
 from timegen.baselines import AGENTS, make_agent
 from timegen.baselines.neurons import (
     SNNSettings,
@@ -16,8 +17,6 @@ from timegen.baselines.neurons import (
     output_score,
 )
 from timegen.baselines.parameters import RATES, group_name, to_values
-
-CARTPOLE_SCALE = (2.4, 2.0, 0.21, 2.0)
 
 
 def _theta_with(agent, fill: dict[str, float]) -> np.ndarray:
