@@ -88,7 +88,9 @@ def to_theta(key: str, values: np.ndarray, family: str) -> np.ndarray:
     return values
 
 
-def initial_theta(key: str, shape: tuple[int, int], family: str, rng: np.random.Generator):
+def initial_theta(
+    key: str, shape: tuple[int, int], family: str, rng: np.random.Generator
+) -> np.ndarray:
     """θ₀ of one matrix ``(post, pre)``, drawn from ``rng`` (see the module table)."""
     name = group_name(key)
     if name == "W":
