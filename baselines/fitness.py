@@ -37,6 +37,8 @@ from typing import Any
 
 import numpy as np
 
+from timegen.rollout import run_batched
+
 CARTPOLE_ID = "timegen/CartPole-v1"
 
 
@@ -157,9 +159,6 @@ class AgentFitness:
                 neuron=self.neuron,
                 **options,
             )
-            if not discrete:
-                low, high = act_space.low.astype(np.float64), act_space.high.astype(np.float64)
-                self._cache["action_scale"] = (low, high)
         return self._cache["agent"]
 
     @property
@@ -228,45 +227,21 @@ class AgentFitness:
         return result.lifespan.astype(np.float64), np.asarray(result.diverged, bool)
 
     def gym_episode(self, params: np.ndarray, seed: int) -> tuple[np.ndarray, np.ndarray]:
-        """The generic path: ``n`` scalar envs stepped in lockstep with the batched agent;
-        fitnesses ``(n,)`` and diverged ``(n,)`` bool (the agent's state became non-finite
-        while its lifetime ran; a simulation that blows up ends the lifetime uncounted)."""
-        n = params.shape[0]
-        agent, envs = self.agent, self._envs(n)
+        """The generic path: ``n`` scalar envs stepped in lockstep with the batched agent by
+        the rollout scoring uses too (:func:`timegen.rollout.run_batched`); fitnesses ``(n,)``
+        and diverged ``(n,)`` bool (the agent's state became non-finite while its lifetime
+        ran; a simulation that blows up ends the lifetime, not counted as divergence)."""
         key = self.task.fitness_key
         lifespan = self.task.kind == "lifespan"
-        obs = np.stack([np.asarray(env.reset(seed=seed)[0], np.float32).ravel() for env in envs])
-        agent.set_params(params)
-        agent.reset(seed)
-        alive = np.ones(n, dtype=bool)
-        diverged = np.zeros(n, dtype=bool)
-        fitness = np.zeros(n)
-        scale = self._cache.get("action_scale")
-        while alive.any():
-            actions = np.asarray(agent.act(obs))
-            newly = alive & (np.asarray(agent.diverged_at) >= 0)
-            diverged |= newly
-            alive &= ~newly
-            for i in np.flatnonzero(alive):
-                a = actions[i]
-                if scale is not None:
-                    low, high = scale
-                    a = (low + (np.asarray(a, np.float64) + 1.0) * 0.5 * (high - low)).astype(
-                        envs[i].action_space.dtype
-                    )
-                else:
-                    a = int(a)
-                o, reward, terminated, truncated, info = envs[i].step(a)
-                gain = 1.0 if lifespan else float(reward if key is None else info[key])
-                o = np.asarray(o, np.float32).ravel()
-                if not (np.isfinite(gain) and np.isfinite(o).all()):
-                    alive[i] = False  # the simulation blew up: the lifetime ends here
-                    continue
-                fitness[i] += gain
-                obs[i] = o
-                if terminated or truncated:
-                    alive[i] = False
-        return fitness, diverged
+
+        def gain(reward: float, info: dict[str, Any]) -> float:
+            return 1.0 if lifespan else float(reward if key is None else info[key])
+
+        n = params.shape[0]
+        self.agent.set_params(params)
+        outcomes = run_batched(self.agent, self._envs(n), [seed] * n, gain)
+        fitness = np.array([o.total for o in outcomes])
+        return fitness, np.array([o.ending == "diverged" for o in outcomes])
 
 
 __all__ = ["CARTPOLE_ID", "AgentFitness", "Sphere", "episode_seeds", "observation_scale"]

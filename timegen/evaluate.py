@@ -27,6 +27,7 @@ from timegen.envs import get_task
 from timegen.horizon import DEFAULT_MAX_LIFETIME, check_horizon, check_max_lifetime
 from timegen.lifetimes import encode_series, make_table, row_from_record
 from timegen.perturbations import Perturbation, as_perturbation
+from timegen.rollout import run_batched
 from timegen.wrappers import checkpoint_steps
 
 CARTPOLE_ID = "timegen/CartPole-v1"
@@ -198,38 +199,28 @@ def _diverged_row(env: gym.Env, step: int, identity: dict[str, Any]) -> dict[str
 def _batched(agent: Any, env_id: str, ids: list[dict[str, Any]], horizon: int,
              max_lifetime: int, progress: bool,
              perturbation: Perturbation | None = None) -> pd.DataFrame:  # fmt: skip
-    """Scalar envs, one per episode, stepped in Python; the agent acts for all at once."""
+    """Scalar envs, one per episode, stepped by the rollout training uses too
+    (:func:`timegen.rollout.run_batched`: the same action mapping); the agent acts for all."""
     single = agent.params
     agent.set_params(np.repeat(single, len(ids), axis=0))
     envs = [_make_env(env_id, horizon, max_lifetime, perturbation) for _ in ids]
-    obs = np.stack([env.reset(seed=i["seed"])[0] for env, i in zip(envs, ids, strict=True)])
-    agent.reset([i["seed"] for i in ids])
-    rows: list[dict[str, Any] | None] = [None] * len(ids)
-    alive = np.ones(len(ids), dtype=bool)
     bar = _progress_bar(progress, max_lifetime, env_id)
-    step = 0
     try:
-        while alive.any():
-            actions = agent.act(obs)
-            for e in np.flatnonzero(alive):
-                if agent.diverged_at[e] >= 0:
-                    rows[e] = _diverged_row(envs[e], int(agent.diverged_at[e]), ids[e])
-                    alive[e] = False
-                    continue
-                obs[e], _, terminated, truncated, info = envs[e].step(actions[e])
-                if terminated or truncated:
-                    rows[e] = row_from_record(info["timegen"], **ids[e])
-                    alive[e] = False
-            step += 1
-            if bar is not None:
-                bar.update(1)
+        outcomes = run_batched(agent, envs, [i["seed"] for i in ids],
+                               on_step=None if bar is None else lambda: bar.update(1))  # fmt: skip
+        rows = [
+            row_from_record(o.info["timegen"], **identity)
+            if o.ending in ("terminated", "truncated")
+            else _diverged_row(env, o.steps, identity)
+            for o, env, identity in zip(outcomes, envs, ids, strict=True)
+        ]
     finally:
         agent.set_params(single)
         for env in envs:
             env.close()
         if bar is not None:
             bar.close()
-    return make_table(rows)  # type: ignore[arg-type]
+    return make_table(rows)
 
 
 def _progress_bar(progress: bool, total: int, label: str) -> Any:
