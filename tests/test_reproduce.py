@@ -3,6 +3,7 @@
 from dataclasses import replace
 
 import pandas as pd
+import pytest
 
 from timegen.cli import main
 from timegen.lifetimes import read_table
@@ -52,3 +53,31 @@ def test_same_numbers_on_serial_and_process_and_finished_cells_are_skipped(tmp_p
     stamp = (tmp_path / "serial" / "cells" / "ann-abcd-ff-h50-s0.csv").stat().st_mtime_ns
     run_experiment(TINY, tmp_path / "serial", executor="serial", progress=False)
     assert (tmp_path / "serial" / "cells" / "ann-abcd-ff-h50-s0.csv").stat().st_mtime_ns == stamp
+
+
+def test_shipped_option_errors_name_what_was_wrong(tmp_path, capsys):
+    assert main(["reproduce", "ant", "--shipped", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "CartPole checkpoints only" in err and "--quick" not in err
+    assert main(["reproduce", "cartpole", "--shipped", "--quick", "--out", str(tmp_path)]) == 2
+    assert "takes no --quick" in capsys.readouterr().err
+
+
+def test_max_lifetime_option_caps_the_evaluation(tmp_path, monkeypatch):
+    """``--max-lifetime`` replaces the experiment's cap (checked before any cell runs)."""
+    import timegen.reproduce
+
+    seen = {}
+
+    def fake_run(experiment, out, *args, **kwargs):
+        seen["max_lifetime"] = experiment.max_lifetime
+        return {"stop": True}
+
+    monkeypatch.setattr(timegen.reproduce, "run_experiment", fake_run)
+    monkeypatch.setattr(timegen.reproduce, "format_report", lambda report: "")
+    args = ["reproduce", "cartpole", "--max-lifetime", "1234", "--out", str(tmp_path)]
+    assert main(args) == 0
+    assert seen["max_lifetime"] == 1234
+    with pytest.raises(SystemExit) as exit_info:  # argparse: a usage error
+        main(["reproduce", "cartpole", "--max-lifetime", "0", "--out", str(tmp_path)])
+    assert exit_info.value.code == 2

@@ -43,9 +43,14 @@ def run(args: argparse.Namespace) -> int:
         print(f"timegen reproduce: error: {problem}", file=sys.stderr)
         return 2
     if args.shipped:
-        if args.experiment != "cartpole" or args.quick:
-            print("timegen reproduce: error: --shipped evaluates the shipped CartPole checkpoints; "
-                  "it takes no --quick", file=sys.stderr)  # fmt: skip
+        if args.experiment != "cartpole":
+            print("timegen reproduce: error: --shipped evaluates the shipped CartPole checkpoints "
+                  f"only (no {args.experiment} checkpoints are evaluated this way); run "
+                  "'timegen reproduce cartpole --shipped'", file=sys.stderr)  # fmt: skip
+            return 2
+        if args.quick:
+            print("timegen reproduce: error: --shipped takes no --quick (it trains nothing; "
+                  "drop one of the two)", file=sys.stderr)  # fmt: skip
             return 2
         experiment = CARTPOLE_SHIPPED
     else:
