@@ -293,3 +293,45 @@ def test_leaderboard_requirements_command(tmp_path, capsys):
 def test_the_shipped_submissions_are_valid():
     root = Path(__file__).parents[1] / "leaderboard"
     assert leaderboard.validate(leaderboard.submission_files(root)) == []
+
+
+def test_a_failing_build_deletes_no_result(tmp_path, monkeypatch):
+    """A submission whose checkpoint went missing, and one whose rescoring raises, keep their
+    results folders; only a removed submission file's folder goes."""
+    root = make_board(tmp_path)
+    build(root, protocols=TINY, figures=False)
+    before = {p.name: (p / "lifetimes.csv").read_text() for p in (root / "results").iterdir()}
+    assert sorted(before) == sorted([*REFERENCES, THIRD_PARTY])
+    (root / "submissions" / "ckpt" / "ann-oja-h200.npz").unlink()  # ref-ann-oja: invalid now
+    import timegen.scoring
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("the machine ran out of disk")
+
+    monkeypatch.setattr(timegen.scoring, "score_submission", broken)
+    (root / "submissions" / f"{THIRD_PARTY}.toml").write_text(
+        (root / "submissions" / f"{THIRD_PARTY}.toml").read_text() + "\n# changed\n"
+    )  # stale: rescored, and the rescoring raises
+    report = build(root, protocols=TINY, figures=False)
+    problems = "\n".join(report.problems)
+    assert "ann-oja-h200.npz" in problems
+    assert "the machine ran out of disk (the previous result is kept)" in problems
+    after = {p.name: (p / "lifetimes.csv").read_text() for p in (root / "results").iterdir()}
+    assert after == before  # nothing deleted, nothing half-written
+    (root / "submissions" / "ref-snn-stdp.toml").unlink()
+    monkeypatch.undo()
+    build(root, protocols=TINY, figures=False)
+    assert sorted(p.name for p in (root / "results").iterdir()) == ["ref-ann-oja", THIRD_PARTY]
+
+
+def test_an_unreadable_submission_file_stops_pruning(tmp_path):
+    subs = tmp_path / "submissions"
+    subs.mkdir()
+    shutil.copytree(EXAMPLE_AGENTS, tmp_path / "agents")
+    balancer(subs, "kept")
+    (subs / "garbled.toml").write_text("name = [unterminated\n")
+    (tmp_path / "results" / "garbled-owner").mkdir(parents=True)
+    (tmp_path / "results" / "garbled-owner" / "summary.json").write_text("{}")
+    report = build(tmp_path, protocols=TINY, figures=False)
+    assert any("garbled.toml" in p for p in report.problems)
+    assert (tmp_path / "results" / "garbled-owner" / "summary.json").is_file()

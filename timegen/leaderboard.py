@@ -32,7 +32,10 @@ failed is never reused.
 
 **Problems** (an invalid file, e.g. an unknown task; two submissions with one name; a
 scoring that fails) are collected in :attr:`BuildReport.problems`, listed under "Not
-ranked", and the rest of the board is still built.
+ranked", and the rest of the board is still built. A build never deletes a result it did
+not replace: a new result is swapped in only once completely written, a scoring that raises
+keeps the previous one, and ``results/<name>/`` is removed only when no submission file
+declares ``name`` any more (valid or not).
 """
 
 from __future__ import annotations
@@ -43,6 +46,7 @@ import json
 import math
 import os
 import shutil
+import tomllib
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import astuple, dataclass, field
 from datetime import UTC, datetime
@@ -145,6 +149,16 @@ class BuildReport:
 def submission_files(root: Path) -> list[Path]:
     """The submission files of a board, sorted."""
     return sorted((root / "submissions").glob("*.toml"))
+
+
+def declared_name(path: Path) -> str | None:
+    """The ``name`` a submission file declares, read leniently (None if it cannot be read):
+    a file that fails validation still owns its results folder."""
+    try:
+        name = tomllib.loads(path.read_text(encoding="utf-8")).get("name")
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return None
+    return name if isinstance(name, str) else None
 
 
 def load_all(paths: Iterable[Path]) -> tuple[list[Submission], list[str]]:
@@ -255,21 +269,33 @@ def score_entry(
     figures: bool = True,
     step_timeout: float = 10.0,
 ) -> Entry:
-    """Score one submission into ``out`` (replacing what was there); never raises."""
+    """Score one submission into ``out``; never raises.
+
+    The new result replaces what was in ``out`` only once it is completely written (into a
+    sibling folder, then swapped in); a scoring that raises leaves the previous result.
+    """
     from timegen.scoring import score_submission, write_results
 
     key = cache_key(submission, protocol)
-    shutil.rmtree(out, ignore_errors=True)
     try:
         result = score_submission(submission, protocol=protocol, step_timeout=step_timeout)
     except Exception as exc:  # a submission must not bring the board down
-        return Entry(submission, "failed", error=f"scoring raised {type(exc).__name__}: {exc}")
+        kept = " (the previous result is kept)" if out.is_dir() else ""
+        message = f"scoring raised {type(exc).__name__}: {exc}{kept}"
+        return Entry(submission, "failed", error=message)
     result.summary["leaderboard"] = {
         "cache_key": None if result.error else key,
         "files": file_digests(submission),
         "scored_at": _now(),
     }
-    write_results(result, out, figures=figures)
+    new, old = out.with_name(f".{out.name}.new"), out.with_name(f".{out.name}.old")
+    shutil.rmtree(new, ignore_errors=True)
+    write_results(result, new, figures=figures)
+    shutil.rmtree(old, ignore_errors=True)
+    if out.exists():
+        out.rename(old)
+    new.rename(out)
+    shutil.rmtree(old, ignore_errors=True)
     status = "failed" if result.error else "scored"
     return Entry(submission, status, result.summary, result.error)
 
@@ -796,6 +822,13 @@ def prune_results(root: Path, keep: set[str]) -> None:
             shutil.rmtree(folder)
 
 
+def names_to_keep(paths: Sequence[Path]) -> set[str] | None:
+    """The names whose results a build keeps: every name a submission file declares, valid or
+    not (None when some file's name cannot be read: then nothing may be removed)."""
+    names = {declared_name(p) for p in paths}
+    return None if None in names else names  # type: ignore[return-value]
+
+
 def collect(
     root: Path,
     submissions: Sequence[Submission],
@@ -834,13 +867,16 @@ def build(
     """
     root = Path(root)
     (root / "results").mkdir(parents=True, exist_ok=True)
-    submissions, problems = load_all(submission_files(root))
+    files = submission_files(root)
+    submissions, problems = load_all(files)
     chosen = {
         s.env_id: (protocols or {}).get(s.env_id) or task_protocol(s.env_id) for s in submissions
     }
     entries = collect(root, submissions, chosen, figures, step_timeout, log)
     problems += [f"{e.submission.path}: scoring failed: {e.error}" for e in entries if not e.ranked]
-    prune_results(root, {s.name for s in submissions})
+    keep = names_to_keep(files)
+    if keep is not None:  # a file whose name cannot be read might own any folder
+        prune_results(root, keep)
     board = rank(entries)
     written = [write_csv(entries, root / "results.csv")]
     written += write_plots(root, board) if figures else []
