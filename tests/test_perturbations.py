@@ -630,7 +630,7 @@ def test_score_a_suite_submission_trained_on_the_base_task(tmp_path):
     assert suite_rows["protocol"].tolist() == [PERTURBATION_VERSION] * 2
     assert suite_rows["indefinite_fraction"].tolist()[0] == 1.0
     summary = json.loads((tmp_path / "results" / "balancer" / "summary.json").read_text())
-    assert summary["headline"]["km_median_post_ratio"]["value"] is None  # infinite
+    assert summary["headline"]["km_median_post_ratio"]["value"] == "inf"  # written as such
     html = (tmp_path / "index.html").read_text()
     assert 'id="perturbation-suite"' in html
     assert timegen.__version__

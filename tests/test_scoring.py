@@ -1,5 +1,7 @@
 """End-to-end scoring of scripted third-party agents with known lifespans."""
 
+import json
+import math
 import re
 from pathlib import Path
 
@@ -8,6 +10,7 @@ import pytest
 from gymnasium.envs.classic_control.cartpole import CartPoleEnv
 
 from tests.controllers import WEAK_GAINS, lifespan_on_gymnasium
+from timegen.commands.score import format_summary
 from timegen.lifetimes import read_table
 from timegen.protocol import TaskProtocol
 from timegen.scoring import score_submission, write_results
@@ -34,8 +37,25 @@ def test_a_controller_that_balances_forever_is_censored_everywhere(tmp_path):
     assert len(table) == 6 and set(table["horizon"]) == {100, 200}
     assert table["censored"].all() and (table["lifespan"] == 3000).all()
     assert result.summary["headline"]["indefinite_fraction"]["value"] == 1.0
-    assert result.summary["headline"]["km_median_lifespan_ratio"]["value"] is None  # infinite
+    assert result.summary["headline"]["km_median_lifespan_ratio"]["value"] == "inf"  # not null
     assert table["seed"].tolist() == [50, 51, 52] * 2
+    write_results(result, tmp_path / "out", figures=False)
+    stored = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert stored["headline"]["km_median_lifespan_ratio"]["value"] == "inf"
+    assert float(stored["headline"]["km_median_lifespan_ratio"]["value"]) == math.inf
+    text = format_summary(stored)  # what `timegen score` prints
+    assert "headline km_median_lifespan_ratio: ∞ [" in text and "[-, -]" not in text
+
+
+def test_undefined_values_stay_null_and_print_as_a_dash():
+    from timegen.scoring import _json_ready
+
+    assert _json_ready({"a": math.nan, "b": -math.inf, "c": np.float64(2.0)}) == {
+        "a": None, "b": "-inf", "c": 2.0,
+    }  # fmt: skip
+    assert format_summary({"env_id": "x", "protocol": "v1", "lifetimes": 1, "kind": "reward",
+                           "headline": {"m": {"value": None, "low": None, "high": "inf"}}}) \
+        .endswith("headline m: - [-, ∞]")  # fmt: skip
 
 
 def test_a_random_agent_gets_cartpoles_known_short_lifespans(tmp_path):

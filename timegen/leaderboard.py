@@ -304,10 +304,12 @@ def score_entry(
 
 
 def metric(summary: Mapping[str, Any], name: str) -> tuple[float, float, float]:
-    """``(value, low, high)`` of a headline metric; NaN when absent, inf where JSON null means inf.
+    """``(value, low, high)`` of a headline metric; NaN when absent or undefined.
 
-    For the KM median ratio, ``null`` stands for an infinite median; a ``null`` bound with
-    at least two lifetimes is infinite too (a CI is only undefined below two lifetimes).
+    summary.json writes an infinite value as ``"inf"``. Results written before that used
+    ``null`` for an infinite KM median, so for those metrics ``null`` still reads as
+    infinite (a ``null`` bound too, with at least two lifetimes: a CI is only undefined
+    below two lifetimes).
     """
     estimate = summary.get("headline", {}).get(name)
     if not estimate:
@@ -317,7 +319,7 @@ def metric(summary: Mapping[str, Any], name: str) -> tuple[float, float, float]:
 
     def number(value: Any, is_bound: bool) -> float:
         if value is not None:
-            return float(value)
+            return float(value)  # numbers, and "inf" / "-inf"
         if infinite and (not is_bound or enough):
             return math.inf
         return math.nan

@@ -164,14 +164,22 @@ def _finite(value: float) -> float | None:
     return value if isinstance(value, float | int) and math.isfinite(value) else None
 
 
+INFINITY = "inf"
+"""How summary.json writes an infinite value (a KM median that never falls to ½, no
+collapse): JSON has no infinity, and ``null`` means "undefined"; ``float("inf")`` reads it."""
+
+
 def _json_ready(obj: Any) -> Any:
-    """Replace non-finite floats by None (JSON has no inf/NaN) and numpy scalars by Python."""
+    """JSON-ready values: ±inf as ``"inf"``/``"-inf"``, NaN (undefined) as None, numpy
+    scalars as Python."""
     if isinstance(obj, dict):
         return {k: _json_ready(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
         return [_json_ready(v) for v in obj]
     if hasattr(obj, "item"):
         obj = obj.item()
+    if isinstance(obj, float) and math.isinf(obj):
+        return INFINITY if obj > 0 else f"-{INFINITY}"
     if isinstance(obj, float):
         return _finite(obj)
     return obj

@@ -24,7 +24,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _fmt(value: Any, spec: str = ",.1f") -> str:
-    return "-" if value is None else format(value, spec)
+    """A summary value: ``-`` when undefined (None), ``∞`` when infinite (``"inf"``)."""
+    if value is None:
+        return "-"
+    if isinstance(value, str) and value in ("inf", "-inf"):
+        return "∞" if value == "inf" else "-∞"
+    return format(value, spec)
 
 
 def format_summary(summary: dict[str, Any]) -> str:
@@ -39,7 +44,7 @@ def format_summary(summary: dict[str, Any]) -> str:
         for row in summary.get("by_horizon", []):
             lines.append(
                 f"{row['horizon']:>6} {row['n']:>4} {_fmt(row['mean_lifespan']):>14} "
-                f"{_fmt(row['km_median_lifespan_ratio'], '.2f') if row['km_median_lifespan_ratio'] is not None else 'inf':>14} "  # noqa: E501
+                f"{_fmt(row['km_median_lifespan_ratio'], '.2f'):>14} "
                 f"{_fmt(row['indefinite_fraction'], '.0%'):>10}"
             )
         fit = summary.get("horizon_regression") or {}
