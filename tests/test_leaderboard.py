@@ -335,3 +335,15 @@ def test_an_unreadable_submission_file_stops_pruning(tmp_path):
     report = build(tmp_path, protocols=TINY, figures=False)
     assert any("garbled.toml" in p for p in report.problems)
     assert (tmp_path / "results" / "garbled-owner" / "summary.json").is_file()
+
+
+@pytest.mark.parametrize(
+    ("action", "says"),
+    [("validate", "without scoring"), ("build", "missing or"), ("requirements", "one per line")],
+)
+def test_every_leaderboard_action_describes_itself(action, says, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["leaderboard", action, "--help"])
+    assert exit_info.value.code == 0
+    head = capsys.readouterr().out.split("options:")[0]
+    assert says in " ".join(head.split())  # the description, above the options

@@ -20,7 +20,12 @@ from pathlib import Path
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Subcommands of ``timegen leaderboard``."""
     sub = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
-    validate = sub.add_parser("validate", help="check submission files without scoring them")
+    validate = sub.add_parser(
+        "validate",
+        help="check submission files without scoring them",
+        description="Check submission TOML files without scoring them: format, paths, "
+        "checkpoints, task id; exit 2 when any is invalid.",
+    )
     validate.add_argument("files", type=Path, nargs="+", metavar="FILE")
     validate.add_argument(
         "--root",
@@ -28,7 +33,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="a board folder whose other submissions' names must not be reused",
     )
-    build = sub.add_parser("build", help="score missing or stale entries and write the board")
+    build = sub.add_parser(
+        "build",
+        help="score missing or stale entries and write the board",
+        description="Score every submission in ROOT/submissions whose result is missing or "
+        "stale (cached by the SHA-256 of its files, the protocol and timegen's version) and "
+        "write ROOT/README.md, index.html, results.csv, results/ and plots/; exit 1 when a "
+        "problem was found (the rest of the board is still written, and no result is deleted "
+        "that was not replaced).",
+    )
     build.add_argument(
         "--root",
         type=Path,
@@ -44,7 +57,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=10.0,
         help="seconds a third-party agent may take for one action (default 10)",
     )
-    reqs = sub.add_parser("requirements", help="print the extra pip requirements of submissions")
+    reqs = sub.add_parser(
+        "requirements",
+        help="print the extra pip requirements of submissions",
+        description="Print the extra pip requirements of submissions, one per line (for CI "
+        "to install before scoring).",
+    )
     reqs.add_argument("files", type=Path, nargs="+", metavar="FILE")
 
 
