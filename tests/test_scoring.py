@@ -115,3 +115,32 @@ def test_process_executor_gives_the_serial_table(tmp_path):
     pooled = score_submission(sub, protocol=SMALL, executor="process", workers=2)
     assert serial.table.equals(pooled.table)
     assert serial.summary["headline"] == pooled.summary["headline"]
+
+
+@pytest.mark.parametrize("executor", ["serial", "process"])
+def test_a_broken_checkpoint_loses_no_other_runs_lifetimes(tmp_path, capsys, executor):
+    """H=100 scores from a good checkpoint; H=200's is truncated: the 100 lifetimes are
+    written, the error names the file, the command exits 1 (issue 16, case 1)."""
+    from timegen.baselines import checkpoint, make_agent
+    from timegen.cli import main
+
+    agent = make_agent("ann-oja", 4, 2, True, hidden=(8, 8))
+    params = agent.init_params(np.random.default_rng(0))
+    good = checkpoint.save_checkpoint(tmp_path / "good.npz", agent, params, "timegen/CartPole-v1",
+                                      100)  # fmt: skip
+    checkpoint.save_checkpoint(tmp_path / "h200.npz", agent, params, "timegen/CartPole-v1", 200)
+    (tmp_path / "trunc.npz").write_bytes((tmp_path / "h200.npz").read_bytes()[:3000])
+    (tmp_path / "sub.toml").write_text(
+        'name = "half-broken"\nauthors = ["tests"]\nenv_id = "timegen/CartPole-v1"\n\n'
+        f'[agent]\nkind = "ann-oja"\n\n[checkpoints]\n"100" = ["{good.name}"]\n'
+        '"200" = ["trunc.npz"]\n'
+    )
+    out = tmp_path / "out"
+    args = ["score", str(tmp_path / "sub.toml"), "--out", str(out), "--no-figures"]
+    assert main([*args, "--executor", executor]) == 1
+    err = capsys.readouterr().err
+    assert "trunc.npz" in err and "could not build the agent" in err
+    table = read_table(out / "lifetimes.csv")
+    assert set(table["horizon"]) == {100} and len(table) == 5  # protocol v1: 5 episodes
+    summary = json.loads((out / "summary.json").read_text())
+    assert len(summary["errors"]) == 1 and "trunc.npz" in summary["error"]

@@ -97,9 +97,17 @@ class _Job:
     progress: bool
 
 
-def _evaluate_job(job: _Job) -> tuple[pd.DataFrame, str | None]:
-    """The lifetimes of one checkpoint, and the agent's error if it misbehaved."""
-    agent = _agent(job.submission, job.horizon, job.file, job.step_timeout)
+def _evaluate_job(job: _Job) -> tuple[pd.DataFrame, str | None, bool]:
+    """The lifetimes of one checkpoint, the error if there was one, and whether scoring may
+    go on with the other checkpoints (an agent that could not be built: yes; one that
+    misbehaved while acting: no)."""
+    try:
+        agent = _agent(job.submission, job.horizon, job.file, job.step_timeout)
+    except Exception as exc:  # a broken checkpoint or factory loses no other run's lifetimes
+        what = job.file if job.file is not None else "its factory"
+        message = (f"{job.submission.name}, horizon {job.horizon}, run {job.run}: could not "
+                   f"build the agent from {what}: {type(exc).__name__}: {exc}")  # fmt: skip
+        return make_table([]), message, True
     try:
         table = evaluate(
             agent,
@@ -112,9 +120,9 @@ def _evaluate_job(job: _Job) -> tuple[pd.DataFrame, str | None]:
             run=job.run,
             progress=job.progress,
         )
-        return table, None
+        return table, None, True
     except AgentError as exc:
-        return exc.table, str(exc)
+        return exc.table, str(exc), False
     finally:
         if isinstance(agent, IsolatedAgent):
             agent.close()
@@ -134,7 +142,10 @@ def score_submission(
     ``executor`` (``serial``, ``process`` or ``ray``, see :mod:`timegen.jobs`) runs the
     checkpoints' evaluations; the table is the same whichever runs them. Serially, scoring
     stops at the first misbehaving agent; in parallel, every evaluation already started
-    completes. Either way the measured lifetimes are kept and the first error is reported.
+    completes. Either way the measured lifetimes are kept and the first error is reported
+    (``summary["errors"]`` lists them all). A checkpoint or factory that cannot build its
+    agent (truncated or corrupt file, wrong kind or task, a factory that raises) is an
+    error of that run only: scoring goes on with the others.
     """
     from timegen.jobs import map_jobs
 
@@ -148,15 +159,17 @@ def score_submission(
         results = []
         for job in jobs:
             results.append(_evaluate_job(job))
-            if results[-1][1]:
+            if not results[-1][2]:
                 break
     else:
         results = map_jobs(executor, _evaluate_job, jobs, workers, address)
-    tables = [table for table, _ in results]
-    error = next((e for _, e in results if e), None)
+    tables = [table for table, _, _ in results if len(table)]
+    errors = [e for _, e, _ in results if e]
     table = pd.concat(tables, ignore_index=True) if tables else make_table([])
     summary = summarize(table, submission.env_id, protocol)
-    summary.update(submission=submission.name, authors=list(submission.authors), error=error)
+    error = errors[0] if errors else None
+    summary.update(submission=submission.name, authors=list(submission.authors), error=error,
+                   errors=errors)  # fmt: skip
     return ScoreResult(table, summary, error)
 
 

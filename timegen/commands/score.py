@@ -97,7 +97,8 @@ def run(args: argparse.Namespace) -> int:
     print(format_summary(result.summary))
     print("wrote " + ", ".join(str(p) for p in written))
     if result.error:
-        print(f"error: {result.error}", file=sys.stderr)
-        print("the lifetimes measured before the error were kept", file=sys.stderr)
+        for error in result.summary.get("errors") or [result.error]:
+            print(f"error: {error}", file=sys.stderr)
+        print(f"the {len(result.table)} lifetimes measured were kept", file=sys.stderr)
         return 1
     return 0
