@@ -144,3 +144,60 @@ def test_a_broken_checkpoint_loses_no_other_runs_lifetimes(tmp_path, capsys, exe
     assert set(table["horizon"]) == {100} and len(table) == 5  # protocol v1: 5 episodes
     summary = json.loads((out / "summary.json").read_text())
     assert len(summary["errors"]) == 1 and "trunc.npz" in summary["error"]
+
+
+def _balancing_submission(folder: Path, horizons=(100, 200, 400, 800)) -> Path:
+    """A reference submission whose runs each take ~1 s (5 lifetimes censored at 10⁶)."""
+    from timegen.baselines import checkpoint, make_agent
+    from timegen.baselines.controllers import balancing_params
+
+    agent = make_agent("ann-static", 4, 2, True)
+    for h in horizons:
+        checkpoint.save_checkpoint(folder / f"b{h}.npz", agent, balancing_params(agent),
+                                   "timegen/CartPole-v1", h)  # fmt: skip
+    files = "\n".join(f'"{h}" = ["b{h}.npz"]' for h in horizons)
+    path = folder / "sub.toml"
+    path.write_text('name = "balancing"\nauthors = ["tests"]\nenv_id = "timegen/CartPole-v1"\n'
+                    f'\n[agent]\nkind = "ann-static"\n\n[checkpoints]\n{files}\n')  # fmt: skip
+    return path
+
+
+def test_a_killed_score_resumes_where_it_stopped(tmp_path):
+    """kill -9 of a real `timegen score` keeps the runs finished; the rerun reads them and
+    ends with the table an uninterrupted scoring gives (issue 16, case 2)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    path = _balancing_submission(tmp_path)
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "timegen.cli", "score", str(path), "--out", str(out),
+               "--no-figures"]  # fmt: skip
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    deadline = time.monotonic() + 120
+    while not list((out / "runs").glob("*.csv")) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    kept = len(list((out / "runs").glob("*.csv")))
+    assert 1 <= kept < 4 and not (out / "lifetimes.csv").exists()
+    rerun = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert rerun.returncode == 0, rerun.stderr
+    assert f"resumed: {kept} of 4 runs" in rerun.stdout
+    fresh = score_submission(load_submission(path))
+    resumed = read_table(out / "lifetimes.csv")
+    assert resumed.drop(columns=["checkpoint_steps", "checkpoint_returns"]).equals(
+        read_table_like(fresh.table).drop(columns=["checkpoint_steps", "checkpoint_returns"])
+    )
+
+
+def read_table_like(table):
+    """``table`` as it reads back from CSV (the types ``read_table`` gives)."""
+    import io
+
+    buffer = io.StringIO()
+    table.to_csv(buffer, index=False)
+    buffer.seek(0)
+    return read_table(buffer)

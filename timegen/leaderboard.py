@@ -215,20 +215,12 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def dependencies(submission: Submission) -> list[Path]:
-    """Files a result depends on: the TOML, its checkpoints, a third-party agent's code."""
-    files = list(submission.files)
-    folder = submission.agent.get("path")
-    if folder and not submission.is_reference:
-        code = (submission.path.parent / folder).resolve()
-        files += sorted(p for p in code.rglob("*.py") if "__pycache__" not in p.parts)
-    return files
-
-
 def file_digests(submission: Submission) -> dict[str, str]:
     """Path (relative to the TOML's folder) -> SHA-256 of every dependency."""
     base = submission.path.parent
-    return {Path(os.path.relpath(f, base)).as_posix(): _sha256(f) for f in dependencies(submission)}
+    return {
+        Path(os.path.relpath(f, base)).as_posix(): _sha256(f) for f in submission.dependencies()
+    }
 
 
 def cache_key(submission: Submission, protocol: TaskProtocol) -> str:

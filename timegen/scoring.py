@@ -14,10 +14,11 @@ metrics (:func:`perturbation_summary`), whose headline replaces the base task's.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import platform
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +29,7 @@ from timegen import metrics
 from timegen.envs import get_task
 from timegen.evaluate import AgentError, evaluate
 from timegen.isolation import IsolatedAgent
-from timegen.lifetimes import make_table, write_table
+from timegen.lifetimes import make_table, read_table, write_table
 from timegen.protocol import TaskProtocol, task_protocol
 from timegen.submission import Submission
 
@@ -40,6 +41,10 @@ class ScoreResult:
     table: pd.DataFrame
     summary: dict[str, Any]
     error: str | None = None
+    reused: int = 0
+    """Runs (checkpoints) read back from a previous, interrupted scoring."""
+    runs: int = 0
+    """Runs (checkpoints) of the submission."""
 
 
 def reference_agent(submission: Submission, checkpoint: Path, horizon: int) -> Any:
@@ -128,6 +133,26 @@ def _evaluate_job(job: _Job) -> tuple[pd.DataFrame, str | None, bool]:
             agent.close()
 
 
+RUNS_FOLDER = "runs"
+"""``timegen score --out DIR`` keeps each finished run in ``DIR/runs/<run_key>.csv``."""
+
+
+def run_key(job: _Job) -> str:
+    """What one run's lifetimes depend on, hashed: the submission file, the run's checkpoint,
+    a third-party agent's code, the protocol, the horizon, the run and timegen's version."""
+    digest = hashlib.sha256()
+    files = [job.submission.path, *([job.file] if job.file else []),
+             *job.submission.code_files()]  # fmt: skip
+    for path in files:
+        digest.update(str(path.name).encode() + b"\0" + hashlib.sha256(path.read_bytes()).digest())
+    from timegen import __version__
+
+    identity = {"protocol": asdict(job.protocol), "horizon": job.horizon, "run": job.run,
+                "timegen": __version__}  # fmt: skip
+    digest.update(json.dumps(identity, sort_keys=True, default=str).encode())
+    return digest.hexdigest()[:32]
+
+
 def score_submission(
     submission: Submission,
     protocol: TaskProtocol | None = None,
@@ -136,6 +161,7 @@ def score_submission(
     executor: str = "serial",
     workers: int | None = None,
     address: str | None = None,
+    runs: Path | None = None,
 ) -> ScoreResult:
     """Evaluate every checkpoint of ``submission`` under ``protocol`` (default: v1's).
 
@@ -145,9 +171,12 @@ def score_submission(
     completes. Either way the measured lifetimes are kept and the first error is reported
     (``summary["errors"]`` lists them all). A checkpoint or factory that cannot build its
     agent (truncated or corrupt file, wrong kind or task, a factory that raises) is an
-    error of that run only: scoring goes on with the others.
+    error of that run only: scoring goes on with the others. With ``runs`` (a folder),
+    every run that completes is written there at once (``<run_key>.csv``) and a run already
+    there is read instead of evaluated: an interrupted scoring resumes, losing only the runs
+    in flight.
     """
-    from timegen.jobs import map_jobs
+    from timegen.jobs import iter_jobs
 
     protocol = protocol or task_protocol(submission.env_id)
     jobs = [
@@ -155,22 +184,39 @@ def score_submission(
         for horizon in submission.horizons
         for run, file in enumerate(submission.checkpoints[horizon] or (None,))
     ]
+    saved = [None if runs is None else runs / f"{run_key(job)}.csv" for job in jobs]
+    results: list[tuple[pd.DataFrame, str | None, bool] | None] = [
+        (read_table(path), None, True) if path is not None and path.is_file() else None
+        for path in saved
+    ]
+    reused = sum(r is not None for r in results)
+    todo = [i for i, r in enumerate(results) if r is None]
+    if runs is not None:
+        runs.mkdir(parents=True, exist_ok=True)
+
+    def finished(index: int, result: tuple[pd.DataFrame, str | None, bool]) -> None:
+        results[index] = result
+        if saved[index] is not None and result[1] is None:  # a complete run: kept at once
+            write_table(result[0], saved[index])
+
     if executor == "serial":
-        results = []
-        for job in jobs:
-            results.append(_evaluate_job(job))
-            if not results[-1][2]:
+        for index in todo:
+            finished(index, _evaluate_job(jobs[index]))
+            if not results[index][2]:  # type: ignore[index]
                 break
     else:
-        results = map_jobs(executor, _evaluate_job, jobs, workers, address)
-    tables = [table for table, _, _ in results if len(table)]
-    errors = [e for _, e, _ in results if e]
+        pending = [jobs[i] for i in todo]
+        for k, result in iter_jobs(executor, _evaluate_job, pending, workers, address):
+            finished(todo[k], result)
+    done = [r for r in results if r is not None]
+    tables = [table for table, _, _ in done if len(table)]
+    errors = [e for _, e, _ in done if e]
     table = pd.concat(tables, ignore_index=True) if tables else make_table([])
     summary = summarize(table, submission.env_id, protocol)
     error = errors[0] if errors else None
     summary.update(submission=submission.name, authors=list(submission.authors), error=error,
                    errors=errors)  # fmt: skip
-    return ScoreResult(table, summary, error)
+    return ScoreResult(table, summary, error, reused=reused, runs=len(jobs))
 
 
 def _finite(value: float) -> float | None:

@@ -73,6 +73,18 @@ class Submission:
         """Training horizons, ascending."""
         return tuple(sorted(self.checkpoints))
 
+    def code_files(self) -> list[Path]:
+        """The ``.py`` files of a third-party agent's ``path`` folder (none for a reference)."""
+        folder = self.agent.get("path")
+        if not folder or self.is_reference:
+            return []
+        code = (self.path.parent / folder).resolve()
+        return sorted(p for p in code.rglob("*.py") if "__pycache__" not in p.parts)
+
+    def dependencies(self) -> list[Path]:
+        """Files a result depends on: the TOML, its checkpoints, a third-party agent's code."""
+        return [*self.files, *self.code_files()]
+
 
 def _line_of(text: str, table: str | None, key: str | None) -> int:
     """1-based line of ``key`` inside ``[table]`` (or of the table header, or line 1)."""

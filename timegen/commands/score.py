@@ -73,7 +73,7 @@ def format_summary(summary: dict[str, Any]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Validate, score, write the results, print the table."""
-    from timegen.scoring import score_submission, write_results
+    from timegen.scoring import RUNS_FOLDER, score_submission, write_results
     from timegen.submission import SubmissionError, load_submission
 
     problem = executor_problem(args)
@@ -92,7 +92,11 @@ def run(args: argparse.Namespace) -> int:
         executor=args.executor,
         workers=args.workers,
         address=args.address,
+        runs=args.out / RUNS_FOLDER,
     )
+    if result.reused:
+        print(f"resumed: {result.reused} of {result.runs} runs read from "
+              f"{args.out / RUNS_FOLDER}/ (scored before)")  # fmt: skip
     written = write_results(result, args.out, figures=not args.no_figures)
     print(format_summary(result.summary))
     print("wrote " + ", ".join(str(p) for p in written))
