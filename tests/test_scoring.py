@@ -201,3 +201,22 @@ def read_table_like(table):
     table.to_csv(buffer, index=False)
     buffer.seek(0)
     return read_table(buffer)
+
+
+def test_agent_output_goes_to_a_capped_log_not_to_timegen(tmp_path, capfd):
+    """An agent printing ~4 MB per lifetime (issue 16, case 7): nothing reaches timegen's
+    stdout or stderr; the first 1 MB is in OUT/agent-logs/, and a line says the rest was
+    dropped."""
+    from timegen.cli import main
+    from timegen.isolation import DEFAULT_LOG_LIMIT
+
+    sub = submission(tmp_path, "chatty", '"100" = []', kwargs="kwargs = { size = 200000 }")
+    out = tmp_path / "out"
+    assert main(["score", str(sub.path), "--out", str(out), "--no-figures"]) == 0
+    printed = capfd.readouterr()
+    assert "xxxxxxxxxx" not in printed.out + printed.err
+    assert "agent-logs" in printed.out  # says where the output is
+    (log,) = (out / "agent-logs").glob("*.log")
+    text = log.read_bytes()
+    assert DEFAULT_LOG_LIMIT <= len(text) < DEFAULT_LOG_LIMIT + 200
+    assert text.startswith(b"x" * 1000) and b"dropped]" in text[-100:]

@@ -7,13 +7,18 @@ a lifetime may last at most ``lifetime_timeout`` seconds; past either, the child
 and :class:`AgentTimeout` is raised. An exception inside the agent comes back as
 :class:`AgentCrashed` with the child's traceback. Only observations, actions and plain
 error text cross the pipe; timegen never unpickles a submission's files.
+
+The child's standard output and error never reach timegen's: they go to ``log`` (a file,
+at most ``log_limit`` bytes, then a line saying the rest was dropped) or are discarded.
 """
 
 from __future__ import annotations
 
 import importlib
 import multiprocessing
+import os
 import sys
+import threading
 import time
 import traceback
 from multiprocessing.connection import Connection
@@ -21,6 +26,8 @@ from typing import Any
 
 DEFAULT_STEP_TIMEOUT = 10.0
 DEFAULT_LIFETIME_TIMEOUT = 3600.0
+DEFAULT_LOG_LIMIT = 1_000_000
+"""Bytes of an agent's output kept in its log; the rest is counted and dropped."""
 
 
 class AgentTimeout(RuntimeError):
@@ -48,8 +55,37 @@ def load_entry_point(entry_point: str) -> Any:
     return target
 
 
-def _serve(conn: Connection, entry_point: str, kwargs: dict[str, Any], paths: list[str]) -> None:
+def _capture_output(log: str | None, limit: int) -> None:
+    """Child process: send file descriptors 1 and 2 into a pipe drained by a thread that
+    keeps the first ``limit`` bytes in ``log`` (None: keeps nothing)."""
+    read, write = os.pipe()
+    os.dup2(write, 1)
+    os.dup2(write, 2)
+    os.close(write)
+    # the streams live as long as the process (no context manager can hold them)
+    sys.stdout = open(1, "w", buffering=1, closefd=False)  # noqa: SIM115
+    sys.stderr = open(2, "w", buffering=1, closefd=False)  # noqa: SIM115
+
+    def drain() -> None:
+        kept = 0
+        sink = open(log, "ab") if log else None  # noqa: SIM115 (open while the thread lives)
+        while chunk := os.read(read, 1 << 16):
+            if sink is None or kept >= limit:
+                continue
+            part = chunk[: limit - kept]
+            sink.write(part)
+            kept += len(part)
+            if kept >= limit:
+                sink.write(f"\n[timegen: output beyond {limit} bytes dropped]\n".encode())
+            sink.flush()
+
+    threading.Thread(target=drain, daemon=True).start()
+
+
+def _serve(conn: Connection, entry_point: str, kwargs: dict[str, Any], paths: list[str],
+           log: str | None = None, log_limit: int = DEFAULT_LOG_LIMIT) -> None:  # fmt: skip
     """Child process: build the agent, then answer ``reset`` / ``act`` requests."""
+    _capture_output(log, log_limit)
     sys.path[:0] = paths
     try:
         agent = load_entry_point(entry_point)(**kwargs)
@@ -85,6 +121,8 @@ class IsolatedAgent:
         lifetime_timeout: float = DEFAULT_LIFETIME_TIMEOUT,
         start_timeout: float = 120.0,
         paths: list[str] | None = None,
+        log: str | os.PathLike[str] | None = None,
+        log_limit: int = DEFAULT_LOG_LIMIT,
     ):
         self.entry_point = entry_point
         self.name = name or entry_point
@@ -94,7 +132,14 @@ class IsolatedAgent:
         self._conn, child = context.Pipe()
         self._process = context.Process(
             target=_serve,
-            args=(child, entry_point, dict(kwargs or {}), list(paths or [])),
+            args=(
+                child,
+                entry_point,
+                dict(kwargs or {}),
+                list(paths or []),
+                None if log is None else os.fspath(log),
+                int(log_limit),
+            ),
             daemon=True,
         )
         self._process.start()

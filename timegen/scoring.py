@@ -18,7 +18,7 @@ import hashlib
 import json
 import math
 import platform
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -69,8 +69,10 @@ def reference_agent(submission: Submission, checkpoint: Path, horizon: int) -> A
     return loaded.make_agent()
 
 
-def _agent(submission: Submission, horizon: int, file: Path | None, step_timeout: float) -> Any:
-    """The agent of one checkpoint: a reference agent, or isolated third-party code."""
+def _agent(submission: Submission, horizon: int, file: Path | None, step_timeout: float,
+           log: Path | None = None) -> Any:  # fmt: skip
+    """The agent of one checkpoint: a reference agent, or isolated third-party code (its
+    output kept in ``log``, else dropped)."""
     if submission.is_reference:
         return reference_agent(submission, file, horizon)
     folder = submission.agent.get("path")
@@ -86,6 +88,7 @@ def _agent(submission: Submission, horizon: int, file: Path | None, step_timeout
         name=submission.name,
         step_timeout=step_timeout,
         paths=[str(submission.path.parent / folder)] if folder else [],
+        log=log,
     )
 
 
@@ -100,6 +103,8 @@ class _Job:
     file: Path | None
     step_timeout: float
     progress: bool
+    log: Path | None = None
+    """Where a third-party agent's output goes (None: dropped)."""
 
 
 def _evaluate_job(job: _Job) -> tuple[pd.DataFrame, str | None, bool]:
@@ -107,7 +112,7 @@ def _evaluate_job(job: _Job) -> tuple[pd.DataFrame, str | None, bool]:
     go on with the other checkpoints (an agent that could not be built: yes; one that
     misbehaved while acting: no)."""
     try:
-        agent = _agent(job.submission, job.horizon, job.file, job.step_timeout)
+        agent = _agent(job.submission, job.horizon, job.file, job.step_timeout, job.log)
     except Exception as exc:  # a broken checkpoint or factory loses no other run's lifetimes
         what = job.file if job.file is not None else "its factory"
         message = (f"{job.submission.name}, horizon {job.horizon}, run {job.run}: could not "
@@ -135,6 +140,8 @@ def _evaluate_job(job: _Job) -> tuple[pd.DataFrame, str | None, bool]:
 
 RUNS_FOLDER = "runs"
 """``timegen score --out DIR`` keeps each finished run in ``DIR/runs/<run_key>.csv``."""
+LOGS_FOLDER = "agent-logs"
+"""... and a third-party agent's output in ``DIR/agent-logs/h<H>-run<k>.log``."""
 
 
 def run_key(job: _Job) -> str:
@@ -179,11 +186,16 @@ def score_submission(
     from timegen.jobs import iter_jobs
 
     protocol = protocol or task_protocol(submission.env_id)
+    logs = None if runs is None or submission.is_reference else runs.parent / LOGS_FOLDER
+    if logs is not None:
+        logs.mkdir(parents=True, exist_ok=True)
     jobs = [
         _Job(submission, protocol, horizon, run, file, step_timeout, progress)
         for horizon in submission.horizons
         for run, file in enumerate(submission.checkpoints[horizon] or (None,))
     ]
+    if logs is not None:
+        jobs = [replace(job, log=logs / f"h{job.horizon}-run{job.run}.log") for job in jobs]
     saved = [None if runs is None else runs / f"{run_key(job)}.csv" for job in jobs]
     results: list[tuple[pd.DataFrame, str | None, bool] | None] = [
         (read_table(path), None, True) if path is not None and path.is_file() else None

@@ -71,3 +71,25 @@ def misbehaving(env_id, horizon, checkpoint=None, what="raise", at=3):
 def from_gains_file(env_id, horizon, checkpoint=None):
     """Reads its gains from a text checkpoint (four numbers)."""
     return Linear(np.loadtxt(checkpoint))
+
+
+class Chatty:
+    """Always pushes left (CartPole falls in ~10 steps), printing ``size`` characters on
+    stdout and on stderr at every step."""
+
+    def __init__(self, size):
+        self.size = size
+
+    def reset(self, seed=None):
+        pass
+
+    def act(self, obs):
+        import sys
+
+        print("x" * self.size)
+        print("e" * self.size, file=sys.stderr)
+        return 0
+
+
+def chatty(env_id, horizon, checkpoint=None, size=1000):
+    return Chatty(size)

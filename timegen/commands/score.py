@@ -73,7 +73,7 @@ def format_summary(summary: dict[str, Any]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Validate, score, write the results, print the table."""
-    from timegen.scoring import RUNS_FOLDER, score_submission, write_results
+    from timegen.scoring import LOGS_FOLDER, RUNS_FOLDER, score_submission, write_results
     from timegen.submission import SubmissionError, load_submission
 
     problem = executor_problem(args)
@@ -99,6 +99,9 @@ def run(args: argparse.Namespace) -> int:
               f"{args.out / RUNS_FOLDER}/ (scored before)")  # fmt: skip
     written = write_results(result, args.out, figures=not args.no_figures)
     print(format_summary(result.summary))
+    logs = sorted(p for p in (args.out / LOGS_FOLDER).glob("*.log") if p.stat().st_size)
+    if logs:
+        print(f"the agent printed output: kept in {args.out / LOGS_FOLDER}/ ({len(logs)} files)")
     print("wrote " + ", ".join(str(p) for p in written))
     if result.error:
         for error in result.summary.get("errors") or [result.error]:
