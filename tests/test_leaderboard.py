@@ -347,3 +347,34 @@ def test_every_leaderboard_action_describes_itself(action, says, capsys):
     assert exit_info.value.code == 0
     head = capsys.readouterr().out.split("options:")[0]
     assert says in " ".join(head.split())  # the description, above the options
+
+
+HOSTILE = (
+    "<img src=x onerror=alert(2)>",
+    "<script>alert(1)</script>",
+    "![x](javascript:alert(3))",
+    "[click](http://evil.example)",
+    "`code` *bold* a|b",
+)
+
+
+def test_hostile_strings_are_literal_in_readme_and_html(tmp_path):
+    """Authors and agent strings a submission supplies render as text in README.md and
+    index.html: no tag, link, image, code span or extra table cell (issue 16, case 6)."""
+    agent = {"entry_point": HOSTILE[3]}
+    sub = Submission(Path("/x/evil.toml"), "evil", HOSTILE, CARTPOLE, "", agent, {})
+    summary = {"lifetimes": 10, "headline": {"indefinite_fraction": {"value": 0.5, "low": 0.1,
+               "high": 0.9}, "km_median_lifespan_ratio": {"value": 2.0, "low": 1.0,
+               "high": 3.0}}}  # fmt: skip
+    board = rank([Entry(sub, "cached", summary)])
+    protocols = {CARTPOLE: TINY[CARTPOLE]}
+    readme = leaderboard.render_markdown(tmp_path, board, [HOSTILE[0]], protocols, "2026-12-15")
+    row = next(line for line in readme.splitlines() if line.startswith("| 1 |"))
+    assert "<" not in row and "](" not in row and "`" not in row.replace("\\`", "")
+    assert row.count(" | ") == readme.splitlines()[readme.splitlines().index(row) - 2].count(
+        " | "
+    )  # as many cells as the header: the pipe stayed inside its cell
+    assert "&lt;script&gt;" in row and "\\[click\\]" in row and "\\!\\[x\\]" in row
+    assert "<img" not in readme and "<script" not in readme
+    page = leaderboard.render_html(tmp_path, board, [HOSTILE[1]], protocols, "2026-12-15")
+    assert "<script>alert" not in page and "<img src=x" not in page

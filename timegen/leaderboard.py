@@ -606,8 +606,24 @@ SUITE_INTRO = (
 )
 
 
+_MARKDOWN_SPECIAL = "\\`*_{}[]()!|~"
+"""Characters a Markdown renderer could read as markup (emphasis, code, links, images,
+table cells, strikethrough): each gets a backslash."""
+_HTML_ENTITIES = {"&": "&amp;", "<": "&lt;", ">": "&gt;"}
+
+
 def _md_cell(text: str) -> str:
-    return text.replace("|", "\\|").replace("\n", " ")
+    """``text`` as literal Markdown on one line: no tag, link, image, code span or extra
+    table cell survives (every string a submission supplies passes through here)."""
+    out = []
+    for ch in text.replace("\r", " ").replace("\n", " "):
+        if ch in _HTML_ENTITIES:
+            out.append(_HTML_ENTITIES[ch])
+        elif ch in _MARKDOWN_SPECIAL:
+            out.append("\\" + ch)
+        else:
+            out.append(ch)
+    return "".join(out)
 
 
 HOW_TO_SUBMIT = (
@@ -662,7 +678,8 @@ def render_markdown(
         lines.append("| " + " | ".join(c.header for c in cols) + " |")
         lines.append("|" + "|".join(" ---: " if c.numeric else " --- " for c in cols) + "|")
         for r, entry in rows:
-            lines.append("| " + " | ".join(_md_cell(c.text(r, entry)) for c in cols) + " |")
+            cells = (c.text(r, entry) if c.numeric else _md_cell(c.text(r, entry)) for c in cols)
+            lines.append("| " + " | ".join(cells) + " |")  # numbers are timegen's own text
         lines.append("")
         lines += [f"![{p.stem}]({p.as_posix()})" for p in task_figures(root, task)]
     if problems:
