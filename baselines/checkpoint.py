@@ -37,6 +37,11 @@ FORMAT = "timegen-agent-checkpoint/2"
 """The format written and read; format 2 adds ``parameter_map`` (θ's mapping to values)."""
 FORMAT_1 = "timegen-agent-checkpoint/1"
 """The format before the parameter-units change, refused on load (θ in other units)."""
+_RETRAIN = (
+    "retrain the agent with `timegen train`, or use the checkpoints shipped with this version "
+    "of timegen"
+)
+"""What to do about a checkpoint whose θ this timegen cannot read in its units."""
 SPEC_FIELDS = ("kind", "obs_dim", "action_dim", "discrete", "topology", "neuron", "hidden")
 
 
@@ -137,8 +142,7 @@ def load_checkpoint(path: str | Path, **expect: Any) -> Checkpoint:
         raise CheckpointError(
             f"{path}: format {FORMAT_1!r} predates the parameter-units change (its θ maps to "
             f"network values in other units than parameter map {PARAMETER_MAP!r}, and there "
-            "is no exact conversion); retrain the agent with `timegen train`, or use the "
-            "checkpoints shipped with this version of timegen"
+            f"is no exact conversion); {_RETRAIN}"
         )
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         found = meta.get("format") if isinstance(meta, dict) else type(meta).__name__
@@ -147,8 +151,7 @@ def load_checkpoint(path: str | Path, **expect: Any) -> Checkpoint:
         raise CheckpointError(
             f"{path}: parameter map is {meta.get('parameter_map')!r}, this timegen maps θ "
             f"with {PARAMETER_MAP!r} (θ would mean other network values; there is no exact "
-            "conversion); retrain the agent with `timegen train`, or use the checkpoints "
-            "shipped with this version of timegen"
+            f"conversion); {_RETRAIN}"
         )
     lacking = [k for k in (*SPEC_FIELDS, "env_id", "horizon", "params_sha256") if k not in meta]
     if lacking:

@@ -141,14 +141,15 @@ class AgentFitness:
         if "agent" not in self._cache:
             from gymnasium import spaces
 
-            from timegen.baselines import make_agent
+            from timegen.baselines import AGENTS, make_agent
 
             env = self._envs(1)[0]
             obs_space, act_space = env.observation_space, env.action_space
             discrete = isinstance(act_space, spaces.Discrete)
             action_dim = int(act_space.n) if discrete else int(np.prod(act_space.shape))
             options = dict(self.agent_options)
-            if self.kind.startswith("snn-") and options.get("obs_scale") is None:
+            spiking = self.kind in AGENTS and AGENTS[self.kind].family == "snn"
+            if spiking and options.get("obs_scale") is None:
                 options["obs_scale"] = observation_scale(self.task, obs_space)
             self._cache["agent"] = make_agent(
                 self.kind,

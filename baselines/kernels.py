@@ -29,6 +29,9 @@ from timegen.baselines.numerics import DTYPE, TINY, fast_tanh
 from timegen.baselines.rules import trace_decay
 
 STATIC, HEBBIAN, OJA, ABCD, STDP = 0, 1, 2, 3, 4
+GAINS = 8
+"""Index in the SNN kernels' ``consts`` where the per-component input gains start
+(:func:`snn_constants`)."""
 RULE_CODES = {"static": STATIC, "hebbian": HEBBIAN, "oja": OJA, "abcd": ABCD, "stdp": STDP}
 
 ONE = np.float32(1.0)
@@ -464,7 +467,7 @@ def _snn_cartpole(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv
         while t < cap and alive > 0:
             for k in range(4):
                 for p in range(nb):
-                    o, g = np.float32(st[k, p]), consts[8 + k]
+                    o, g = np.float32(st[k, p]), consts[GAINS + k]
                     cur[k, p] = max(o, ZERO) * g
                     cur[k + 4, p] = max(-o, ZERO) * g
             _snn_step(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv, rt, acc,
@@ -595,7 +598,7 @@ class KernelPopulation:
         s = self.snn
         self.substeps = int(s.substeps)
         self.consts = snn_constants(s, n[0] // 2)
-        self.gains = s.input_gains(n[0] // 2)
+        self.gains = self.consts[GAINS:]  # for encoding observations on the Python side
         self.cur0 = np.zeros((nbk, n[0], block), DTYPE)
         self.score = np.zeros((nbk, n[-1], block), DTYPE)
         self.v = tuple(np.full((nbk, k, block), s.v_rest, DTYPE) for k in n)

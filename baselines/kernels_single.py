@@ -40,6 +40,7 @@ from numba import njit, prange, uint64
 
 from timegen.baselines.kernels import (
     ABCD,
+    GAINS,
     HEBBIAN,
     OJA,
     ONE,
@@ -347,7 +348,7 @@ def _snn_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p, st, cap, substeps, 
     t = 0
     while t < cap:
         for k in range(n_obs):
-            o, g = np.float32(st[k, p]), consts[8 + k]
+            o, g = np.float32(st[k, p]), consts[GAINS + k]
             cur[0, k] = max(o, ZERO) * g
             cur[0, k + n_obs] = max(-o, ZERO) * g
         finite = True  # every input sum of this step is finite

@@ -57,7 +57,7 @@ import pandas as pd
 
 from timegen.envs import get_task
 from timegen.protocol import PERTURBATION_VERSION, VERSION, TaskProtocol, task_protocol
-from timegen.submission import Submission, SubmissionError, load_submission
+from timegen.submission import Submission, SubmissionError, load_submission, sha256_file
 
 HEADLINE: dict[str, tuple[str, ...]] = {
     "lifespan": ("indefinite_fraction", "km_median_lifespan_ratio"),
@@ -211,15 +211,11 @@ def requirements(paths: Sequence[Path]) -> list[str]:
 # ------------------------------------------------------------------------ cache
 
 
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 def file_digests(submission: Submission) -> dict[str, str]:
     """Path (relative to the TOML's folder) -> SHA-256 of every dependency."""
     base = submission.path.parent
     return {
-        Path(os.path.relpath(f, base)).as_posix(): _sha256(f) for f in submission.dependencies()
+        Path(os.path.relpath(f, base)).as_posix(): sha256_file(f) for f in submission.dependencies()
     }
 
 

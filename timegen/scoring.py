@@ -18,7 +18,7 @@ import hashlib
 import json
 import math
 import platform
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +31,7 @@ from timegen.evaluate import AgentError, evaluate
 from timegen.isolation import IsolatedAgent
 from timegen.lifetimes import make_table, read_table, write_table
 from timegen.protocol import TaskProtocol, task_protocol
-from timegen.submission import Submission
+from timegen.submission import Submission, sha256_file
 
 
 @dataclass
@@ -144,20 +144,23 @@ LOGS_FOLDER = "agent-logs"
 """... and a third-party agent's output in ``DIR/agent-logs/h<H>-run<k>.log``."""
 
 
-def run_key(job: _Job) -> str:
-    """What one run's lifetimes depend on, hashed: the submission file, the run's checkpoint,
-    a third-party agent's code, the protocol, the horizon, the run and timegen's version."""
-    digest = hashlib.sha256()
-    files = [job.submission.path, *([job.file] if job.file else []),
-             *job.submission.code_files()]  # fmt: skip
-    for path in files:
-        digest.update(str(path.name).encode() + b"\0" + hashlib.sha256(path.read_bytes()).digest())
+def shared_key(submission: Submission) -> str:
+    """What every run of ``submission`` depends on: the SHA-256 of the submission file, of a
+    third-party agent's code and timegen's version (see :func:`run_key`)."""
     from timegen import __version__
 
-    identity = {"protocol": asdict(job.protocol), "horizon": job.horizon, "run": job.run,
-                "timegen": __version__}  # fmt: skip
-    digest.update(json.dumps(identity, sort_keys=True, default=str).encode())
-    return digest.hexdigest()[:32]
+    files = [submission.path, *submission.code_files()]
+    return json.dumps([[p.name, sha256_file(p)] for p in files] + [__version__])
+
+
+def run_key(job: _Job, shared: str) -> str:
+    """One run's key: ``shared`` (:func:`shared_key`), the run's checkpoint, the protocol, the
+    horizon and the run, hashed."""
+    checkpoint = None if job.file is None else sha256_file(job.file)
+    identity = {"shared": shared, "checkpoint": checkpoint, "protocol": asdict(job.protocol),
+                "horizon": job.horizon, "run": job.run}  # fmt: skip
+    text = json.dumps(identity, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
 
 
 def score_submission(
@@ -168,7 +171,7 @@ def score_submission(
     executor: str = "serial",
     workers: int | None = None,
     address: str | None = None,
-    runs: Path | None = None,
+    out: Path | None = None,
 ) -> ScoreResult:
     """Evaluate every checkpoint of ``submission`` under ``protocol`` (default: v1's).
 
@@ -178,33 +181,41 @@ def score_submission(
     completes. Either way the measured lifetimes are kept and the first error is reported
     (``summary["errors"]`` lists them all). A checkpoint or factory that cannot build its
     agent (truncated or corrupt file, wrong kind or task, a factory that raises) is an
-    error of that run only: scoring goes on with the others. With ``runs`` (a folder),
-    every run that completes is written there at once (``<run_key>.csv``) and a run already
-    there is read instead of evaluated: an interrupted scoring resumes, losing only the runs
-    in flight.
+    error of that run only: scoring goes on with the others. With ``out`` (the results
+    folder), every run that completes is written at once to ``out/runs/<run_key>.csv`` and a
+    run already there is read instead of evaluated (an interrupted scoring resumes, losing
+    only the runs in flight), and a third-party agent's output goes to ``out/agent-logs/``.
     """
     from timegen.jobs import iter_jobs
 
     protocol = protocol or task_protocol(submission.env_id)
-    logs = None if runs is None or submission.is_reference else runs.parent / LOGS_FOLDER
-    if logs is not None:
-        logs.mkdir(parents=True, exist_ok=True)
+    runs = None if out is None else out / RUNS_FOLDER
+    logs = None if out is None or submission.is_reference else out / LOGS_FOLDER
+    for folder in (runs, logs):
+        if folder is not None:
+            folder.mkdir(parents=True, exist_ok=True)
     jobs = [
-        _Job(submission, protocol, horizon, run, file, step_timeout, progress)
+        _Job(
+            submission,
+            protocol,
+            horizon,
+            run,
+            file,
+            step_timeout,
+            progress,
+            log=None if logs is None else logs / f"h{horizon}-run{run}.log",
+        )
         for horizon in submission.horizons
         for run, file in enumerate(submission.checkpoints[horizon] or (None,))
     ]
-    if logs is not None:
-        jobs = [replace(job, log=logs / f"h{job.horizon}-run{job.run}.log") for job in jobs]
-    saved = [None if runs is None else runs / f"{run_key(job)}.csv" for job in jobs]
+    shared = None if runs is None else shared_key(submission)
+    saved = [None if runs is None else runs / f"{run_key(job, shared)}.csv" for job in jobs]
     results: list[tuple[pd.DataFrame, str | None, bool] | None] = [
         (read_table(path), None, True) if path is not None and path.is_file() else None
         for path in saved
     ]
     reused = sum(r is not None for r in results)
     todo = [i for i, r in enumerate(results) if r is None]
-    if runs is not None:
-        runs.mkdir(parents=True, exist_ok=True)
 
     def finished(index: int, result: tuple[pd.DataFrame, str | None, bool]) -> None:
         results[index] = result

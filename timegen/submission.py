@@ -25,6 +25,7 @@ agent an empty checkpoint list (``"100" = []``) means one run without a checkpoi
 
 from __future__ import annotations
 
+import hashlib
 import re
 import tomllib
 from dataclasses import dataclass, field
@@ -37,6 +38,11 @@ from timegen.protocol import PROTOCOL, VERSION
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
 TOP_LEVEL = {"name", "authors", "env_id", "description", "protocol", "agent", "checkpoints"}
 AGENT_KEYS = {"kind", "topology", "neuron", "entry_point", "path", "kwargs", "requirements"}
+
+
+def sha256_file(path: Path) -> str:
+    """The SHA-256 of a file's bytes, hex."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 class SubmissionError(ValueError):

@@ -92,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
         executor=args.executor,
         workers=args.workers,
         address=args.address,
-        runs=args.out / RUNS_FOLDER,
+        out=args.out,
     )
     if result.reused:
         print(f"resumed: {result.reused} of {result.runs} runs read from "
