@@ -244,7 +244,9 @@ def run_experiment(
     jobs = [(cell, str(out)) for cell in todo]
     for _, timing in iter_jobs(executor, run_cell, jobs, workers, address):
         if bar is not None:
-            bar.set_postfix_str(f"{timing['cell']} fitness {timing['final_mean_fitness']:.0f}")
+            fitness = timing["final_mean_fitness"]  # NaN for shipped cells: nothing trained
+            trained = "" if math.isnan(fitness) else f" fitness {fitness:.0f}"
+            bar.set_postfix_str(f"{timing['cell']}{trained}")
             bar.update(1)
     if bar is not None:
         bar.close()
