@@ -67,11 +67,12 @@ def _capture_output(log: str | None, limit: int) -> None:
     sys.stderr = open(2, "w", buffering=1, closefd=False)  # noqa: SIM115
 
     def drain() -> None:
-        kept = 0
-        sink = open(log, "ab") if log else None  # noqa: SIM115 (open while the thread lives)
+        kept, sink = 0, None
         while chunk := os.read(read, 1 << 16):
-            if sink is None or kept >= limit:
+            if log is None or kept >= limit:
                 continue
+            if sink is None:  # the log exists only if the agent printed something
+                sink = open(log, "ab")  # noqa: SIM115 (open while the thread lives)
             part = chunk[: limit - kept]
             sink.write(part)
             kept += len(part)
