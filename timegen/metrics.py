@@ -477,3 +477,41 @@ def recovery_by_horizon(table: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
             row["recovered_fraction"] = math.nan
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+# ------------------------------------------------------------- headline metrics
+#
+# How the headline metrics (``summary["headline"]``; each task ranks by those of
+# :attr:`timegen.tasks.Task.headline`, in order) are named, described and read.
+
+LABELS: dict[str, str] = {
+    "indefinite_fraction": "Indefinite fraction",
+    "km_median_lifespan_ratio": "KM median L/H",
+    "retention_10": "Retention at 10·H",
+    "km_median_post_ratio": "KM median (L−T)/H",
+    "recovery": "Recovery",
+    "recovery_time_ratio": "Time to recover / H",
+}
+"""Headline metric -> its short name in tables."""
+
+MEANINGS: dict[str, str] = {
+    "indefinite_fraction": "indefinite fraction (share of lifetimes that reached max_lifetime)",
+    "km_median_lifespan_ratio": "the Kaplan–Meier median lifespan ratio L/H (∞: more than "
+    "half the lifetimes outlived every observed failure)",
+    "retention_10": "mean retention at 10·H (reward per step in [H, 10·H] over [0, H])",
+    "km_median_post_ratio": "the Kaplan–Meier median lifespan after the perturbation "
+    "(L − T)/H (0 for a lifetime that died before T)",
+    "recovery": "mean recovery (reward per step in [T, T+H] over [T−H, T])",
+    "recovery_time_ratio": f"the median time to regain {RECOVERY_FRACTION:.0%} of the "
+    "pre-perturbation rate, over H (∞: more than half never did within 10·H)",
+}
+"""Headline metric -> what it measures, in words (the leaderboard's ranking rule)."""
+
+LOWER_IS_BETTER = frozenset({"recovery_time_ratio"})
+"""Headline metrics ranked ascending (all others: higher is better)."""
+
+INFINITE_WHEN_MISSING = frozenset(
+    {"km_median_lifespan_ratio", "km_median_post_ratio", "recovery_time_ratio"}
+)
+"""Headline metrics that can be infinite: results written before summary.json wrote
+``"inf"`` used ``null`` for it, which therefore still reads as infinite."""
