@@ -18,6 +18,8 @@ from typing import Literal
 
 import gymnasium as gym
 
+# importing the effect modules registers their perturbation kinds (timegen.perturbations.KINDS)
+from timegen.envs import cartpole_effects, mujoco_effects  # noqa: F401
 from timegen.horizon import DEFAULT_MAX_LIFETIME
 from timegen.perturbations import SUITE
 

@@ -21,20 +21,30 @@ step: the observation returned by step T already passes through changed sensors,
 T + 1 is the first transition under changed physics. ``T = 0`` changes the world at reset.
 Every reset restores the unperturbed model first, so each lifetime starts unchanged.
 
+**Kinds.** Each kind is an :class:`Effect` subclass, added to :data:`KINDS` by
+:func:`register_effect`; its keyword arguments are the spec's parameters. This module
+defines the sensor kinds, which fit any env with a Box observation (``sensor_noise``,
+``sensor_bias``). Physics kinds live next to the environments they edit and register
+themselves when their package is imported: timegen's own (``pole_length``, ``pole_mass``,
+``force_mag`` for CartPole; ``body_mass``, ``actuator_gain``, ``leg_disabled``,
+``leg_shortened`` for MuJoCo) are known once ``import timegen`` has run, since it loads
+the task plugins that define them.
+
 Applied by :class:`timegen.wrappers.ApplyPerturbation` (on any env) or by the
 ``perturbation`` keyword of every ``timegen/`` id: ``gym.make(id, horizon=None,
-perturbation="pole_mass:scale=5@2H")``. :data:`SUITE` is the registered suite of perturbed
-tasks scored by protocol :data:`timegen.protocol.PERTURBATION_VERSION`.
+perturbation="pole_mass:scale=5@2H")``. The registered suite of perturbed tasks
+(``Task.perturbed`` entries of the task table) is scored by protocol
+:data:`timegen.protocol.PERTURBATION_VERSION`.
 """
 
 from __future__ import annotations
 
+import difflib
 import inspect
 import math
 import re
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar
 
 import gymnasium as gym
 import numpy as np
@@ -78,8 +88,12 @@ class Perturbation:
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
+            close = difflib.get_close_matches(self.kind, list(KINDS), n=1)
             raise ValueError(
-                f"unknown perturbation kind {self.kind!r}; choose from {sorted(KINDS)}"
+                f"unknown perturbation kind {self.kind!r}"
+                + (f" (did you mean {close[0]!r}?)" if close else "")
+                + f"; registered kinds: {', '.join(sorted(KINDS)) or 'none'} (a package adds"
+                " its own with timegen.perturbations.register_effect)"
             )
         if (self.at is None) == (self.at_horizon is None):
             raise ValueError("give exactly one of at (a step) or at_horizon (a multiple of H)")
@@ -182,7 +196,9 @@ class Effect:
 
     ``apply`` changes the model, ``restore`` puts back what it was when the effect was
     built, ``observation`` transforms observations once the perturbation is active and
-    ``reset(seed)`` is called on every reset of the environment.
+    ``reset(seed)`` is called on every reset of the environment. ``__init__(env, **params)``
+    takes the spec's parameters (checked against its signature) and refuses an env it does
+    not fit with a ValueError saying what it needs.
     """
 
     kind: ClassVar[str]
@@ -202,80 +218,51 @@ class Effect:
         """Called on every reset, with the reset's seed."""
 
 
-def _positive(value: object, name: str, allow_zero: bool = False) -> float:
+KINDS: dict[str, type[Effect]] = {}
+"""Perturbation kind -> its :class:`Effect` (the names used in spec strings), filled by
+:func:`register_effect`."""
+
+_KIND = re.compile(r"[a-z_]+")  # what the spec grammar (_SPEC) reads as a kind
+EffectType = TypeVar("EffectType", bound=type[Effect])
+
+
+def register_effect(cls: EffectType) -> EffectType:
+    """Class decorator: make ``cls`` the :class:`Effect` of spec kind ``cls.kind``.
+
+    The kind must be a new name of lowercase letters and underscores; registering the same
+    class again (a reloaded module) is allowed, another class under a taken name is not.
+    """
+    if not (isinstance(cls, type) and issubclass(cls, Effect)):
+        raise TypeError(f"register_effect takes an Effect subclass; got {cls!r}")
+    kind = getattr(cls, "kind", None)
+    if not isinstance(kind, str) or not _KIND.fullmatch(kind):
+        raise ValueError(
+            f"{cls.__qualname__}.kind must be lowercase letters and underscores "
+            f"(e.g. 'pole_length'); got {kind!r}"
+        )
+    known = KINDS.get(kind)
+    if known is not None and _qualified(known) != _qualified(cls):
+        raise ValueError(
+            f"perturbation kind {kind!r} is already registered by {_qualified(known)}; "
+            f"choose another name for {_qualified(cls)}"
+        )
+    KINDS[kind] = cls
+    return cls
+
+
+def _qualified(cls: type) -> str:
+    return f"{cls.__module__}.{cls.__qualname__}"
+
+
+def positive_number(value: object, name: str, allow_zero: bool = False) -> float:
+    """``value`` as a float, refused unless finite and > 0 (>= 0 with ``allow_zero``)."""
     number = float(value)  # type: ignore[arg-type]
     if not math.isfinite(number) or number < 0 or (number == 0 and not allow_zero):
         raise ValueError(f"{name} must be a {'non-negative' if allow_zero else 'positive'} number")
     return number
 
 
-# CartPole ----------------------------------------------------------------------
-
-
-class _CartPoleEffect(Effect):
-    """Base of the CartPole effects: they rescale attributes of Gymnasium's ``CartPoleEnv``."""
-
-    _FIELDS = ("length", "masspole", "total_mass", "polemass_length", "force_mag")
-
-    def __init__(self, env: gym.Env, scale: float):
-        from gymnasium.envs.classic_control.cartpole import CartPoleEnv
-
-        env = env.unwrapped
-        if not isinstance(env, CartPoleEnv):
-            raise ValueError(
-                f"perturbation {self.kind!r} needs a CartPole; got {type(env).__name__}"
-            )
-        self.env = env
-        self.scale = _positive(scale, "scale")
-        self._saved = {name: getattr(env, name) for name in self._FIELDS}
-
-    def restore(self) -> None:
-        for name, value in self._saved.items():
-            setattr(self.env, name, value)
-
-
-class PoleLength(_CartPoleEffect):
-    """CartPole: the pole's length times ``scale``.
-
-    Changes ``length`` (Gymnasium's half pole length, 0.5 m) to ``scale · length`` and
-    ``polemass_length = masspole · length`` with it; the pole's mass, the cart, gravity and
-    the force are unchanged. (The termination angle is not a length, so it is unchanged.)
-    """
-
-    kind = "pole_length"
-
-    def apply(self) -> None:
-        env = self.env
-        env.length = self._saved["length"] * self.scale
-        env.polemass_length = env.masspole * env.length
-
-
-class PoleMass(_CartPoleEffect):
-    """CartPole: the pole's mass times ``scale``.
-
-    Changes ``masspole`` (0.1 kg) to ``scale · masspole``, ``total_mass = masspole +
-    masscart`` and ``polemass_length = masspole · length``; lengths and force unchanged.
-    """
-
-    kind = "pole_mass"
-
-    def apply(self) -> None:
-        env = self.env
-        env.masspole = self._saved["masspole"] * self.scale
-        env.total_mass = env.masspole + env.masscart
-        env.polemass_length = env.masspole * env.length
-
-
-class ForceMagnitude(_CartPoleEffect):
-    """CartPole: the push times ``scale``: ``force_mag`` (10 N) becomes ``scale · force_mag``."""
-
-    kind = "force_mag"
-
-    def apply(self) -> None:
-        self.env.force_mag = self._saved["force_mag"] * self.scale
-
-
-# Sensors (any environment with a Box observation) --------------------------------
+# -------------------------------------------- sensors (any Box observation)
 
 
 class _SensorEffect(Effect):
@@ -300,6 +287,7 @@ class _SensorEffect(Effect):
         return mask
 
 
+@register_effect
 class SensorNoise(_SensorEffect):
     """Any Box observation: Gaussian sensor noise, ``obs + sigma · N(0, 1)``.
 
@@ -314,7 +302,7 @@ class SensorNoise(_SensorEffect):
 
     def __init__(self, env: gym.Env, sigma: float, seed: int = 0, index: int | None = None):
         super().__init__(env, index)
-        self.sigma = _positive(sigma, "sigma")
+        self.sigma = positive_number(sigma, "sigma")
         if not isinstance(seed, int) or seed < 0:
             raise ValueError(f"seed must be a non-negative int; got {seed!r}")
         self.seed = seed
@@ -329,6 +317,7 @@ class SensorNoise(_SensorEffect):
         return (np.asarray(obs) + noise).astype(self.dtype)
 
 
+@register_effect
 class SensorBias(_SensorEffect):
     """Any Box observation: a constant sensor offset, ``obs + value`` (on component ``index``
     only, when given). The model and the true state are unchanged."""
@@ -345,339 +334,14 @@ class SensorBias(_SensorEffect):
         return (np.asarray(obs) + self.value * self._mask()).astype(self.dtype)
 
 
-# MuJoCo --------------------------------------------------------------------------
-
-
-def model_arrays(model: Any) -> dict[str, np.ndarray]:
-    """Copies of every array field of a ``mujoco.MjModel`` (name -> array)."""
-    out = {}
-    for name in dir(model):
-        if name.startswith("_"):
-            continue
-        value = getattr(model, name, None)
-        if isinstance(value, np.ndarray):
-            out[name] = value.copy()
-    return out
-
-
-_STAT_FIELDS = ("meaninertia", "meanmass", "meansize", "extent", "center")
-
-
-class _MujocoEffect(Effect):
-    """Base of the MuJoCo effects: they edit the environment's ``MjModel`` in place.
-
-    :meth:`restore` copies back every array field of the model (and ``model.stat``) as it
-    was when the effect was built.
-    """
-
-    def __init__(self, env: gym.Env):
-        env = env.unwrapped
-        model = getattr(env, "model", None)
-        if model is None or type(model).__name__ != "MjModel":
-            raise ValueError(
-                f"perturbation {self.kind!r} needs a MuJoCo environment; got {type(env).__name__}"
-            )
-        self.env = env
-        self.model = model
-        self._saved = model_arrays(model)
-        self._saved_stat = {f: np.copy(getattr(model.stat, f)) for f in _STAT_FIELDS}
-
-    def restore(self) -> None:
-        for name, value in self._saved.items():
-            getattr(self.model, name)[...] = value
-        for name, value in self._saved_stat.items():
-            setattr(self.model.stat, name, value)
-
-    def _ids(self, objtype: str, names: str | None, default: Callable[[], list[int]]) -> list[int]:
-        if names is None:
-            return default()
-        lookup = getattr(self.model, objtype)
-        try:
-            return [lookup(name).id for name in str(names).split("+")]
-        except KeyError:
-            raise ValueError(f"perturbation {self.kind!r}: no {objtype} named {names!r}") from None
-
-
-class BodyMass(_MujocoEffect):
-    """MuJoCo: mass and rotational inertia of ``body`` (default: every body) times ``scale``.
-
-    ``body_mass[b]`` and ``body_inertia[b]`` are multiplied by ``scale`` (as if the body's
-    density changed; its centre of mass is unchanged), then ``mujoco.mj_setConst`` recomputes
-    what the compiler derives from masses (``body_subtreemass``, ``*_invweight0``,
-    ``dof_M0``, ``actuator_acc0``, camera / light offsets from the subtree centre of mass,
-    ``stat``), so the model is the one a compiler would build
-    with those masses. Several bodies: names joined by ``+`` (``body=thigh+leg``).
-    """
-
-    kind = "body_mass"
-
-    def __init__(self, env: gym.Env, scale: float, body: str | None = None):
-        super().__init__(env)
-        self.scale = _positive(scale, "scale")
-        self.bodies = self._ids("body", body, lambda: list(range(1, self.model.nbody)))
-
-    def apply(self) -> None:
-        import mujoco
-
-        model = self.model
-        model.body_mass[self.bodies] = self._saved["body_mass"][self.bodies] * self.scale
-        model.body_inertia[self.bodies] = self._saved["body_inertia"][self.bodies] * self.scale
-        mujoco.mj_setConst(model, mujoco.MjData(model))  # scratch data: the env's is untouched
-
-
-def _check_motors(effect: _MujocoEffect, ids: list[int]) -> None:
-    import mujoco
-
-    model = effect.model
-    for i in ids:
-        fixed = model.actuator_gaintype[i] == mujoco.mjtGain.mjGAIN_FIXED
-        no_bias = model.actuator_biastype[i] == mujoco.mjtBias.mjBIAS_NONE
-        if not (fixed and no_bias):
-            raise ValueError(
-                f"perturbation {effect.kind!r}: actuator {i} is not a motor (fixed gain, no "
-                "bias), so scaling its gain would not scale its force"
-            )
-
-
-class ActuatorGain(_MujocoEffect):
-    """MuJoCo: the gain of ``actuator`` (default: every actuator) times ``scale``.
-
-    ``actuator_gainprm[a, 0]`` is multiplied by ``scale``; for a motor (fixed gain, no bias:
-    every actuator of Gymnasium's MuJoCo tasks) the force is ``gain · ctrl · gear``, so the
-    same action pushes ``scale`` times as hard. Control range, gear and everything else
-    are unchanged. Several actuators: names joined by ``+``.
-    """
-
-    kind = "actuator_gain"
-
-    def __init__(self, env: gym.Env, scale: float, actuator: str | None = None):
-        super().__init__(env)
-        self.scale = _positive(scale, "scale", allow_zero=True)
-        self.actuators = self._ids("actuator", actuator, lambda: list(range(self.model.nu)))
-        _check_motors(self, self.actuators)
-
-    def apply(self) -> None:
-        saved = self._saved["actuator_gainprm"][self.actuators, 0]
-        self.model.actuator_gainprm[self.actuators, 0] = saved * self.scale
-
-
-ANT_LEGS = (1, 2, 3, 4)
-"""Ant legs, numbered as the joints ``hip_i`` / ``ankle_i``: leg 1 points to (+x, +y),
-2 to (-x, +y), 3 to (-x, -y), 4 to (+x, -y); the Ant walks towards +x."""
-
-
-def _ant_leg(effect: _MujocoEffect, leg: int) -> tuple[int, int]:
-    if leg not in ANT_LEGS:
-        raise ValueError(f"leg must be one of {ANT_LEGS}; got {leg!r}")
-    try:
-        return effect.model.joint(f"hip_{leg}").id, effect.model.joint(f"ankle_{leg}").id
-    except KeyError:
-        raise ValueError(
-            f"perturbation {effect.kind!r} needs the Ant (joints hip_{leg}, ankle_{leg})"
-        ) from None
-
-
-class LegDisabled(_MujocoEffect):
-    """Ant: leg ``leg`` (1-4, see :data:`ANT_LEGS`) disabled: its two motors produce no torque.
-
-    ``actuator_gainprm[a, 0] = 0`` for the actuators driving ``hip_<leg>`` and
-    ``ankle_<leg>``; the leg still collides and its joints keep their damping, armature and
-    limits, so it hangs passively. The agent's action for those motors still enters the
-    control cost of the reward.
-    """
-
-    kind = "leg_disabled"
-
-    def __init__(self, env: gym.Env, leg: int):
-        super().__init__(env)
-        joints = _ant_leg(self, leg)
-        model = self.model
-        self.leg = leg
-        self.actuators = [i for i in range(model.nu) if model.actuator_trnid[i, 0] in joints]
-        _check_motors(self, self.actuators)
-
-    def apply(self) -> None:
-        self.model.actuator_gainprm[self.actuators, 0] = 0.0
-
-
-class LegShortened(_MujocoEffect):
-    """Ant: the lower leg (the capsule moved by ``ankle_<leg>``) shortened to ``scale`` of its
-    length, its knee end fixed.
-
-    The model becomes exactly the one MuJoCo compiles from the Ant's XML with that capsule's
-    ``fromto`` end point scaled by ``scale`` (``mujoco.MjSpec``): every field that compile
-    changes is copied in, i.e. the capsule's size, position and bounding volumes, and,
-    because the Ant's inertia comes from its geoms' density, the lower leg's mass,
-    inertia and centre of mass with the constants derived from them. Nothing else changes.
-    """
-
-    kind = "leg_shortened"
-
-    def __init__(self, env: gym.Env, leg: int, scale: float = 0.5):
-        super().__init__(env)
-        _, ankle = _ant_leg(self, leg)
-        self.leg = leg
-        self.scale = _positive(scale, "scale")
-        if not 0 < self.scale <= 1:
-            raise ValueError(f"scale must be in (0, 1] to shorten a leg; got {scale!r}")
-        body = self.model.jnt_bodyid[ankle]
-        self.geom = int(self.model.body_geomadr[body])
-        self.changes = self._compiled_changes(self.model.geom(self.geom).name)
-
-    def _compiled_changes(self, geom: str) -> dict[str, Any]:
-        import mujoco
-
-        path = getattr(self.env, "fullpath", None)
-        if path is None:
-            raise ValueError(f"perturbation {self.kind!r} needs the env's XML file (fullpath)")
-        original = mujoco.MjSpec.from_file(path).compile()
-        spec = mujoco.MjSpec.from_file(path)
-        capsule = spec.geom(geom)
-        if capsule.type != mujoco.mjtGeom.mjGEOM_CAPSULE or np.isnan(capsule.fromto[0]):
-            raise ValueError(f"perturbation {self.kind!r}: {geom!r} is not a fromto capsule")
-        start, end = np.array(capsule.fromto[:3]), np.array(capsule.fromto[3:])
-        capsule.fromto = np.concatenate([start, start + self.scale * (end - start)])
-        shortened = spec.compile()
-        before, after = model_arrays(original), model_arrays(shortened)
-        changes: dict[str, Any] = {
-            name: after[name]
-            for name in before
-            if not np.array_equal(before[name], after[name], equal_nan=True)
-        }
-        mismatched = [n for n in changes if not np.array_equal(self._saved[n], before[n])]
-        if mismatched:
-            raise ValueError(
-                f"perturbation {self.kind!r}: the env's model differs from its XML in "
-                f"{mismatched}; cannot shorten the leg exactly"
-            )
-        stat = {
-            f: np.copy(getattr(shortened.stat, f))
-            for f in _STAT_FIELDS
-            if not np.array_equal(getattr(original.stat, f), getattr(shortened.stat, f))
-        }
-        return {"arrays": changes, "stat": stat}
-
-    def apply(self) -> None:
-        for name, value in self.changes["arrays"].items():
-            getattr(self.model, name)[...] = value
-        for name, value in self.changes["stat"].items():
-            setattr(self.model.stat, name, value)
-
-
-KINDS: dict[str, type[Effect]] = {
-    cls.kind: cls
-    for cls in (
-        PoleLength,
-        PoleMass,
-        ForceMagnitude,
-        SensorNoise,
-        SensorBias,
-        BodyMass,
-        ActuatorGain,
-        LegDisabled,
-        LegShortened,
-    )
-}
-"""Perturbation kind -> its :class:`Effect` (the names used in spec strings)."""
-
-
-# ------------------------------------------------------------------------ suite
-
-
-@dataclass(frozen=True)
-class SuiteTask:
-    """One task of the perturbation suite: a registered id = base id + fixed perturbation."""
-
-    id: str
-    base_id: str
-    perturbation: str
-    summary: str
-
-
-SUITE: dict[str, SuiteTask] = {
-    t.id: t
-    for t in (
-        SuiteTask(
-            "timegen/CartPole-LongPole-v1",
-            "timegen/CartPole-v1",
-            "pole_length:scale=2@2H",
-            "CartPole; the pole doubles in length at 2·H",
-        ),
-        SuiteTask(
-            "timegen/CartPole-HeavyPole-v1",
-            "timegen/CartPole-v1",
-            "pole_mass:scale=5@2H",
-            "CartPole; the pole becomes 5x heavier at 2·H",
-        ),
-        SuiteTask(
-            "timegen/CartPole-WeakPush-v1",
-            "timegen/CartPole-v1",
-            "force_mag:scale=0.5@2H",
-            "CartPole; the push force halves at 2·H",
-        ),
-        SuiteTask(
-            "timegen/CartPole-SensorNoise-v1",
-            "timegen/CartPole-v1",
-            "sensor_noise:seed=0,sigma=0.05@2H",
-            "CartPole; Gaussian sensor noise (sigma 0.05) from 2·H",
-        ),
-        SuiteTask(
-            "timegen/CartPole-SensorBias-v1",
-            "timegen/CartPole-v1",
-            "sensor_bias:index=2,value=0.05@2H",
-            "CartPole; the pole-angle sensor reads 0.05 rad too high from 2·H",
-        ),
-        SuiteTask(
-            "timegen/Ant-LegDisabled-v5",
-            "timegen/Ant-v5",
-            "leg_disabled:leg=1@2H",
-            "Ant; front-left leg (1) disabled at 2·H",
-        ),
-        SuiteTask(
-            "timegen/Ant-LegShortened-v5",
-            "timegen/Ant-v5",
-            "leg_shortened:leg=1,scale=0.5@2H",
-            "Ant; front-left lower leg (1) halved at 2·H",
-        ),
-        SuiteTask(
-            "timegen/InvertedPendulum-WeakMotor-v5",
-            "timegen/InvertedPendulum-v5",
-            "actuator_gain:scale=0.5@2H",
-            "InvertedPendulum; motor gain halves at 2·H",
-        ),
-        SuiteTask(
-            "timegen/InvertedDoublePendulum-WeakMotor-v5",
-            "timegen/InvertedDoublePendulum-v5",
-            "actuator_gain:scale=0.5@2H",
-            "InvertedDoublePendulum; motor gain halves at 2·H",
-        ),
-        SuiteTask(
-            "timegen/Hopper-HeavyTorso-v5",
-            "timegen/Hopper-v5",
-            "body_mass:body=torso,scale=1.5@2H",
-            "Hopper; torso mass and inertia x1.5 at 2·H",
-        ),
-    )
-}
-"""The perturbation suite: every perturbation applied at 2·H, beyond the training horizon."""
-
-
 __all__ = [
-    "ANT_LEGS",
     "KINDS",
-    "SUITE",
-    "ActuatorGain",
-    "BodyMass",
     "Effect",
-    "ForceMagnitude",
-    "LegDisabled",
-    "LegShortened",
+    "ParamValue",
     "Perturbation",
-    "PoleLength",
-    "PoleMass",
     "SensorBias",
     "SensorNoise",
-    "SuiteTask",
     "as_perturbation",
-    "model_arrays",
+    "positive_number",
+    "register_effect",
 ]
