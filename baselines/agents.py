@@ -23,6 +23,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from timegen.baselines.kernels import KernelPopulation
+from timegen.baselines.kernels_single import fastest_cartpole_lifetimes
 from timegen.baselines.networks import (
     ANN_RULES,
     SNN_RULES,
@@ -34,6 +35,10 @@ from timegen.baselines.networks import (
 )
 from timegen.baselines.neurons import SNNSettings, decode_continuous, decode_discrete
 from timegen.baselines.parameters import initial_theta
+from timegen.lifetimes import unit_reward_record
+
+CARTPOLE_ID = "timegen/CartPole-v1"
+"""The id whose physics the compiled kernels run (``timegen.envs.cartpole``)."""
 
 BACKENDS = ("numpy", "numba")
 """``numpy``: the readable reference; ``numba``: the compiled kernels (same numbers)."""
@@ -65,6 +70,8 @@ class PlasticAgent:
     kind: ClassVar[str]
     family: ClassVar[str]
     rule: ClassVar[str]
+    action_units: ClassVar[str] = "unit"
+    """Box actions are in [-1, 1] per component (:class:`timegen.agents.BatchedAgent`)."""
 
     def __init__(
         self,
@@ -195,6 +202,45 @@ class PlasticAgent:
             actions = out
             actions = np.clip(np.where(dead[:, None], 0.0, actions), -1.0, 1.0).astype(np.float32)
         return (int(actions[0]) if self.discrete else actions[0]) if self._single else actions
+
+    @property
+    def fits_cartpole_kernel(self) -> bool:
+        """Whether the compiled CartPole kernels can run this network (4 observations, 2
+        discrete actions, two hidden layers)."""
+        return (
+            self.discrete
+            and (self.obs_dim, self.action_dim) == (4, 2)
+            and len(self.hidden) == 2  # the kernels' network shape
+        )
+
+    def _one_individual(self) -> np.ndarray:
+        if self.params is None or self.params.shape[0] != 1:
+            raise ValueError(
+                f"{self.kind}: load one individual with set_params(params) before evaluating"
+            )
+        return self.params
+
+    def batched(self, n: int) -> PlasticAgent:
+        """A copy acting for ``n`` lifetimes at once, each with this agent's one individual
+        (:class:`timegen.agents.Batchable`)."""
+        copy = make_agent(**self.spec.to_dict(), backend=self.backend)
+        copy.set_params(np.repeat(self._one_individual(), n, axis=0))
+        return copy
+
+    def run_lifetimes(self, env_id: str, horizon: int, seeds: Sequence[int],
+                      max_lifetime: int) -> list[dict[str, Any]] | None:  # fmt: skip
+        """Whole uncapped CartPole lifetimes in the compiled kernel, one per seed
+        (:class:`timegen.agents.RunsLifetimes`); None for any other env or network shape."""
+        if env_id != CARTPOLE_ID or not self.fits_cartpole_kernel:
+            return None
+        params = np.repeat(self._one_individual(), len(seeds), axis=0)
+        out = fastest_cartpole_lifetimes(self, params, None, max_lifetime, list(seeds))
+        endings = ["diverged" if d else "terminated" if t else "censored"
+                   for t, d in zip(out.terminated, out.diverged, strict=True)]  # fmt: skip
+        return [
+            unit_reward_record(int(life), horizon, ending)
+            for life, ending in zip(out.lifespan, endings, strict=True)
+        ]
 
     def _zero_state(self, rows: np.ndarray) -> None:
         """Zero every state array of the individuals in ``rows`` (after divergence)."""

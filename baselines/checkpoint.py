@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from timegen.agents import AgentLoadError
 from timegen.baselines.agents import AGENTS, AgentSpec, PlasticAgent, make_agent
 from timegen.baselines.parameters import PARAMETER_MAP
 
@@ -45,7 +46,7 @@ _RETRAIN = (
 SPEC_FIELDS = ("kind", "obs_dim", "action_dim", "discrete", "topology", "neuron", "hidden")
 
 
-class CheckpointError(ValueError):
+class CheckpointError(AgentLoadError):
     """A checkpoint file is unreadable, corrupt, or does not match what was expected."""
 
 

@@ -31,7 +31,6 @@ import multiprocessing
 import os
 import pickle
 import socket
-import sys
 from collections.abc import Callable
 from dataclasses import replace
 from multiprocessing.connection import Connection
@@ -40,8 +39,13 @@ from typing import Any, Protocol
 import numpy as np
 
 from timegen.baselines.es import Population, noise_table
-
-EXECUTORS: tuple[str, ...] = ("serial", "process", "ray")
+from timegen.parallel import (
+    EXECUTORS,
+    available_cores,
+    die_with_parent,
+    import_ray,
+    single_threaded,
+)
 
 
 class FitnessFunction(Protocol):
@@ -51,14 +55,6 @@ class FitnessFunction(Protocol):
     num_params: int
 
     def __call__(self, params: np.ndarray, seed: int) -> np.ndarray: ...
-
-
-def available_cores() -> int:
-    """Cores this process may run on."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover (macOS, Windows)
-        return os.cpu_count() or 1
 
 
 def split(population: Population, chunks: int) -> list[tuple[int, int]]:
@@ -179,14 +175,6 @@ class SerialExecutor(Executor):
         return lambda: evaluate_slice(self.fitness, population, 0, population.size)
 
 
-def single_threaded() -> None:
-    """Compiled (numba) code called from this thread runs on one thread (numba's setting is
-    per thread: a worker's serving thread must set it too)."""
-    import numba
-
-    numba.set_num_threads(1)
-
-
 def _init_worker(fitness: FitnessFunction) -> None:
     """Set up a worker: one core each, so compiled (numba) code runs on one thread."""
     single_threaded()
@@ -194,16 +182,6 @@ def _init_worker(fitness: FitnessFunction) -> None:
     warm = getattr(fitness, "warm_up", None)
     if callable(warm):
         warm()
-
-
-def die_with_parent() -> None:
-    """On Linux, have the kernel stop this worker when its parent dies (no orphans)."""
-    if sys.platform.startswith("linux"):
-        import ctypes
-        import signal
-
-        with contextlib.suppress(OSError):  # no glibc: no such guarantee
-            ctypes.CDLL("libc.so.6").prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
 
 
 def _worker_loop(conn: Connection, fitness: FitnessFunction) -> None:
@@ -414,16 +392,6 @@ class _RayWorker:
         return listener.address
 
 
-def _import_ray() -> Any:
-    try:
-        import ray
-    except ImportError as error:
-        raise ImportError(
-            'the Ray executor needs Ray; install it with: pip install "timegen[ray]"'
-        ) from error
-    return ray
-
-
 class RayExecutor(_Connections, Executor):
     """``workers`` Ray actors (default: every CPU of the cluster), one CPU each.
 
@@ -451,7 +419,7 @@ class RayExecutor(_Connections, Executor):
         direct: bool = True,
         connect_timeout: float = 10.0,
     ):
-        ray = self._ray = _import_ray()
+        ray = self._ray = import_ray()
         self._owns_ray = False
         if not ray.is_initialized():
             if address is None:

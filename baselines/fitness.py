@@ -35,11 +35,15 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
+from gymnasium import spaces
 
+from timegen.baselines.agents import AGENTS, CARTPOLE_ID, make_agent
+from timegen.baselines.kernels_single import fastest_cartpole_lifetimes
+from timegen.horizon import check_horizon
 from timegen.rollout import run_batched
-
-CARTPOLE_ID = "timegen/CartPole-v1"
+from timegen.tasks import get_task
 
 
 def episode_seeds(seed: int, episodes: int) -> list[int]:
@@ -104,9 +108,6 @@ class AgentFitness:
     """Use the compiled CartPole kernel when it applies (False forces the generic path)."""
 
     def __post_init__(self) -> None:
-        from timegen.envs import get_task
-        from timegen.horizon import check_horizon
-
         self.task = get_task(self.env_id)
         self.horizon = check_horizon(self.horizon)
         if self.horizon is None:
@@ -123,10 +124,6 @@ class AgentFitness:
     # -- construction -------------------------------------------------------------------
 
     def _make_env(self) -> Any:
-        import gymnasium as gym
-
-        import timegen  # noqa: F401 (registers the ids)
-
         return gym.make(self.env_id, horizon=self.horizon)
 
     def _envs(self, n: int) -> list[Any]:
@@ -139,10 +136,6 @@ class AgentFitness:
     def agent(self) -> Any:
         """The batched agent this fitness runs (built on first use)."""
         if "agent" not in self._cache:
-            from gymnasium import spaces
-
-            from timegen.baselines import AGENTS, make_agent
-
             env = self._envs(1)[0]
             obs_space, act_space = env.observation_space, env.action_space
             discrete = isinstance(act_space, spaces.Discrete)
@@ -200,14 +193,7 @@ class AgentFitness:
     @property
     def uses_kernel(self) -> bool:
         """Whether lifetimes run in the compiled CartPole kernel (else the generic path)."""
-        agent = self.agent
-        return (
-            self.use_kernel
-            and self.env_id == CARTPOLE_ID
-            and agent.discrete
-            and (agent.obs_dim, agent.action_dim) == (4, 2)
-            and len(agent.hidden) == 2  # the kernels' network shape
-        )
+        return self.use_kernel and self.env_id == CARTPOLE_ID and self.agent.fits_cartpole_kernel
 
     def episode(self, params: np.ndarray, seed: int) -> tuple[np.ndarray, np.ndarray]:
         """One lifetime per candidate, all started from ``reset(seed=seed)``: fitnesses
@@ -222,8 +208,6 @@ class AgentFitness:
 
         The kernel is the faster one for this agent and batch size (same numbers either way).
         """
-        from timegen.baselines.kernels_single import fastest_cartpole_lifetimes
-
         result = fastest_cartpole_lifetimes(self.agent, params, self.horizon, seeds=seed)
         return result.lifespan.astype(np.float64), np.asarray(result.diverged, bool)
 

@@ -1,177 +1,114 @@
-"""The registry table: one ``register(...)`` per ``timegen/`` benchmark id.
+"""timegen's task table: one :class:`~timegen.tasks.Task` per ``timegen/`` benchmark id.
+
+This is the one place a task's facts live (kind, entry points, fitness key, default horizon,
+scoring protocol, observation scale; for a suite task its base and perturbation). The core
+registers :data:`TASKS` through the ``timegen.tasks`` entry point (``pyproject.toml``), so
+adding an id is one entry here plus its module.
 
 Every id takes ``horizon`` (int >= 1, or None for uncapped), ``max_lifetime`` (the cap on
-an uncapped lifetime) and ``training_horizon`` (where the recorded return is split into
-within / beyond the horizon; defaults to ``horizon``) and ``perturbation`` (a mid-life
-change of the world, :mod:`timegen.perturbations`). The horizon is applied by timegen's
-wrappers, so ``spec.max_episode_steps`` is None and ``gym.make`` adds no ``TimeLimit``.
+an uncapped lifetime), ``training_horizon`` (where the recorded return is split into within
+/ beyond the horizon; defaults to ``horizon``) and ``perturbation`` (a mid-life change of
+the world, :mod:`timegen.perturbations`). The horizon is applied by timegen's wrappers, so
+``spec.max_episode_steps`` is None and ``gym.make`` adds no ``TimeLimit``.
 
-The *perturbation suite* (:data:`timegen.perturbations.SUITE`) registers one id per
-perturbed task: the base id's entry point with a fixed ``perturbation`` kwarg.
+**Protocol numbers** (scored under :data:`timegen.protocol.VERSION`): the paper trains
+CartPole at H = 100 ... 3000 and Ant at 250, 500, 1000. The paper evaluated CartPole up to
+10,000,000 steps; the protocol caps a scored lifetime at 1,000,000 (20,000 simulated
+seconds, 333 times the longest horizon) so a leaderboard rebuild stays within minutes on two
+cores; ``timegen reproduce`` runs the paper's 10M. Reward tasks are evaluated for 10·H_max
+steps so retention up to k = 10 is defined.
+
+**The perturbation suite** (an extension beyond the paper, scored under
+:data:`timegen.protocol.PERTURBATION_VERSION`): each suite task uses its base task's
+horizons (so the same checkpoints are scored) and changes the world at 2·H. Lifespan tasks
+run to 50,000 steps (CartPole, pendulums; >= 14·H_max after the change) or 10,000 (Hopper);
+Ant to 10,000 (the recovery window [2H, 3H] and 7·H_max of search for the time to recover).
 """
 
 from __future__ import annotations
 
-import difflib
-from dataclasses import dataclass
-from typing import Literal
-
-import gymnasium as gym
-
 # importing the effect modules registers their perturbation kinds (timegen.perturbations.KINDS)
 from timegen.envs import cartpole_effects, mujoco_effects  # noqa: F401
-from timegen.horizon import DEFAULT_MAX_LIFETIME
-from timegen.perturbations import SUITE
+from timegen.tasks import Task
 
-TaskKind = Literal["lifespan", "reward"]
+_MUJOCO = ("mujoco",)
+_ROBOTICS = ("mujoco", "gymnasium_robotics")
 
+CARTPOLE = Task(
+    "timegen/CartPole-v1", "lifespan", 500, "timegen.envs.factories:make_cartpole",
+    horizons=(100, 200, 400, 800, 1600, 3000), episodes=5, max_lifetime=1_000_000,
+    vector_entry_point="timegen.envs.cartpole:CartPoleVectorEnv",
+    summary="Gymnasium CartPole-v1 physics; the paper's balancing task",
+    # the termination thresholds of position and angle; velocities rarely exceed 2
+    observation_scale=(2.4, 2.0, 0.21, 2.0),
+)  # fmt: skip
+ANT = Task(
+    "timegen/Ant-v5", "reward", 1000, "timegen.envs.mujoco:make_ant",
+    horizons=(250, 500, 1000), episodes=2, max_lifetime=10_000,
+    vector_entry_point="timegen.envs.mujoco:AntVectorEnv", fitness_key="reward_forward",
+    requires=_MUJOCO,
+    summary="Gymnasium MuJoCo Ant-v5; the paper's quadruped (forward progress)",
+)  # fmt: skip
+INVERTED_PENDULUM = Task(
+    "timegen/InvertedPendulum-v5", "lifespan", 1000,
+    "timegen.envs.mujoco:make_inverted_pendulum",
+    horizons=(100, 200, 400, 800), episodes=5, max_lifetime=100_000, requires=_MUJOCO,
+    summary="Gymnasium MuJoCo InvertedPendulum-v5; fails when the pole falls",
+)  # fmt: skip
+INVERTED_DOUBLE_PENDULUM = Task(
+    "timegen/InvertedDoublePendulum-v5", "lifespan", 1000,
+    "timegen.envs.mujoco:make_inverted_double_pendulum",
+    horizons=(100, 200, 400, 800), episodes=5, max_lifetime=100_000, requires=_MUJOCO,
+    summary="Gymnasium MuJoCo InvertedDoublePendulum-v5; fails when the tip drops",
+)  # fmt: skip
+HOPPER = Task(
+    "timegen/Hopper-v5", "lifespan", 1000, "timegen.envs.mujoco:make_hopper",
+    horizons=(250, 500, 1000), episodes=3, max_lifetime=10_000, requires=_MUJOCO,
+    summary="Gymnasium MuJoCo Hopper-v5; fails when the hopper falls",
+)  # fmt: skip
+POINT_MAZE = Task(
+    "timegen/PointMaze_UMaze-v3", "reward", 300, "timegen.envs.robotics:make_point_maze",
+    horizons=(300,), episodes=3, max_lifetime=3_000, extra="robotics", requires=_ROBOTICS,
+    summary="gymnasium-robotics PointMaze UMaze, continuing goals",
+)  # fmt: skip
+ANT_MAZE = Task(
+    "timegen/AntMaze_UMaze-v5", "reward", 700, "timegen.envs.robotics:make_ant_maze",
+    horizons=(700,), episodes=2, max_lifetime=7_000, extra="robotics", requires=_ROBOTICS,
+    summary="gymnasium-robotics AntMaze UMaze, continuing goals",
+)  # fmt: skip
 
-@dataclass(frozen=True)
-class Task:
-    """What timegen knows about one registered id."""
+SUITE: tuple[Task, ...] = (
+    CARTPOLE.perturbed("timegen/CartPole-LongPole-v1", "pole_length:scale=2@2H",
+                       "CartPole; the pole doubles in length at 2·H", 5, 50_000),
+    CARTPOLE.perturbed("timegen/CartPole-HeavyPole-v1", "pole_mass:scale=5@2H",
+                       "CartPole; the pole becomes 5x heavier at 2·H", 5, 50_000),
+    CARTPOLE.perturbed("timegen/CartPole-WeakPush-v1", "force_mag:scale=0.5@2H",
+                       "CartPole; the push force halves at 2·H", 5, 50_000),
+    CARTPOLE.perturbed("timegen/CartPole-SensorNoise-v1", "sensor_noise:seed=0,sigma=0.05@2H",
+                       "CartPole; Gaussian sensor noise (sigma 0.05) from 2·H", 5, 50_000),
+    CARTPOLE.perturbed("timegen/CartPole-SensorBias-v1", "sensor_bias:index=2,value=0.05@2H",
+                       "CartPole; the pole-angle sensor reads 0.05 rad too high from 2·H",
+                       5, 50_000),
+    ANT.perturbed("timegen/Ant-LegDisabled-v5", "leg_disabled:leg=1@2H",
+                  "Ant; front-left leg (1) disabled at 2·H", 2, 10_000),
+    ANT.perturbed("timegen/Ant-LegShortened-v5", "leg_shortened:leg=1,scale=0.5@2H",
+                  "Ant; front-left lower leg (1) halved at 2·H", 2, 10_000),
+    INVERTED_PENDULUM.perturbed("timegen/InvertedPendulum-WeakMotor-v5",
+                                "actuator_gain:scale=0.5@2H",
+                                "InvertedPendulum; motor gain halves at 2·H", 5, 50_000),
+    INVERTED_DOUBLE_PENDULUM.perturbed("timegen/InvertedDoublePendulum-WeakMotor-v5",
+                                       "actuator_gain:scale=0.5@2H",
+                                       "InvertedDoublePendulum; motor gain halves at 2·H",
+                                       5, 50_000),
+    HOPPER.perturbed("timegen/Hopper-HeavyTorso-v5", "body_mass:body=torso,scale=1.5@2H",
+                     "Hopper; torso mass and inertia x1.5 at 2·H", 3, 10_000),
+)  # fmt: skip
+"""The perturbation suite: every perturbation applied at 2·H, beyond the training horizon."""
 
-    id: str
-    """The registered id, ``timegen/<Name>-v<N>``."""
-    kind: TaskKind
-    """``lifespan``: ends by failing, scored by steps survived; ``reward``: scored by reward
-    accumulated over time."""
-    default_horizon: int
-    """The training horizon used when ``horizon`` is not given."""
-    entry_point: str
-    """``module:callable`` building the scalar environment."""
-    vector_entry_point: str | None = None
-    """``module:callable`` building the vectorised environment, if timegen has one."""
-    fitness_key: str | None = None
-    """For reward tasks, the per-step ``info`` key whose sum is the ES fitness (None: the
-    reward itself; lifespan tasks use steps survived)."""
-    extra: str | None = None
-    """The optional dependency group the id needs (``pip install "timegen[extra]"``)."""
-    summary: str = ""
-    """One line for ``timegen envs``."""
-    perturbation: str | None = None
-    """For a perturbation-suite id: the spec string its kwargs fix (None otherwise)."""
-    base_id: str | None = None
-    """For a perturbation-suite id: the unperturbed id (agents are trained on it)."""
-    observation_scale: tuple[float, ...] | None = None
-    """Per observation component, the size of its useful range, for agents that encode
-    observations (spiking inputs); None: take the observation space's finite bounds."""
+TASKS: tuple[Task, ...] = (
+    CARTPOLE, ANT, INVERTED_PENDULUM, INVERTED_DOUBLE_PENDULUM, HOPPER, POINT_MAZE, ANT_MAZE,
+    *SUITE,
+)  # fmt: skip
+"""Every timegen id, a suite task after its base (the order of ``timegen envs``)."""
 
-    @property
-    def trained_on(self) -> str:
-        """The id an agent for this task is trained on: ``base_id``, else the id itself."""
-        return self.base_id or self.id
-
-
-TASKS: dict[str, Task] = {
-    task.id: task
-    for task in (
-        Task(
-            "timegen/CartPole-v1",
-            "lifespan",
-            500,
-            "timegen.envs.factories:make_cartpole",
-            "timegen.envs.cartpole:CartPoleVectorEnv",
-            summary="Gymnasium CartPole-v1 physics; the paper's balancing task",
-            # the termination thresholds of position and angle; velocities rarely exceed 2
-            observation_scale=(2.4, 2.0, 0.21, 2.0),
-        ),
-        Task(
-            "timegen/Ant-v5",
-            "reward",
-            1000,
-            "timegen.envs.mujoco:make_ant",
-            "timegen.envs.mujoco:AntVectorEnv",
-            fitness_key="reward_forward",
-            summary="Gymnasium MuJoCo Ant-v5; the paper's quadruped (forward progress)",
-        ),
-        Task(
-            "timegen/InvertedPendulum-v5",
-            "lifespan",
-            1000,
-            "timegen.envs.mujoco:make_inverted_pendulum",
-            summary="Gymnasium MuJoCo InvertedPendulum-v5; fails when the pole falls",
-        ),
-        Task(
-            "timegen/InvertedDoublePendulum-v5",
-            "lifespan",
-            1000,
-            "timegen.envs.mujoco:make_inverted_double_pendulum",
-            summary="Gymnasium MuJoCo InvertedDoublePendulum-v5; fails when the tip drops",
-        ),
-        Task(
-            "timegen/Hopper-v5",
-            "lifespan",
-            1000,
-            "timegen.envs.mujoco:make_hopper",
-            summary="Gymnasium MuJoCo Hopper-v5; fails when the hopper falls",
-        ),
-        Task(
-            "timegen/PointMaze_UMaze-v3",
-            "reward",
-            300,
-            "timegen.envs.robotics:make_point_maze",
-            extra="robotics",
-            summary="gymnasium-robotics PointMaze UMaze, continuing goals",
-        ),
-        Task(
-            "timegen/AntMaze_UMaze-v5",
-            "reward",
-            700,
-            "timegen.envs.robotics:make_ant_maze",
-            extra="robotics",
-            summary="gymnasium-robotics AntMaze UMaze, continuing goals",
-        ),
-    )
-}
-
-
-def _suite_task(entry: object) -> Task:
-    base = TASKS[entry.base_id]  # type: ignore[attr-defined]
-    return Task(
-        entry.id,  # type: ignore[attr-defined]
-        base.kind,
-        base.default_horizon,
-        base.entry_point,
-        None,  # gym.make_vec falls back to one scalar env per copy, which perturbs correctly
-        fitness_key=base.fitness_key,
-        extra=base.extra,
-        summary=entry.summary,  # type: ignore[attr-defined]
-        perturbation=entry.perturbation,  # type: ignore[attr-defined]
-        base_id=base.id,
-    )
-
-
-TASKS.update({entry.id: _suite_task(entry) for entry in SUITE.values()})
-
-
-def get_task(env_id: str) -> Task:
-    """Return the :class:`Task` of a registered id; the error suggests the closest ids."""
-    try:
-        return TASKS[env_id]
-    except KeyError:
-        close = difflib.get_close_matches(env_id, list(TASKS), n=3, cutoff=0.4)
-        hint = f" Did you mean {', '.join(close)}?" if close else ""
-        raise ValueError(
-            f"unknown timegen env id {env_id!r}.{hint} Registered ids: {', '.join(TASKS)}"
-        ) from None
-
-
-def register_all() -> None:
-    """Register every id in :data:`TASKS` with Gymnasium (idempotent)."""
-    for task in TASKS.values():
-        if task.id in gym.registry:
-            continue
-        gym.register(
-            id=task.id,
-            entry_point=task.entry_point,
-            vector_entry_point=task.vector_entry_point,
-            max_episode_steps=None,
-            kwargs={
-                "horizon": task.default_horizon,
-                "max_lifetime": DEFAULT_MAX_LIFETIME,
-                **({"perturbation": task.perturbation} if task.perturbation else {}),
-            },
-        )
-
-
-__all__ = ["TASKS", "Task", "TaskKind", "get_task", "register_all"]
+__all__ = ["SUITE", "TASKS"]

@@ -13,8 +13,9 @@ from __future__ import annotations
 
 from importlib.metadata import PackageNotFoundError, version
 
-from timegen.envs import TASKS, Task, get_task, register_all
+from timegen import tasks as _tasks
 from timegen.horizon import DEFAULT_MAX_LIFETIME, check_horizon, check_max_lifetime
+from timegen.tasks import TASKS, Task, get_task
 from timegen.wrappers import LifetimeRecorder, TrainingHorizon, Uncapped, apply_horizon
 
 try:
@@ -22,7 +23,7 @@ try:
 except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0+unknown"
 
-register_all()
+_tasks.load_plugins()  # every installed task table (ours and plugins')
 
 __all__ = [
     "DEFAULT_MAX_LIFETIME",

@@ -1,8 +1,9 @@
 """The ``timegen`` command.
 
-Each subcommand lives in its own module exposing ``add_arguments(parser)`` and
-``run(args) -> int``; :data:`COMMANDS` lists them. Modules are imported only when their
-command runs, so ``timegen --help`` stays fast.
+Each subcommand lives in its own module exposing ``HELP`` (one line), ``add_arguments(parser)``
+and ``run(args) -> int``. The core's commands are listed in :data:`COMMANDS`; packages add
+theirs through the ``timegen.commands`` entry-point group (timegen's reference agents add
+``train`` and ``reproduce``), so the core never imports them by name.
 """
 
 from __future__ import annotations
@@ -11,45 +12,43 @@ import argparse
 import importlib
 import sys
 from collections.abc import Sequence
+from importlib.metadata import entry_points
+from types import ModuleType
 
-COMMANDS: dict[str, tuple[str, str]] = {
-    "envs": ("timegen.commands.envs", "list every registered timegen/ id"),
-    "train": (
-        "timegen.commands.train",
-        "train a reference plastic agent with evolution strategies",
-    ),
-    "score": ("timegen.commands.score", "score a submission for generalisation to time"),
-    "reproduce": ("timegen.commands.reproduce", "reproduce the paper's experiments"),
-    "leaderboard": (
-        "timegen.commands.leaderboard",
-        "validate submissions and build the leaderboard",
-    ),
+from timegen import __version__
+
+PLUGIN_GROUP = "timegen.commands"
+
+COMMANDS: dict[str, str] = {
+    "envs": "timegen.commands.envs",
+    "score": "timegen.commands.score",
+    "leaderboard": "timegen.commands.leaderboard",
 }
-"""Subcommand name -> (module, one-line help)."""
+"""The core's subcommands: name -> module."""
+
+ORDER = ("envs", "train", "score", "evaluate", "reproduce", "leaderboard")
+"""The order of ``timegen --help`` (commands not listed follow, by name)."""
 
 
-def _available_commands() -> dict[str, tuple[str, str]]:
-    """The commands whose module is importable in this installation."""
-    return {
-        name: entry
-        for name, entry in COMMANDS.items()
-        if importlib.util.find_spec(entry[0]) is not None
-    }
+def command_modules() -> dict[str, ModuleType]:
+    """Every subcommand's module: the core's and the installed plugins', in :data:`ORDER`."""
+    modules = {name: importlib.import_module(path) for name, path in COMMANDS.items()}
+    for plugin in entry_points(group=PLUGIN_GROUP):
+        modules.setdefault(plugin.name, plugin.load())
+    rank = {name: i for i, name in enumerate(ORDER)}
+    return dict(sorted(modules.items(), key=lambda item: (rank.get(item[0], len(rank)), item[0])))
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``timegen`` with every available subcommand."""
-    from timegen import __version__
-
     parser = argparse.ArgumentParser(
         prog="timegen",
         description="Benchmark generalisation to time: train at a horizon, evaluate uncapped.",
     )
     parser.add_argument("--version", action="version", version=f"timegen {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for name, (module_name, help_text) in _available_commands().items():
-        module = importlib.import_module(module_name)
-        command = sub.add_parser(name, help=help_text, description=help_text)
+    for name, module in command_modules().items():
+        command = sub.add_parser(name, help=module.HELP, description=module.HELP)
         module.add_arguments(command)
         command.set_defaults(_run=module.run)
     return parser

@@ -1,15 +1,17 @@
 """Run agents for whole uncapped lifetimes and return the lifetimes table.
 
-:func:`evaluate` picks the fastest path an agent supports; all paths give the same rows:
+:func:`evaluate` takes the fastest path an agent offers (its capabilities,
+:mod:`timegen.agents`); all paths give the same rows:
 
-- a reference agent (:class:`timegen.baselines.PlasticAgent`) on ``timegen/CartPole-v1``:
-  the compiled kernel runs network, plasticity and physics for all episodes at once;
-- a reference agent elsewhere: one scalar env per episode, the agent batched over episodes;
+- an agent that runs whole lifetimes itself (:class:`~timegen.agents.RunsLifetimes`, e.g.
+  a reference agent's compiled CartPole kernel), when it can run the env unperturbed;
+- a :class:`~timegen.agents.Batchable` agent: one scalar env per episode, the agent batched
+  over the episodes and stepped by the rollout training uses (:mod:`timegen.rollout`);
 - any other object with ``reset(seed)`` and ``act(obs)`` (a *Gymnasium-style agent*): a
-  plain loop, one episode after another.
+  plain loop, one episode after another, every action validated.
 
-With a ``perturbation`` (or on a perturbation-suite id) the kernel is not used: the
-perturbation lives in the Gymnasium wrapper stack, so the scalar paths run.
+With a ``perturbation`` (or on a perturbation-suite id) only the env-stepping paths run: the
+perturbation lives in the Gymnasium wrapper stack.
 
 Episode ``e`` of an evaluation with seed ``s`` resets its environment with seed ``s + e``.
 """
@@ -17,28 +19,18 @@ Episode ``e`` of an evaluation with seed ``s`` resets its environment with seed 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, Protocol
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import pandas as pd
 
-from timegen.envs import get_task
+from timegen.agents import Agent, Batchable, RunsLifetimes
 from timegen.horizon import DEFAULT_MAX_LIFETIME, check_horizon, check_max_lifetime
-from timegen.lifetimes import encode_series, make_table, row_from_record
+from timegen.lifetimes import make_table, row_from_record
 from timegen.perturbations import Perturbation, as_perturbation
 from timegen.rollout import run_batched
-from timegen.wrappers import checkpoint_steps
-
-CARTPOLE_ID = "timegen/CartPole-v1"
-
-
-class Agent(Protocol):
-    """What :func:`evaluate` needs of an agent: one lifetime at a time."""
-
-    def reset(self, seed: int | None = None) -> None: ...
-
-    def act(self, obs: Any) -> Any: ...
+from timegen.tasks import get_task
 
 
 class AgentError(RuntimeError):
@@ -100,14 +92,6 @@ def _make_env(
     )
 
 
-def _is_reference(agent: object) -> bool:
-    try:
-        from timegen.baselines import PlasticAgent
-    except ImportError:  # pragma: no cover
-        return False
-    return isinstance(agent, PlasticAgent)
-
-
 def evaluate(
     agent: Any,
     env_id: str,
@@ -123,8 +107,7 @@ def evaluate(
 ) -> pd.DataFrame:
     """Evaluate ``agent``, trained at ``horizon``, for ``episodes`` uncapped lifetimes.
 
-    Returns the lifetimes table (:mod:`timegen.lifetimes`). A reference agent must have its
-    parameters loaded (``set_params`` with one individual). Raises :class:`AgentError` when
+    Returns the lifetimes table (:mod:`timegen.lifetimes`). Raises :class:`AgentError` when
     a Gymnasium-style agent raises or returns an invalid action; its ``table`` keeps what
     was measured. ``perturbation`` (a spec string, :mod:`timegen.perturbations`) changes the
     world mid-life, a step given as a multiple of H resolving against ``horizon``; it
@@ -141,52 +124,13 @@ def evaluate(
     perturbed = checked is not None or task.perturbation is not None
     name = name or getattr(agent, "kind", type(agent).__name__)
     ids = [_identity(name, env_id, horizon, run, seed, e, max_lifetime) for e in range(episodes)]
-    if _is_reference(agent):
-        if agent.params is None or agent.params.shape[0] != 1:
-            raise ValueError(
-                f"{name}: load one individual with agent.set_params(params) before evaluating"
-            )
-        if env_id == CARTPOLE_ID and not perturbed:
-            return _cartpole_kernel(agent, ids, max_lifetime)
+    if isinstance(agent, RunsLifetimes) and not perturbed:
+        records = agent.run_lifetimes(env_id, horizon, [i["seed"] for i in ids], max_lifetime)
+        if records is not None:
+            return make_table(row_from_record(r, **i) for r, i in zip(records, ids, strict=True))
+    if isinstance(agent, Batchable):
         return _batched(agent, env_id, ids, horizon, max_lifetime, progress, checked)
     return _sequential(agent, env_id, ids, horizon, max_lifetime, progress, checked)
-
-
-def cartpole_row(lifespan: int, terminated: bool, diverged: bool,
-                 identity: dict[str, Any]) -> dict[str, Any]:  # fmt: skip
-    """A CartPole row from its lifespan alone: the reward is 1 per step, so ``C(t) = t``."""
-    horizon = identity["horizon"]
-    steps = checkpoint_steps(lifespan, horizon)
-    if steps.size == 0 or steps[-1] != lifespan:
-        steps = np.append(steps, lifespan)
-    within = min(lifespan, horizon)
-    return {
-        **identity,
-        "lifespan": int(lifespan),
-        "terminated": bool(terminated),
-        "censored": not (terminated or diverged),
-        "diverged": bool(diverged),
-        "diverged_at": int(lifespan) if diverged else -1,
-        "error": "",
-        "total_return": float(lifespan),
-        "return_within_h": float(within),
-        "return_beyond_h": float(lifespan - within),
-        "checkpoint_steps": encode_series(steps.tolist()),
-        "checkpoint_returns": encode_series(steps.astype(float).tolist()),
-    }
-
-
-def _cartpole_kernel(agent: Any, ids: list[dict[str, Any]], max_lifetime: int) -> pd.DataFrame:
-    from timegen.baselines.kernels_single import fastest_cartpole_lifetimes
-
-    params = np.repeat(agent.params, len(ids), axis=0)
-    out = fastest_cartpole_lifetimes(agent, params, None, max_lifetime, [i["seed"] for i in ids])
-    return make_table(
-        cartpole_row(int(life), bool(term), bool(div), identity)
-        for identity, life, term, div in zip(
-            ids, out.lifespan, out.terminated, out.diverged, strict=True
-        )
-    )
 
 
 def _diverged_row(env: gym.Env, step: int, identity: dict[str, Any]) -> dict[str, Any]:
@@ -196,17 +140,16 @@ def _diverged_row(env: gym.Env, step: int, identity: dict[str, Any]) -> dict[str
     return row
 
 
-def _batched(agent: Any, env_id: str, ids: list[dict[str, Any]], horizon: int,
+def _batched(agent: Batchable, env_id: str, ids: list[dict[str, Any]], horizon: int,
              max_lifetime: int, progress: bool,
              perturbation: Perturbation | None = None) -> pd.DataFrame:  # fmt: skip
     """Scalar envs, one per episode, stepped by the rollout training uses too
     (:func:`timegen.rollout.run_batched`: the same action mapping); the agent acts for all."""
-    single = agent.params
-    agent.set_params(np.repeat(single, len(ids), axis=0))
+    batch = agent.batched(len(ids))
     envs = [_make_env(env_id, horizon, max_lifetime, perturbation) for _ in ids]
     bar = _progress_bar(progress, max_lifetime, env_id)
     try:
-        outcomes = run_batched(agent, envs, [i["seed"] for i in ids],
+        outcomes = run_batched(batch, envs, [i["seed"] for i in ids],
                                on_step=None if bar is None else lambda: bar.update(1))  # fmt: skip
         rows = [
             row_from_record(o.info["timegen"], **identity)
@@ -215,7 +158,6 @@ def _batched(agent: Any, env_id: str, ids: list[dict[str, Any]], horizon: int,
             for o, env, identity in zip(outcomes, envs, ids, strict=True)
         ]
     finally:
-        agent.set_params(single)
         for env in envs:
             env.close()
         if bar is not None:

@@ -14,11 +14,11 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any, TypeVar
 
-from timegen.baselines.executors import (
+from timegen.parallel import (
     EXECUTORS,
-    _import_ray,
     available_cores,
     die_with_parent,
+    import_ray,
     single_threaded,
 )
 
@@ -58,7 +58,7 @@ def iter_jobs(
             for future in as_completed(futures):
                 yield futures[future], future.result()
         return
-    ray = _import_ray()
+    ray = import_ray()
     owns = not ray.is_initialized()
     if owns:
         if address is None:

@@ -41,6 +41,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from timegen.files import atomic_path
+from timegen.windows import checkpoint_steps
+
 COLUMNS: tuple[str, ...] = (
     "agent",
     "env_id",
@@ -130,18 +133,41 @@ def read_table(path: str | Path) -> pd.DataFrame:
 
 def write_table(frame: pd.DataFrame, path: str | Path) -> None:
     """Write a lifetimes table as CSV, atomically (temporary file, then rename)."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    frame.to_csv(tmp, index=False)
-    tmp.replace(path)
+    with atomic_path(path) as tmp:
+        frame.to_csv(tmp, index=False)
+
+
+def unit_reward_record(lifespan: int, horizon: int, ending: str) -> dict[str, Any]:
+    """The record of a lifetime whose reward is 1 per step (so ``C(t) = t``), from its
+    lifespan alone; ``ending`` is ``terminated``, ``censored`` or ``diverged``.
+
+    What an agent that runs whole lifetimes itself (:class:`timegen.agents.RunsLifetimes`)
+    returns on such a task, in the recorder's format (:mod:`timegen.wrappers`).
+    """
+    steps = checkpoint_steps(lifespan, horizon)
+    if steps.size == 0 or steps[-1] != lifespan:
+        steps = np.append(steps, lifespan)
+    within = min(lifespan, horizon)
+    record: dict[str, Any] = {
+        "lifespan": int(lifespan),
+        "terminated": ending == "terminated",
+        "censored": ending == "censored",
+        "total_return": float(lifespan),
+        "return_within_horizon": float(within),
+        "return_beyond_horizon": float(lifespan - within),
+        "checkpoints": {"step": steps.astype(np.int64), "cumulative_return": steps.astype(float)},
+    }
+    if ending == "diverged":
+        record.update(diverged=True, diverged_at=int(lifespan))
+    return record
 
 
 def row_from_record(record: Mapping[str, Any], **identity: Any) -> dict[str, Any]:
     """A table row from a :class:`~timegen.wrappers.LifetimeRecorder` record."""
     checkpoints = record["checkpoints"]
     return {
-        "diverged": False,
-        "diverged_at": -1,
+        "diverged": bool(record.get("diverged", False)),
+        "diverged_at": int(record.get("diverged_at", -1)),
         "error": "",
         "perturbation": str(record.get("perturbation") or ""),
         "perturbed_at": int(record.get("perturbed_at", -1)),

@@ -1,9 +1,9 @@
 """One rollout loop for batched agents on Gymnasium envs, shared by training and scoring.
 
-ES fitness (``timegen.baselines.fitness``) and scoring (:mod:`timegen.evaluate`) both step
-a batched agent (``reset(seeds)``, ``act(obs (n, ...))``, ``diverged_at``) in lockstep with
-one scalar env per lifetime through :func:`run_batched`, so an individual is scored on the
-task it was trained on: the same action mapping (:func:`env_action`), seeding and ending.
+ES fitness (the reference agents' trainer) and scoring (:mod:`timegen.evaluate`) both step
+a batched agent (:class:`timegen.agents.BatchedAgent`) in lockstep with one scalar env per
+lifetime through :func:`run_batched`, so an individual is scored on the task it was trained
+on: the same action mapping (:func:`env_action`), seeding and ending.
 
 A lifetime ends when its env terminates or truncates, when the agent's plastic state
 becomes non-finite (``diverged``; ``diverged_at``: that step is not taken), or when the
@@ -23,14 +23,18 @@ import numpy as np
 ENDINGS = ("terminated", "truncated", "diverged", "unstable")
 
 
-def env_action(action: Any, space: gym.Space) -> Any:
+def env_action(action: Any, space: gym.Space, units: str = "unit") -> Any:
     """A batched agent's action in the env's units.
 
-    ``Discrete``: the int. ``Box``: reference agents act in [-1, 1]; ``a ↦ low + (a + 1)/2 ·
-    (high − low)`` maps that onto the box (components with an infinite bound pass through).
+    ``Discrete``: the int. ``Box`` with ``units="unit"`` (reference agents act in [-1, 1]):
+    ``a ↦ low + (a + 1)/2 · (high − low)`` maps that onto the box (components with an
+    infinite bound pass through); with ``units="env"`` the action is already in the box's
+    units and only cast to its dtype.
     """
     if isinstance(space, gym.spaces.Discrete):
         return int(action)
+    if units == "env":
+        return np.asarray(action, space.dtype)
     a = np.asarray(action, np.float64)
     low, high = space.low.astype(np.float64), space.high.astype(np.float64)
     finite = np.isfinite(low) & np.isfinite(high)
@@ -66,6 +70,7 @@ def run_batched(
     ``on_step`` is called after every step of the batch (a progress bar).
     """
     n = len(envs)
+    units = agent.action_units
     obs = np.stack([_flat(env.reset(seed=int(s))[0]) for env, s in zip(envs, seeds, strict=True)])
     agent.reset([int(s) for s in seeds])
     outcomes: list[Outcome | None] = [None] * n
@@ -80,8 +85,8 @@ def run_batched(
                 outcomes[i] = Outcome(int(diverged_at[i]), "diverged", float(totals[i]))
                 alive[i] = False
                 continue
-            space = envs[i].action_space
-            o, reward, terminated, truncated, info = envs[i].step(env_action(actions[i], space))
+            action = env_action(actions[i], envs[i].action_space, units)
+            o, reward, terminated, truncated, info = envs[i].step(action)
             g, o = float(gain(float(reward), info)), _flat(o)
             if not (np.isfinite(g) and np.isfinite(o).all()):
                 outcomes[i] = Outcome(step, "unstable", float(totals[i]), info)

@@ -26,12 +26,13 @@ import gymnasium as gym
 import pandas as pd
 
 from timegen import metrics
-from timegen.envs import get_task
+from timegen.agents import load_agent
 from timegen.evaluate import AgentError, evaluate
 from timegen.isolation import IsolatedAgent
 from timegen.lifetimes import make_table, read_table, write_table
-from timegen.protocol import TaskProtocol, task_protocol
+from timegen.protocol import TaskProtocol
 from timegen.submission import Submission, sha256_file
+from timegen.tasks import get_task, task_protocol
 
 
 @dataclass
@@ -48,25 +49,11 @@ class ScoreResult:
 
 
 def reference_agent(submission: Submission, checkpoint: Path, horizon: int) -> Any:
-    """Load a reference agent from its checkpoint and check it matches the submission."""
-    from timegen.baselines.checkpoint import CheckpointError, load_checkpoint
-
-    trained_on = get_task(submission.env_id).trained_on  # a suite id scores base-task agents
-    loaded = load_checkpoint(checkpoint, kind=submission.agent["kind"], env_id=trained_on)
-    for key in ("topology", "neuron"):
-        want = submission.agent.get(key)
-        have = getattr(loaded.spec, key)
-        if want is not None and have is not None and want != have:
-            raise CheckpointError(
-                f"{checkpoint}: checkpoint {key} is {have!r} but {submission.path.name} says "
-                f"{want!r}"
-            )
-    if loaded.horizon not in (None, horizon):
-        raise CheckpointError(
-            f"{checkpoint}: trained at horizon {loaded.horizon} but listed under horizon "
-            f"{horizon} in {submission.path.name}"
-        )
-    return loaded.make_agent()
+    """Load the agent of a ``kind = ...`` submission from one checkpoint (an installed agent
+    kind, :func:`timegen.agents.load_agent`); a suite id scores base-task agents."""
+    expect = {key: submission.agent.get(key) for key in ("topology", "neuron")}
+    trained_on = get_task(submission.env_id).trained_on
+    return load_agent(submission.agent["kind"], checkpoint, trained_on, horizon, expect)
 
 
 def _agent(submission: Submission, horizon: int, file: Path | None, step_timeout: float,

@@ -9,7 +9,7 @@ horizon. Paths are relative to the TOML file. Example (a reference agent)::
     description = "Plastic ANN with Oja's rule, feedforward 4-32-32-2"
 
     [agent]
-    kind = "ann-oja"                 # a key of timegen.baselines.AGENTS
+    kind = "ann-oja"                 # an installed agent kind (timegen.agents)
 
     [checkpoints]                    # training horizon -> one file per training run
     "100" = ["ckpt/ann-oja-ff-h100-s0.npz", "ckpt/ann-oja-ff-h100-s1.npz"]
@@ -32,8 +32,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from timegen.envs import TASKS
-from timegen.protocol import PROTOCOL, VERSION
+from timegen.agents import agent_kinds
+from timegen.protocol import VERSION
+from timegen.tasks import TASKS
 
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
 TOP_LEVEL = {"name", "authors", "env_id", "description", "protocol", "agent", "checkpoints"}
@@ -71,7 +72,7 @@ class Submission:
 
     @property
     def is_reference(self) -> bool:
-        """True for a reference kind of ``timegen.baselines``, False for third-party code."""
+        """True for an installed agent kind (``kind = ...``), False for third-party code."""
         return "kind" in self.agent
 
     @property
@@ -143,11 +144,8 @@ def load_submission(path: str | Path) -> Submission:
     ):
         problem(None, "authors", "authors must be a non-empty list of names")
     env_id = data.get("env_id", "")
-    if "env_id" in data:
-        if env_id not in TASKS:
-            problem(None, "env_id", f"unknown env id {env_id!r}; choose from {', '.join(TASKS)}")
-        elif env_id not in PROTOCOL:
-            problem(None, "env_id", f"protocol {VERSION} does not score {env_id!r}")
+    if "env_id" in data and env_id not in TASKS:
+        problem(None, "env_id", f"unknown env id {env_id!r}; choose from {', '.join(TASKS)}")
     protocol = data.get("protocol", VERSION)
     if protocol != VERSION:
         problem(
@@ -183,13 +181,10 @@ def _check_agent(agent: Any, path: Path, problem: Any) -> None:
     has_kind, has_entry = "kind" in agent, "entry_point" in agent
     if has_kind == has_entry:
         problem("agent", None, "give exactly one of kind (a reference agent) or entry_point")
-    if has_kind:
-        from timegen.baselines import AGENTS
-
-        if agent["kind"] not in AGENTS:
-            problem(
-                "agent", "kind", f"unknown kind {agent['kind']!r}; choose from {sorted(AGENTS)}"
-            )
+    if has_kind and agent["kind"] not in agent_kinds():
+        problem(
+            "agent", "kind", f"unknown kind {agent['kind']!r}; choose from {sorted(agent_kinds())}"
+        )
     if has_entry:
         entry = agent["entry_point"]
         if not isinstance(entry, str) or not re.match(r"^[\w.]+:[\w.]+$", entry):
@@ -218,7 +213,7 @@ def _check_checkpoints(
     if not isinstance(table, dict) or not table:
         problem(None, "checkpoints", "checkpoints must be a table: horizon -> list of files")
         return out
-    allowed = PROTOCOL[env_id].horizons if env_id in PROTOCOL else ()
+    allowed = TASKS[env_id].horizons if env_id in TASKS else ()
     reference = isinstance(agent, dict) and "kind" in agent
     for key, files in table.items():
         if not key.isdigit() or int(key) < 1:

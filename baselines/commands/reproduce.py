@@ -9,6 +9,9 @@ from pathlib import Path
 
 from timegen.commands.options import add_executor_options, executor_problem, positive_int
 
+HELP = "reproduce the paper's experiments"
+"""One line for ``timegen --help``."""
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``timegen reproduce``."""
@@ -36,7 +39,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the experiment and print its results table."""
-    from timegen.reproduce import CARTPOLE_SHIPPED, EXPERIMENTS, format_report, run_experiment
+    from timegen.baselines.reproduce import (
+        CARTPOLE_SHIPPED,
+        EXPERIMENTS,
+        format_report,
+        run_experiment,
+    )
 
     problem = executor_problem(args)
     if problem:

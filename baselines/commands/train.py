@@ -34,6 +34,9 @@ _FROM_CONFIG = ("generations", "seed")
 """Options whose defaults are :class:`~timegen.baselines.training.TrainConfig`'s; the other
 ES options default to :data:`~timegen.baselines.training.RECIPE`'s fields."""
 
+HELP = "train a reference plastic agent with evolution strategies"
+"""One line for ``timegen --help``."""
+
 
 def _defaults() -> dict[str, Any]:
     """The defaults of the ES options (imports the baselines)."""

@@ -7,7 +7,7 @@ import pytest
 
 from timegen.cli import main
 from timegen.lifetimes import read_table
-from timegen.reproduce import CARTPOLE_QUICK, run_experiment
+from timegen.baselines.reproduce import CARTPOLE_QUICK, run_experiment
 
 TINY = replace(
     CARTPOLE_QUICK,
@@ -65,7 +65,7 @@ def test_shipped_option_errors_name_what_was_wrong(tmp_path, capsys):
 
 def test_max_lifetime_option_caps_the_evaluation(tmp_path, monkeypatch):
     """``--max-lifetime`` replaces the experiment's cap (checked before any cell runs)."""
-    import timegen.reproduce
+    import timegen.baselines.reproduce
 
     seen = {}
 
@@ -73,8 +73,8 @@ def test_max_lifetime_option_caps_the_evaluation(tmp_path, monkeypatch):
         seen["max_lifetime"] = experiment.max_lifetime
         return {"stop": True}
 
-    monkeypatch.setattr(timegen.reproduce, "run_experiment", fake_run)
-    monkeypatch.setattr(timegen.reproduce, "format_report", lambda report: "")
+    monkeypatch.setattr(timegen.baselines.reproduce, "run_experiment", fake_run)
+    monkeypatch.setattr(timegen.baselines.reproduce, "format_report", lambda report: "")
     args = ["reproduce", "cartpole", "--max-lifetime", "1234", "--out", str(tmp_path)]
     assert main(args) == 0
     assert seen["max_lifetime"] == 1234

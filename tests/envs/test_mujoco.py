@@ -12,7 +12,7 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 from gymnasium.wrappers import TimeLimit
 
 import timegen  # noqa: F401 (registers the ids)
-from timegen.envs import get_task
+from timegen.tasks import get_task
 from timegen.envs.mujoco import AntVectorEnv
 
 MUJOCO_IDS = [

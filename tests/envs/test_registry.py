@@ -8,7 +8,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import timegen
-from timegen.envs import TASKS, get_task
+from timegen.tasks import TASKS, get_task
 
 IDS = list(TASKS)
 

@@ -1,8 +1,14 @@
-"""``timegen envs``: a table of every registered id."""
+"""The ``envs`` command: a table of every registered id."""
 
 from __future__ import annotations
 
 import argparse
+
+from timegen.horizon import DEFAULT_MAX_LIFETIME
+from timegen.tasks import TASKS
+
+HELP = "list every registered timegen/ id"
+"""One line for ``timegen --help``."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -11,11 +17,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def format_table() -> str:
     """The registry as an aligned text table."""
-    from timegen.envs import TASKS
-
     header = ("id", "kind", "default horizon", "max_lifetime", "vector", "needs", "summary")
-    from timegen.horizon import DEFAULT_MAX_LIFETIME
-
     rows = [
         (
             task.id,

@@ -16,6 +16,9 @@ import argparse
 import sys
 from pathlib import Path
 
+HELP = "validate submissions and build the leaderboard"
+"""One line for ``timegen --help``."""
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Subcommands of ``timegen leaderboard``."""

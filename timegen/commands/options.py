@@ -12,9 +12,10 @@ import importlib.util
 from collections.abc import Callable
 from typing import Any
 
-EXECUTOR_CHOICES = ("serial", "process", "ray")
-"""``timegen.baselines.executors.EXECUTORS``, spelled out so that building the CLI does not
-import the compiled kernels (a test holds the two equal)."""
+from timegen.parallel import EXECUTORS
+
+EXECUTOR_CHOICES = EXECUTORS
+"""Where work runs (:data:`timegen.parallel.EXECUTORS`)."""
 
 
 def _int_at_least(minimum: int, what: str) -> Callable[[str], int]:

@@ -9,6 +9,9 @@ from typing import Any
 
 from timegen.commands.options import add_executor_options, executor_problem
 
+HELP = "score a submission for generalisation to time"
+"""One line for ``timegen --help``."""
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``timegen score``."""

@@ -1,0 +1,130 @@
+"""What the core asks of agents, and where it finds the reference agents.
+
+An **agent** lives one lifetime at a time: ``reset(seed)`` starts a lifetime (plastic state
+re-initialised), ``act(obs)`` returns an action in the env's units and may update its
+weights (:class:`Agent`). That is all the scorer needs. An agent may offer faster ways to
+be run, as *capabilities* the scorer checks structurally (``isinstance`` against a
+runtime-checkable :class:`~typing.Protocol`, never against a class or an id):
+
+- :class:`Batchable`: ``batched(n)`` returns a :class:`BatchedAgent` acting for ``n``
+  lifetimes at once (``obs`` shaped ``(n, ...)``), which the rollout steps in lock-step
+  with ``n`` envs (:func:`timegen.rollout.run_batched`);
+- :class:`RunsLifetimes`: ``run_lifetimes(...)`` runs whole unperturbed lifetimes itself
+  (e.g. network, plasticity and physics in one compiled loop) and returns their records, or
+  None for an env it cannot run. The results must equal the rollout's; only in-process
+  agents are asked (an isolated third-party agent cannot report its own lifespan).
+
+**Agent kinds** (``kind = "ann-oja"`` in a submission) come from packages through the
+``timegen.agents`` entry-point group; each entry is an :class:`AgentKinds` object that names
+its kinds and loads an agent from a checkpoint file. timegen's reference agents are one such
+entry (``pyproject.toml``).
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Collection, Mapping, Sequence
+from importlib.metadata import entry_points
+from pathlib import Path
+from typing import Any, Literal, Protocol, runtime_checkable
+
+import numpy as np
+
+PLUGIN_GROUP = "timegen.agents"
+
+
+class Agent(Protocol):
+    """One lifetime at a time (what every scored agent offers)."""
+
+    def reset(self, seed: int | None = None) -> None: ...
+
+    def act(self, obs: Any) -> Any: ...
+
+
+class BatchedAgent(Protocol):
+    """``n`` lifetimes at once, stepped in lock-step by :func:`timegen.rollout.run_batched`.
+
+    ``reset(seeds)`` starts ``n`` lifetimes; ``act(obs)`` maps ``(n, ...)`` observations to
+    ``n`` actions; ``diverged_at[i]`` is the step at which lifetime ``i``'s state became
+    non-finite (-1 while it has not). ``action_units`` says how Box actions are expressed:
+    ``"unit"`` in [-1, 1] per component (the rollout maps them onto the box), ``"env"`` in
+    the env's own units.
+    """
+
+    action_units: Literal["unit", "env"]
+
+    @property
+    def diverged_at(self) -> np.ndarray: ...
+
+    def reset(self, seeds: Sequence[int]) -> None: ...
+
+    def act(self, obs: np.ndarray) -> Any: ...
+
+
+@runtime_checkable
+class Batchable(Protocol):
+    """An agent that can act for several lifetimes at once."""
+
+    def batched(self, n: int) -> BatchedAgent:
+        """A copy of this agent (same parameters) acting for ``n`` lifetimes at once."""
+        ...
+
+
+@runtime_checkable
+class RunsLifetimes(Protocol):
+    """An agent that runs whole unperturbed lifetimes of some envs itself."""
+
+    def run_lifetimes(self, env_id: str, horizon: int, seeds: Sequence[int],
+                      max_lifetime: int) -> list[dict[str, Any]] | None:  # fmt: skip
+        """Records (:func:`timegen.lifetimes.unit_reward_record` / the recorder's) of one
+        uncapped lifetime per seed, or None when this agent cannot run ``env_id``."""
+        ...
+
+
+class AgentLoadError(ValueError):
+    """A checkpoint could not be read or does not match what the submission says."""
+
+
+class AgentKinds(Protocol):
+    """A family of agent kinds that a package provides (the ``timegen.agents`` entries)."""
+
+    kinds: Collection[str]
+    """The kind names, e.g. ``ann-oja``."""
+
+    def load(self, kind: str, checkpoint: Path, env_id: str, horizon: int,
+             expect: Mapping[str, Any]) -> Agent:  # fmt: skip
+        """The agent stored in ``checkpoint``, checked to be ``kind`` trained on ``env_id``
+        at ``horizon`` and to match ``expect`` (e.g. ``topology``); raises
+        :class:`AgentLoadError` (or a subclass) naming the file and the mismatch."""
+        ...
+
+
+@functools.cache
+def agent_kinds() -> dict[str, AgentKinds]:
+    """Every installed agent kind, by name (from the ``timegen.agents`` entry points)."""
+    kinds: dict[str, AgentKinds] = {}
+    for plugin in entry_points(group=PLUGIN_GROUP):
+        provider = plugin.load()
+        kinds.update(dict.fromkeys(provider.kinds, provider))
+    return kinds
+
+
+def load_agent(kind: str, checkpoint: Path, env_id: str, horizon: int,
+               expect: Mapping[str, Any] | None = None) -> Agent:  # fmt: skip
+    """Load an agent of a registered ``kind`` from ``checkpoint`` (see :class:`AgentKinds`)."""
+    providers = agent_kinds()
+    if kind not in providers:
+        raise AgentLoadError(f"unknown agent kind {kind!r}; choose from {sorted(providers)}")
+    return providers[kind].load(kind, Path(checkpoint), env_id, horizon, expect or {})
+
+
+__all__ = [
+    "Agent",
+    "AgentKinds",
+    "AgentLoadError",
+    "Batchable",
+    "BatchedAgent",
+    "RunsLifetimes",
+    "agent_kinds",
+    "load_agent",
+]
