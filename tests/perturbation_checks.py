@@ -2,8 +2,11 @@
 
 Every kind is checked against an unperturbed copy run with the same seed and actions: the
 trajectories agree bit for bit up to step T and differ afterwards; a reset restores the
-unperturbed model. The tests of each module of effects parametrise these over its kinds.
+unperturbed model. The tests of each module of effects run these on its kinds
+(:class:`PerturbationChecks`).
 """
+
+from typing import ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -55,38 +58,43 @@ def find(env):
     return next(w for w in stack(env) if isinstance(w, ApplyPerturbation))
 
 
-def cases(specs):
-    """``(env_id, spec)`` pairs and their test ids, from ``{env_id: [spec, ...]}``."""
-    pairs = [(env_id, spec) for env_id, specs_of in specs.items() for spec in specs_of]
-    return pairs, [f"{e}-{s}" for e, s in pairs]
+class PerturbationChecks:
+    """The checks every kind passes, for the kinds of ``SPECS`` (``{env_id: [spec, ...]}``,
+    each spec without its ``@STEP``). Subclass it as ``Test...`` to collect them.
+    """
 
+    SPECS: ClassVar[dict[str, list[str]]] = {}
 
-def check_identical_up_to_t_and_different_after(env_id, spec):
-    plain, perturbed = make(env_id), make(env_id, f"{spec}@{T}")
-    actions = actions_for(plain, T + 3)
-    a, b = trajectory(plain, actions), trajectory(perturbed, actions)
-    physics = not spec.startswith("sensor")
-    for step in range(min(len(a), len(b))):
-        # with sensors the observation of step T already changes; with physics step T + 1
-        if step < T or (step == T and physics):
-            np.testing.assert_array_equal(a[step], b[step], err_msg=f"step {step}")
-    last = T + 1 if physics else T
-    assert not np.array_equal(a[last], b[last]), f"no change at step {last}"
+    def pytest_generate_tests(self, metafunc):
+        if "spec" in metafunc.fixturenames:
+            pairs = [(env_id, spec) for env_id, specs in self.SPECS.items() for spec in specs]
+            metafunc.parametrize(("env_id", "spec"), pairs, ids=[f"{e}-{s}" for e, s in pairs])
 
+    def test_identical_up_to_t_and_different_after(self, env_id, spec):
+        plain, perturbed = make(env_id), make(env_id, f"{spec}@{T}")
+        actions = actions_for(plain, T + 3)
+        a, b = trajectory(plain, actions), trajectory(perturbed, actions)
+        physics = not spec.startswith("sensor")
+        for step in range(min(len(a), len(b))):
+            # with sensors the observation of step T already changes; with physics step T + 1
+            if step < T or (step == T and physics):
+                np.testing.assert_array_equal(a[step], b[step], err_msg=f"step {step}")
+        last = T + 1 if physics else T
+        assert not np.array_equal(a[last], b[last]), f"no change at step {last}"
 
-def check_reset_restores_the_unperturbed_world(env_id, spec):
-    env = make(env_id, f"{spec}@{T}")
-    base = env.unwrapped
-    before = model_arrays(base.model) if hasattr(base, "model") else dict(vars(base))
-    env.reset(seed=0)
-    for action in actions_for(env, T):
-        env.step(action)
-    assert find(env).active
-    env.reset(seed=0)
-    assert not find(env).active
-    after = model_arrays(base.model) if hasattr(base, "model") else dict(vars(base))
-    for name, value in before.items():
-        if isinstance(value, np.ndarray):
-            np.testing.assert_array_equal(after[name], value, err_msg=name)
-        elif isinstance(value, float):
-            assert after[name] == value, name
+    def test_reset_restores_the_unperturbed_world(self, env_id, spec):
+        env = make(env_id, f"{spec}@{T}")
+        base = env.unwrapped
+        before = model_arrays(base.model) if hasattr(base, "model") else dict(vars(base))
+        env.reset(seed=0)
+        for action in actions_for(env, T):
+            env.step(action)
+        assert find(env).active
+        env.reset(seed=0)
+        assert not find(env).active
+        after = model_arrays(base.model) if hasattr(base, "model") else dict(vars(base))
+        for name, value in before.items():
+            if isinstance(value, np.ndarray):
+                np.testing.assert_array_equal(after[name], value, err_msg=name)
+            elif isinstance(value, float):
+                assert after[name] == value, name

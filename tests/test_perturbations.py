@@ -10,6 +10,7 @@ import json
 import math
 import re
 import shutil
+from typing import ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -34,11 +35,9 @@ from timegen.wrappers import ApplyPerturbation, LifetimeRecorder, checkpoint_ste
 from .controllers import BALANCING_GAINS, linear_policy
 from .perturbation_checks import (
     CARTPOLE,
+    PerturbationChecks,
     T,
     actions_for,
-    cases,
-    check_identical_up_to_t_and_different_after,
-    check_reset_restores_the_unperturbed_world,
     find,
     make,
     stack,
@@ -209,18 +208,10 @@ def test_no_perturbation_is_bit_identical_to_the_plain_id(env_id):
     assert ApplyPerturbation not in {type(w) for w in stack(none)}
 
 
-SPECS = {"timegen/CartPole-v1": ["sensor_noise:sigma=0.05", "sensor_bias:value=0.1"]}
-CASES, IDS = cases(SPECS)
+class TestSensorKinds(PerturbationChecks):
+    """Bit-identical up to T, different after, restored by reset."""
 
-
-@pytest.mark.parametrize(("env_id", "spec"), CASES, ids=IDS)
-def test_identical_up_to_t_and_different_after(env_id, spec):
-    check_identical_up_to_t_and_different_after(env_id, spec)
-
-
-@pytest.mark.parametrize(("env_id", "spec"), CASES, ids=IDS)
-def test_reset_restores_the_unperturbed_world(env_id, spec):
-    check_reset_restores_the_unperturbed_world(env_id, spec)
+    SPECS: ClassVar = {"timegen/CartPole-v1": ["sensor_noise:sigma=0.05", "sensor_bias:value=0.1"]}
 
 
 # ------------------------------------------------------------------- the schedule

@@ -3,36 +3,30 @@ says, at exactly the step it says; one step after T matches Gymnasium's equation
 out by hand with the changed constants."""
 
 import math
+from typing import ClassVar
 
 import numpy as np
 import pytest
 
 from ..perturbation_checks import (
     CARTPOLE,
+    PerturbationChecks,
     T,
-    cases,
-    check_identical_up_to_t_and_different_after,
-    check_reset_restores_the_unperturbed_world,
     make,
 )
 
-SPECS = {"timegen/CartPole-v1": ["pole_length:scale=2", "pole_mass:scale=5", "force_mag:scale=0.5"]}
-CASES, IDS = cases(SPECS)
+
+class TestCartPoleKinds(PerturbationChecks):
+    """Bit-identical up to T, different after, restored by reset."""
+
+    SPECS: ClassVar = {
+        "timegen/CartPole-v1": ["pole_length:scale=2", "pole_mass:scale=5", "force_mag:scale=0.5"]
+    }
 
 
 def test_a_cartpole_kind_refuses_other_envs():
     with pytest.raises(ValueError, match="needs a CartPole"):
         make("timegen/Hopper-v5", "pole_length:scale=2@3")
-
-
-@pytest.mark.parametrize(("env_id", "spec"), CASES, ids=IDS)
-def test_identical_up_to_t_and_different_after(env_id, spec):
-    check_identical_up_to_t_and_different_after(env_id, spec)
-
-
-@pytest.mark.parametrize(("env_id", "spec"), CASES, ids=IDS)
-def test_reset_restores_the_unperturbed_world(env_id, spec):
-    check_reset_restores_the_unperturbed_world(env_id, spec)
 
 
 # ------------------------------------------------------------------- by hand

@@ -3,6 +3,7 @@ fields of the model by the documented amount, at exactly the step it says; one s
 matches an equivalent unperturbed step or the model MuJoCo compiles with the change."""
 
 from pathlib import Path
+from typing import ClassVar
 
 import gymnasium as gym
 import mujoco
@@ -14,20 +15,21 @@ from timegen.envs.mujoco_effects import model_arrays
 
 from ..perturbation_checks import (
     CARTPOLE,
+    PerturbationChecks,
     T,
     actions_for,
-    cases,
-    check_identical_up_to_t_and_different_after,
-    check_reset_restores_the_unperturbed_world,
     make,
 )
 
-SPECS = {
-    "timegen/InvertedPendulum-v5": ["actuator_gain:scale=0.5", "body_mass:scale=2"],
-    "timegen/Hopper-v5": ["body_mass:body=torso,scale=1.5", "actuator_gain:scale=2"],
-    "timegen/Ant-v5": ["leg_disabled:leg=1", "leg_shortened:leg=2,scale=0.5"],
-}
-CASES, IDS = cases(SPECS)
+
+class TestMujocoKinds(PerturbationChecks):
+    """Bit-identical up to T, different after, restored by reset."""
+
+    SPECS: ClassVar = {
+        "timegen/InvertedPendulum-v5": ["actuator_gain:scale=0.5", "body_mass:scale=2"],
+        "timegen/Hopper-v5": ["body_mass:body=torso,scale=1.5", "actuator_gain:scale=2"],
+        "timegen/Ant-v5": ["leg_disabled:leg=1", "leg_shortened:leg=2,scale=0.5"],
+    }
 
 
 def test_kinds_that_do_not_fit_the_env_are_refused():
@@ -37,16 +39,6 @@ def test_kinds_that_do_not_fit_the_env_are_refused():
         make("timegen/Hopper-v5", "leg_disabled:leg=1@3")
     with pytest.raises(ValueError, match="no body named"):
         make("timegen/Hopper-v5", "body_mass:body=tail,scale=2@3")
-
-
-@pytest.mark.parametrize(("env_id", "spec"), CASES, ids=IDS)
-def test_identical_up_to_t_and_different_after(env_id, spec):
-    check_identical_up_to_t_and_different_after(env_id, spec)
-
-
-@pytest.mark.parametrize(("env_id", "spec"), CASES, ids=IDS)
-def test_reset_restores_the_unperturbed_world(env_id, spec):
-    check_reset_restores_the_unperturbed_world(env_id, spec)
 
 
 # -------------------------------------------------------------- field by field
