@@ -44,3 +44,23 @@ def test_training_fitness_and_scoring_give_the_same_lifespans(env_id, kind):
         assert min(row.lifespan, HORIZON) == steps
         assert row.diverged == bool(diverged)
     assert len(set(trained[:, 0])) > 1  # the individuals live different lives
+
+
+@pytest.mark.parametrize("kind", ["ann-abcd", "snn-abcd"])
+def test_ant_training_fitness_is_the_scored_forward_return_within_h(kind):
+    """On Ant the ES fitness (forward reward summed up to H) and the scored lifetime's return
+    within H are one number: the same rollout, action mapping and reward key."""
+    horizon = 40
+    fitness = AgentFitness(kind, "timegen/Ant-v5", horizon, agent_options={"hidden": (8, 8)})
+    rng = np.random.default_rng(5)
+    params = np.stack([fitness.init_params(rng) for _ in range(3)])
+    trained = fitness(params, seed=11)
+    (seed,) = episode_seeds(11, 1)
+    for p, (forward, diverged) in zip(params, trained, strict=True):
+        agent = make_agent(**fitness.agent.spec.to_dict())
+        agent.set_params(p)
+        (row,) = evaluate(agent, "timegen/Ant-v5", horizon, episodes=1, seed=seed,
+                          max_lifetime=2 * horizon).itertuples()  # fmt: skip
+        assert row.return_within_h == forward
+        assert row.diverged == bool(diverged)
+    assert len(set(trained[:, 0])) > 1
