@@ -1,10 +1,12 @@
 """Metrics on hand-built lifetimes tables with known answers."""
 
 import math
+import warnings
 
 import numpy as np
 import pandas as pd
 import pytest
+from scipy import stats
 
 from tests.tables import lifetime_row
 from timegen import metrics
@@ -148,3 +150,156 @@ def test_make_table_names_missing_columns():
     del broken["lifespan"]
     with pytest.raises(ValueError, match="lifespan"):
         make_table([broken])
+
+
+# --------------------------------------------- vectorised statistics and intervals
+
+
+def _km_median_of_curve(lifespans, censored):
+    """The reference: first t with S(t) <= 0.5 on scipy.stats.ecdf's curve (kaplan_meier)."""
+    times, survival = metrics.kaplan_meier(lifespans, censored)
+    below = np.flatnonzero(survival <= 0.5)
+    return float(times[below[0]]) if below.size else math.inf
+
+
+def _scipy_interval(statistic, *samples, paired=True, seed=0):
+    """scipy.stats.bootstrap calling the statistic once per resample (the old path)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = stats.bootstrap(
+            samples,
+            statistic,
+            paired=paired,
+            vectorized=False,
+            n_resamples=metrics.N_RESAMPLES,
+            confidence_level=metrics.CONFIDENCE,
+            method="percentile",
+            rng=np.random.default_rng(seed),
+        )
+    return tuple(float(v) for v in result.confidence_interval)
+
+
+# Small fixed samples with ties, censoring at a shared max_lifetime and an uncensored one.
+LIFESPANS = np.array([12.0, 40, 40, 95, 1000, 1000, 7, 40])
+CENSORED = np.array([False, False, False, False, True, True, False, True])
+
+
+def test_km_median_known_answers_along_an_axis():
+    rows = np.array([[3.0, 4, 5, 7, 10], [50, 1000, 1000, 1000, 1000], [1, 2, 3, 4, 5]])
+    flags = np.array([[0, 1, 0, 0, 1], [0, 1, 1, 1, 1], [0, 0, 0, 0, 0]], dtype=bool)
+    # Row 0: the hand-worked case above (7). Row 1: S stays at 4/5 (inf). Row 2: S(3) = 2/5.
+    assert metrics.km_median_lifespan(rows, flags).tolist() == [7.0, math.inf, 3.0]
+    assert metrics.km_median_lifespan(rows.T, flags.T, axis=0).tolist() == [7.0, math.inf, 3.0]
+
+
+def test_km_median_without_censoring_uses_one_minus_the_failure_share():
+    # 24 failures: S(12) = 1 - 12/24 = 0.5 exactly, so the median is 12. The product
+    # (23/24)(22/23)...(12/13) rounds to 0.5000000000000001 and would give 13.
+    lifespans = np.arange(1.0, 25.0)
+    assert metrics.km_median_lifespan(lifespans, np.zeros(24, bool)) == 12.0
+    assert _km_median_of_curve(lifespans, np.zeros(24, bool)) == 12.0
+
+
+def test_vectorised_km_median_equals_the_curve_on_every_resample():
+    rng = np.random.default_rng(3)
+    checked = 0
+    for size in (2, 5, 8, 24):
+        for share_censored in (0.0, 0.3, 0.8):
+            lifespans = rng.integers(1, 8, size).astype(np.float64) * 10
+            censored = rng.random(size) < share_censored
+            index = rng.integers(0, size, (100, size))
+            vectorised = metrics.km_median_lifespan(lifespans[index], censored[index])
+            scalar = [_km_median_of_curve(lifespans[i], censored[i]) for i in index]
+            assert vectorised.tolist() == scalar
+            checked += len(scalar)
+    assert checked == 1200
+
+
+@pytest.mark.parametrize(
+    ("statistic", "samples"),
+    [
+        (np.mean, (LIFESPANS,)),
+        (np.median, (LIFESPANS,)),
+        (metrics.indefinite_fraction, (CENSORED,)),
+        (metrics.km_median_lifespan, (LIFESPANS, CENSORED)),
+        (metrics.km_median_lifespan, (LIFESPANS / 200, CENSORED)),
+        (metrics.median_with_inf, (np.array([0.0, 10, 10, math.inf, 30, math.inf, 20]),)),
+    ],
+    ids=["mean", "median", "indefinite", "km-median", "km-median-ratio", "median-inf"],
+)
+def test_interval_equals_scipy_calling_the_statistic_per_resample(statistic, samples):
+    est = metrics.interval(statistic, *samples, seed=7)
+    assert (est.low, est.high) == _scipy_interval(statistic, *samples, seed=7)
+    assert est.value == pytest.approx(float(statistic(*samples)))
+
+
+def test_regression_intervals_equal_scipy_refitting_each_resample():
+    # Stratified bootstrap at H = 100, 200, 400: the old statistic refits fit_line per resample.
+    rows = [
+        row(horizon=h, lifespan=int(v), episode=e)
+        for h, values in ((100, [90, 150, 400]), (200, [300, 700, 520, 610]), (400, [800, 1900]))
+        for e, v in enumerate(values)
+    ]
+    fit = metrics.horizon_regression(make_table(rows)).iloc[0]
+    samples = ([90.0, 150, 400], [300.0, 700, 520, 610], [800.0, 1900])
+    x = [100, 200, 400]
+
+    def slope(*s):
+        return metrics.fit_line(x, [np.mean(v) for v in s])[0]
+
+    def intercept(*s):
+        return metrics.fit_line(x, [np.mean(v) for v in s])[1]
+
+    a_low, a_high = _scipy_interval(slope, *map(np.array, samples), paired=False)
+    b_low, b_high = _scipy_interval(intercept, *map(np.array, samples), paired=False)
+    assert (fit["A_low"], fit["A_high"]) == pytest.approx((a_low, a_high), rel=1e-12)
+    assert (fit["B_low"], fit["B_high"]) == pytest.approx((b_low, b_high), rel=1e-12)
+    assert fit["A_low"] < fit["A"] < fit["A_high"]
+
+
+def test_interval_calls_an_axis_aware_statistic_once_for_all_resamples():
+    shapes = []
+
+    def mean(values, axis=-1):
+        shapes.append(np.shape(values))
+        return np.mean(values, axis=axis)
+
+    metrics.interval(mean, LIFESPANS)
+    assert shapes == [(8,), (metrics.N_RESAMPLES, 8)]  # the estimate, then every resample
+
+
+def test_interval_is_seeded():
+    first = metrics.interval(metrics.km_median_lifespan, LIFESPANS, CENSORED, seed=1)
+    assert metrics.interval(metrics.km_median_lifespan, LIFESPANS, CENSORED, seed=1) == first
+    other = metrics.interval(np.mean, LIFESPANS, seed=2)
+    assert other != metrics.interval(np.mean, LIFESPANS, seed=3)
+
+
+def _two_agent_table():
+    rng = np.random.default_rng(0)
+    return make_table(
+        [
+            row(agent=agent, horizon=h, lifespan=int(v), episode=e, censored=bool(v >= 900))
+            for agent in ("a", "b")
+            for h in (100, 300)
+            for e, v in enumerate(np.minimum(rng.integers(50, 1200, 5), 900))
+        ]
+    )
+
+
+def test_summaries_for_agents_equal_the_summaries_of_their_lifetimes():
+    table = _two_agent_table()
+    once = metrics.summaries(table, "lifespan")
+    pd.testing.assert_frame_equal(once.by_horizon, metrics.lifespan_by_horizon(table))
+    pd.testing.assert_frame_equal(once.regression, metrics.horizon_regression(table))
+    alone = metrics.summaries(table[table["agent"] == "b"], "lifespan")
+    pd.testing.assert_frame_equal(once.for_agents(["b"]).by_horizon, alone.by_horizon)
+    pd.testing.assert_frame_equal(once.for_agents(["b"]).regression, alone.regression)
+    reward = metrics.summaries(make_table([reward_row(), reward_row(episode=1)]), "reward")
+    assert reward.by_horizon["retention_2"].iloc[0] == pytest.approx(0.3)
+    assert reward.regression.empty
+
+
+def test_summaries_names_the_kinds_it_knows():
+    with pytest.raises(ValueError, match=r"unknown task kind 'score'.*'lifespan', 'reward'"):
+        metrics.summaries(_two_agent_table(), "score")

@@ -9,14 +9,16 @@ after t steps (constant after the lifetime ended: a dead agent earns nothing).
 Confidence intervals are 95% percentile bootstrap intervals over lifetimes (episodes and
 training runs pooled), from ``scipy.stats.bootstrap`` with a fixed seed, in the spirit of
 rliable: one higher-order function, :func:`interval`, turns any statistic into an
-estimate with its interval.
+estimate with its interval. The statistics here take an ``axis`` and compute every
+resample in one call. :func:`summaries` computes a table's per-horizon results once, for
+the results files and every figure drawn from them.
 """
 
 from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -24,6 +26,7 @@ import pandas as pd
 from scipy import stats
 
 from timegen.lifetimes import decode_series
+from timegen.survival import kaplan_meier, km_median_lifespan  # also metrics.kaplan_meier
 
 CONFIDENCE = 0.95
 N_RESAMPLES = 2000
@@ -59,6 +62,9 @@ def interval(
 ) -> Estimate:
     """``statistic(*samples)`` with a 95% percentile bootstrap CI (``scipy.stats.bootstrap``).
 
+    A statistic that takes an ``axis`` keyword (``np.mean``, ``np.median`` and this module's
+    statistics) is called once on all resamples, any other once per resample; the
+    resamples, hence the interval for a given ``seed``, are the same either way.
     ``paired=True`` resamples rows of equally long samples together (e.g. lifespans with
     their censoring flags); ``paired=False`` resamples each sample independently
     (stratified, e.g. one sample per training horizon). With fewer than two observations,
@@ -73,7 +79,7 @@ def interval(
             samples,
             statistic,
             paired=paired,
-            vectorized=False,
+            vectorized=None,  # True when statistic takes `axis`
             n_resamples=n_resamples,
             confidence_level=CONFIDENCE,
             method="percentile",
@@ -91,35 +97,10 @@ def lifespan_ratio(table: pd.DataFrame) -> pd.Series:
     return table["lifespan"] / table["horizon"]
 
 
-def kaplan_meier(lifespans: np.ndarray, censored: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Kaplan–Meier survival curve ``S(t)`` of lifespans with right-censoring.
-
-    ``S(t) = prod_{t_i <= t} (1 - d_i / n_i)`` over the distinct failure times t_i, with
-    d_i failures at t_i and n_i lifetimes still at risk (censored lifetimes leave the risk
-    set without counting as failures). Computed by ``scipy.stats.ecdf``. Returns the step
-    times and S just after each.
-    """
-    lifespans = np.asarray(lifespans, dtype=np.float64)
-    censored = np.asarray(censored, dtype=bool)
-    data = stats.CensoredData(uncensored=lifespans[~censored], right=lifespans[censored])
-    sf = stats.ecdf(data).sf
-    return np.asarray(sf.quantiles), np.asarray(sf.probabilities)
-
-
-def km_median_lifespan(lifespans: np.ndarray, censored: np.ndarray) -> float:
-    """Kaplan–Meier median lifespan: the first t with ``S(t) <= 0.5``; ``inf`` if S stays above.
-
-    ``inf`` means more than half the lifetimes outlived every failure time observed (for
-    instance all were censored at ``max_lifetime``).
-    """
-    times, survival = kaplan_meier(lifespans, censored)
-    below = np.flatnonzero(survival <= 0.5)
-    return float(times[below[0]]) if below.size else math.inf
-
-
-def indefinite_fraction(censored: np.ndarray) -> float:
-    """Share of lifetimes censored at ``max_lifetime``: ``mean(censored)``."""
-    return float(np.mean(np.asarray(censored, dtype=np.float64)))
+def indefinite_fraction(censored: np.ndarray, axis: int = -1) -> float | np.ndarray:
+    """Share of lifetimes censored at ``max_lifetime``: ``mean(censored)`` (along ``axis``)."""
+    fraction = np.mean(np.asarray(censored, dtype=np.float64), axis=axis)
+    return float(fraction) if fraction.ndim == 0 else fraction
 
 
 def failure_fraction(table: pd.DataFrame) -> float:
@@ -171,6 +152,17 @@ def fit_line(horizons: Sequence[float], lifespans: Sequence[float]) -> tuple[flo
     return float(slope), float(intercept), r2
 
 
+def _line_through_means(
+    horizons: np.ndarray, samples: Sequence[np.ndarray], axis: int
+) -> np.ndarray:
+    """``[A, B]`` of :func:`fit_line` through the means of ``samples`` (one per horizon),
+    for every resample along the other axes at once (``np.polyfit`` fits each column)."""
+    means = np.stack([np.mean(s, axis=axis) for s in samples])  # (horizons, resamples...)
+    shape = means.shape[1:]
+    coefficients = np.polyfit(horizons, means.reshape(len(horizons), -1), 1)
+    return coefficients.reshape((2, *shape))
+
+
 def horizon_regression(table: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
     """The paper's horizon regression, per agent: ``mean L = A·H + B`` over the horizons the
     agent was trained at (A is the paper's "x14.78"), with R² and CIs for A and B.
@@ -185,11 +177,11 @@ def horizon_regression(table: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
         horizons = np.array(sorted(per_h), dtype=np.float64)
         samples = [per_h[h] for h in sorted(per_h)]
 
-        def slope(*s: np.ndarray, x: np.ndarray = horizons) -> float:
-            return fit_line(x, [np.mean(v) for v in s])[0]
+        def slope(*s: np.ndarray, x: np.ndarray = horizons, axis: int = -1) -> np.ndarray:
+            return _line_through_means(x, s, axis)[0]
 
-        def intercept(*s: np.ndarray, x: np.ndarray = horizons) -> float:
-            return fit_line(x, [np.mean(v) for v in s])[1]
+        def intercept(*s: np.ndarray, x: np.ndarray = horizons, axis: int = -1) -> np.ndarray:
+            return _line_through_means(x, s, axis)[1]
 
         a_hat, b_hat, r2 = fit_line(horizons, [np.mean(v) for v in samples])
         if len(samples) >= 2:
@@ -317,6 +309,46 @@ def reward_curves(table: pd.DataFrame, steps: np.ndarray) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+# ---------------------------------------------------------- computed once, reused
+
+KINDS = ("lifespan", "reward")
+
+
+@dataclass(frozen=True)
+class Summaries:
+    """A lifetimes table's per-horizon results with their CIs, computed once by
+    :func:`summaries` for the results files and every figure drawn from them.
+
+    ``by_horizon``: :func:`lifespan_by_horizon` (lifespan tasks) or :func:`reward_by_horizon`
+    (reward tasks); ``regression``: :func:`horizon_regression` (empty for reward tasks).
+    """
+
+    kind: str
+    by_horizon: pd.DataFrame
+    regression: pd.DataFrame
+
+    def for_agents(self, agents: Iterable[str]) -> Summaries:
+        """The rows of ``agents`` only: equal to :func:`summaries` of their lifetimes, since
+        every row is computed from its own agent's lifetimes (and the same seed)."""
+        agents = list(agents)
+
+        def rows(frame: pd.DataFrame) -> pd.DataFrame:
+            if frame.empty:
+                return frame
+            return frame[frame["agent"].isin(agents)].reset_index(drop=True)
+
+        return Summaries(self.kind, rows(self.by_horizon), rows(self.regression))
+
+
+def summaries(table: pd.DataFrame, kind: str, seed: int = 0) -> Summaries:
+    """Per-horizon results (and, for lifespan tasks, the horizon regression) of ``table``."""
+    if kind == "lifespan":
+        return Summaries(kind, lifespan_by_horizon(table, seed), horizon_regression(table, seed))
+    if kind == "reward":
+        return Summaries(kind, reward_by_horizon(table, seed), pd.DataFrame())
+    raise ValueError(f"summaries: unknown task kind {kind!r}; expected one of {KINDS}")
+
+
 # ------------------------------------------------------------ perturbation tasks
 #
 # Rows of a perturbed evaluation carry ``perturbed_at`` = T, the step after which the world
@@ -399,9 +431,12 @@ def recovery_time(row: pd.Series | dict, fraction: float = RECOVERY_FRACTION) ->
     return float(starts[hit[0]] - at) if hit.size else math.inf
 
 
-def median_with_inf(values: np.ndarray) -> float:
-    """Median that keeps ``inf`` (never recovered) as larger than every finite value."""
-    return float(np.quantile(np.asarray(values, dtype=np.float64), 0.5, method="inverted_cdf"))
+def median_with_inf(values: np.ndarray, axis: int = -1) -> float | np.ndarray:
+    """Median that keeps ``inf`` (never recovered) as larger than every finite value
+    (along ``axis``)."""
+    values = np.asarray(values, dtype=np.float64)
+    median = np.quantile(values, 0.5, axis=axis, method="inverted_cdf")
+    return float(median) if median.ndim == 0 else median
 
 
 def _perturbed_groups(table: pd.DataFrame, seed: int) -> Iterator[tuple[pd.DataFrame, dict]]:
