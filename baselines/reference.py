@@ -19,6 +19,9 @@ class ReferenceKinds:
     """:class:`timegen.agents.AgentKinds` of the reference plastic agents."""
 
     kinds = tuple(AGENTS)
+    checkpoint_folders = (Path(__file__).resolve().parent / "checkpoints",)
+    """The checkpoints shipped with timegen: a submission may list them from anywhere
+    (:mod:`timegen.confine`)."""
 
     def load(self, kind: str, checkpoint: Path, env_id: str, horizon: int,
              expect: Mapping[str, Any]) -> PlasticAgent:  # fmt: skip

@@ -1,4 +1,4 @@
-"""Agent submissions: the TOML file format and its validation.
+"""Agent submissions: the TOML file format, its validation, its bounds and its folder tree.
 
 A submission names one agent on one task and gives its trained checkpoints per training
 horizon. Paths are relative to the TOML file. Example (a reference agent)::
@@ -21,6 +21,23 @@ callable, and ``requirements``, extra pip requirements). The callable is called 
 ``callable(env_id=..., horizon=..., checkpoint=PATH_OR_NONE, **kwargs)`` in an isolated
 subprocess and must return an object with ``reset(seed)`` and ``act(obs)``. For such an
 agent an empty checkpoint list (``"100" = []``) means one run without a checkpoint file.
+
+**Bounds.** A file has at most :data:`MAX_FILE_BYTES`, a horizon at most
+:data:`MAX_RUNS_PER_HORIZON` runs, the whole submission at most :data:`MAX_LIFETIMES`
+lifetimes to score (runs × the protocol's episodes) and :data:`MAX_REQUIREMENTS`
+requirements; an agent's ``path`` folder at most
+:data:`~timegen.confine.MAX_CODE_ENTRIES` entries.
+
+**Folder tree** (:mod:`timegen.confine`). Every path (``path``, checkpoints) is relative and
+must resolve, symlinks followed, inside the submission's folder tree (the folder holding the
+file, or for a board's ``submissions/*.toml`` the board; ``load_submission(root=...)`` sets
+it), so a result depends only on files that came with the submission. One exception: a
+reference agent's checkpoints may also lie in the folders of checkpoints its installed agent
+kind ships (the kind provider's optional ``checkpoint_folders``), as the leaderboard's
+reference entries do.
+
+**Completeness.** :func:`missing_runs` says what a submission lacks to be ranked: a run at
+every horizon of its task's protocol (:data:`timegen.protocol.MIN_RUNS_PER_HORIZON`).
 """
 
 from __future__ import annotations
@@ -28,17 +45,40 @@ from __future__ import annotations
 import hashlib
 import re
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from timegen.agents import agent_kinds
-from timegen.protocol import VERSION
-from timegen.tasks import TASKS
+from timegen.confine import (
+    resolve_inside,
+    shipped_folders,
+    submission_root,
+    walk_code,
+)
+from timegen.protocol import MIN_RUNS_PER_HORIZON, VERSION, TaskProtocol
+from timegen.tasks import TASKS, task_protocol
 
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
 TOP_LEVEL = {"name", "authors", "env_id", "description", "protocol", "agent", "checkpoints"}
 AGENT_KEYS = {"kind", "topology", "neuron", "entry_point", "path", "kwargs", "requirements"}
+
+MAX_FILE_BYTES = 256 * 1024
+"""Largest submission file (a full CartPole submission with 3 runs per horizon is ~2 kB)."""
+MAX_RUNS_PER_HORIZON = 10
+"""Most runs (checkpoints) at one training horizon."""
+MAX_LIFETIMES = 200
+"""Most lifetimes one submission asks to score: runs × the protocol's episodes per run
+(CartPole: 6 horizons × 3 runs × 5 episodes = 90)."""
+MAX_REQUIREMENTS = 20
+"""Most extra pip requirements of a third-party agent."""
+MAX_REQUIREMENT_CHARS = 200
+"""Longest requirement string."""
+MAX_PROBLEMS = 50
+"""Problems listed for one file (then a line saying how many more)."""
+
+Problem = Callable[[str | None, str | None, str], None]
 
 
 def sha256_file(path: Path) -> str:
@@ -69,6 +109,8 @@ class Submission:
     protocol: str = VERSION
     files: tuple[Path, ...] = field(default=())
     """Every file the result depends on (the TOML and its checkpoints), for caching."""
+    root: Path | None = None
+    """The folder tree its paths resolve in (None: :func:`submission_root` of ``path``)."""
 
     @property
     def is_reference(self) -> bool:
@@ -80,53 +122,119 @@ class Submission:
         """Training horizons, ascending."""
         return tuple(sorted(self.checkpoints))
 
+    def runs(self, horizon: int) -> int:
+        """Runs at ``horizon``: one per checkpoint file, one for a third-party agent's empty
+        list, 0 for a horizon the submission does not have."""
+        if horizon not in self.checkpoints:
+            return 0
+        return len(self.checkpoints[horizon]) or (0 if self.is_reference else 1)
+
     def code_files(self) -> list[Path]:
-        """The ``.py`` files of a third-party agent's ``path`` folder (none for a reference)."""
+        """The ``.py`` files of a third-party agent's ``path`` folder (none for a reference);
+        :class:`SubmissionError` if the folder left its tree or grew past the bounds."""
         folder = self.agent.get("path")
         if not folder or self.is_reference:
             return []
-        code = (self.path.parent / folder).resolve()
-        return sorted(p for p in code.rglob("*.py") if "__pycache__" not in p.parts)
+        root = self.root or submission_root(self.path)
+        files, why = walk_code(self.path.parent / str(folder), root)
+        if why:
+            raise SubmissionError([f"{self.path}: agent path {folder!r}: {why}"])
+        return files
 
     def dependencies(self) -> list[Path]:
         """Files a result depends on: the TOML, its checkpoints, a third-party agent's code."""
         return [*self.files, *self.code_files()]
 
 
-def _line_of(text: str, table: str | None, key: str | None) -> int:
-    """1-based line of ``key`` inside ``[table]`` (or of the table header, or line 1)."""
-    current: str | None = None
-    header_line = None
-    for number, line in enumerate(text.splitlines(), start=1):
-        stripped = line.strip()
-        header = re.match(r"^\[([^\[\]]+)\]\s*(#.*)?$", stripped)
-        if header:
-            current = header.group(1).strip()
-            if current == table:
-                header_line = number
-            continue
-        if key is not None and current == table:
+def missing_runs(submission: Submission, protocol: TaskProtocol | None = None) -> list[str]:
+    """What ``submission`` lacks to be ranked under ``protocol`` (default: its task's), one
+    line per horizon, e.g. ``"H = 400: no runs"``; empty when it is complete: at least
+    :data:`~timegen.protocol.MIN_RUNS_PER_HORIZON` runs at every horizon of the protocol."""
+    protocol = protocol or task_protocol(submission.env_id)
+    missing = []
+    for horizon in protocol.horizons:
+        runs = submission.runs(horizon)
+        if runs == 0:
+            missing.append(f"H = {horizon}: no runs")
+        elif runs < MIN_RUNS_PER_HORIZON:
+            missing.append(f"H = {horizon}: {runs} of {MIN_RUNS_PER_HORIZON} runs")
+    return missing
+
+
+def is_complete(submission: Submission, protocol: TaskProtocol | None = None) -> bool:
+    """True when ``submission`` may be ranked (:func:`missing_runs` finds nothing)."""
+    return not missing_runs(submission, protocol)
+
+
+class _Lines:
+    """The 1-based line of each key (per table) and of each table header of a TOML text."""
+
+    def __init__(self, text: str):
+        self.keys: dict[tuple[str | None, str], int] = {}
+        self.headers: dict[str, int] = {}
+        current: str | None = None
+        for number, line in enumerate(text.splitlines(), start=1):
+            stripped = line.strip()
+            header = re.match(r"^\[([^\[\]]+)\]\s*(#.*)?$", stripped)
+            if header:
+                current = header.group(1).strip()
+                self.headers.setdefault(current, number)
+                continue
             match = re.match(r'^"?([^"=]+?)"?\s*=', stripped)
-            if match and match.group(1).strip() == key:
-                return number
-    return header_line or 1
+            if match:
+                self.keys.setdefault((current, match.group(1).strip()), number)
+
+    def __call__(self, table: str | None, key: str | None) -> int:
+        """Line of ``key`` inside ``[table]``, else of the table's header, else 1."""
+        if key is not None and (table, key) in self.keys:
+            return self.keys[(table, key)]
+        return self.headers.get(table, 1) if table is not None else 1
 
 
-def load_submission(path: str | Path) -> Submission:
-    """Read and validate a submission; :class:`SubmissionError` lists every problem found."""
-    path = Path(path)
+def _read(path: Path) -> str:
+    """The text of a submission file within :data:`MAX_FILE_BYTES`, or SubmissionError."""
     if not path.is_file():
         raise SubmissionError([f"{path}: file not found"])
-    text = path.read_text(encoding="utf-8")
+    with path.open("rb") as f:
+        data = f.read(MAX_FILE_BYTES + 1)
+    if len(data) > MAX_FILE_BYTES:
+        size = max(path.stat().st_size, len(data))
+        raise SubmissionError(
+            [
+                f"{path}: {size:,} bytes; a submission file has at most {MAX_FILE_BYTES:,} "
+                "bytes (a full submission is a few kB: list checkpoint files, do not inline data)"
+            ]
+        )
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise SubmissionError([f"{path}: not UTF-8 text: {exc}"]) from None
+
+
+def load_submission(path: str | Path, root: str | Path | None = None) -> Submission:
+    """Read and validate a submission; :class:`SubmissionError` lists every problem found.
+
+    ``root`` is the folder tree every path of the submission (and the file itself) must
+    resolve inside; default :func:`submission_root` (a leaderboard passes its root).
+    """
+    path = Path(path)
+    text = _read(path)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise SubmissionError([f"{path}: not valid TOML: {exc}"]) from None
     problems: list[str] = []
+    line = _Lines(text)
 
     def problem(table: str | None, key: str | None, message: str) -> None:
-        problems.append(f"{path}:{_line_of(text, table, key)}: {message}")
+        problems.append(f"{path}:{line(table, key)}: {message}")
 
+    real = path.resolve()
+    top = submission_root(path) if root is None else Path(root).resolve()
+    if not real.is_relative_to(top):
+        problem(
+            None, None, f"the file resolves to {real}, outside the submission's folder tree {top}"
+        )
     for key in sorted(set(data) - TOP_LEVEL):
         problem(None, key, f"unknown field {key!r}; allowed: {', '.join(sorted(TOP_LEVEL))}")
     for key in ("name", "authors", "env_id", "agent", "checkpoints"):
@@ -144,23 +252,28 @@ def load_submission(path: str | Path) -> Submission:
     ):
         problem(None, "authors", "authors must be a non-empty list of names")
     env_id = data.get("env_id", "")
-    if "env_id" in data and env_id not in TASKS:
+    known = isinstance(env_id, str) and env_id in TASKS
+    if "env_id" in data and not known:
         problem(None, "env_id", f"unknown env id {env_id!r}; choose from {', '.join(TASKS)}")
-    protocol = data.get("protocol", VERSION)
-    if protocol != VERSION:
+    version = TASKS[env_id].protocol.version if known else VERSION
+    protocol = data.get("protocol", version)
+    if protocol != version:
         problem(
-            None, "protocol", f"protocol must be {VERSION!r} (the current one), got {protocol!r}"
+            None, "protocol", f"protocol must be {version!r} (the current one), got {protocol!r}"
         )
 
     agent = data.get("agent", {})
     if "agent" in data:
-        _check_agent(agent, path, problem)
-    checkpoints = _check_checkpoints(data.get("checkpoints"), path, env_id, agent, problem)
+        _check_agent(agent, real.parent, top, problem)
+    checkpoints = _check_checkpoints(data.get("checkpoints"), real.parent, top,
+                                     env_id if known else None, agent, problem)  # fmt: skip
     if problems:
-        raise SubmissionError(problems)
-    files = (path.resolve(), *(f for runs in checkpoints.values() for f in runs))
+        extra = len(problems) - MAX_PROBLEMS
+        shown = problems[:MAX_PROBLEMS] + ([f"{path}: ... and {extra} more"] if extra > 0 else [])
+        raise SubmissionError(shown)
+    files = (real, *(f for runs in checkpoints.values() for f in runs))
     return Submission(
-        path=path.resolve(),
+        path=real,
         name=name,
         authors=tuple(authors),
         env_id=env_id,
@@ -169,10 +282,11 @@ def load_submission(path: str | Path) -> Submission:
         checkpoints=checkpoints,
         protocol=protocol,
         files=files,
+        root=top,
     )
 
 
-def _check_agent(agent: Any, path: Path, problem: Any) -> None:
+def _check_agent(agent: Any, base: Path, root: Path, problem: Problem) -> None:
     if not isinstance(agent, dict):
         problem(None, "agent", "agent must be a table: [agent]")
         return
@@ -189,54 +303,107 @@ def _check_agent(agent: Any, path: Path, problem: Any) -> None:
         entry = agent["entry_point"]
         if not isinstance(entry, str) or not re.match(r"^[\w.]+:[\w.]+$", entry):
             problem("agent", "entry_point", "entry_point must look like 'module:callable'")
-    if "path" in agent and not (path.parent / str(agent["path"])).is_dir():
-        problem("agent", "path", f"folder not found: {agent['path']!r}")
+    if "path" in agent:
+        _check_code_folder(agent["path"], base, root, has_entry and not has_kind, problem)
     if "kwargs" in agent and not isinstance(agent["kwargs"], dict):
         problem("agent", "kwargs", "kwargs must be a table")
-    if "requirements" in agent and not (
-        isinstance(agent["requirements"], list)
-        and all(isinstance(r, str) for r in agent["requirements"])
-    ):
-        problem("agent", "requirements", "requirements must be a list of pip requirement strings")
+    if "requirements" in agent:
+        _check_requirements(agent["requirements"], problem)
     if agent.get("topology", "ff") not in ("ff", "rnn"):
         problem("agent", "topology", "topology must be 'ff' or 'rnn'")
     if agent.get("neuron", "lif") not in ("lif", "if"):
         problem("agent", "neuron", "neuron must be 'lif' or 'if'")
 
 
-def _check_checkpoints(
-    table: Any, path: Path, env_id: str, agent: Any, problem: Any
-) -> dict[int, tuple[Path, ...]]:
+def _check_code_folder(name: Any, base: Path, root: Path, walk: bool, problem: Problem) -> None:
+    """``path``: a folder inside the tree whose code (walked when ``walk``) stays inside too."""
+    if not isinstance(name, str):
+        problem("agent", "path", "path must be a folder, relative to the submission file")
+        return
+    folder, why = resolve_inside(name, base, [root])
+    if folder is None:
+        problem("agent", "path", str(why))
+    elif not folder.is_dir():
+        problem("agent", "path", f"folder not found: {name!r}")
+    elif walk and name:
+        _, why = walk_code(base / name, root)
+        if why:
+            problem("agent", "path", why)
+
+
+def _check_requirements(requirements: Any, problem: Problem) -> None:
+    if not (isinstance(requirements, list) and all(isinstance(r, str) for r in requirements)):
+        problem("agent", "requirements", "requirements must be a list of pip requirement strings")
+        return
+    if len(requirements) > MAX_REQUIREMENTS:
+        problem(
+            "agent", "requirements", f"{len(requirements)} requirements; at most {MAX_REQUIREMENTS}"
+        )
+    for requirement in requirements:
+        if (
+            len(requirement) > MAX_REQUIREMENT_CHARS
+            or not re.match(r"^[A-Za-z0-9]", requirement)
+            or any(c in requirement for c in "\r\n\\")
+        ):
+            problem("agent", "requirements",
+                    f"{requirement[:60]!r} is not a pip requirement (a package name, optionally "
+                    f"with extras and versions, on one line, at most {MAX_REQUIREMENT_CHARS} "
+                    "characters; no pip options)")  # fmt: skip
+
+
+def _check_checkpoints(table: Any, base: Path, root: Path, env_id: str | None, agent: Any,
+                       problem: Problem) -> dict[int, tuple[Path, ...]]:  # fmt: skip
     out: dict[int, tuple[Path, ...]] = {}
     if table is None:
         return out
     if not isinstance(table, dict) or not table:
         problem(None, "checkpoints", "checkpoints must be a table: horizon -> list of files")
         return out
-    allowed = TASKS[env_id].horizons if env_id in TASKS else ()
+    task = TASKS[env_id] if env_id is not None else None
     reference = isinstance(agent, dict) and "kind" in agent
+    roots = [root, *shipped_folders(agent.get("kind"))] if reference else [root]
+    runs = 0
     for key, files in table.items():
         if not key.isdigit() or int(key) < 1:
             problem("checkpoints", key, f"horizon {key!r} must be a positive integer")
             continue
         horizon = int(key)
-        if allowed and horizon not in allowed:
+        if task is not None and horizon not in task.horizons:
             problem(
                 "checkpoints",
                 key,
-                f"horizon {horizon} is not in protocol {VERSION} for {env_id} "
-                f"(horizons: {', '.join(map(str, allowed))})",
+                f"horizon {horizon} is not in protocol {task.protocol.version} for {env_id} "
+                f"(horizons: {', '.join(map(str, task.horizons))})",
             )
         if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
             problem("checkpoints", key, "checkpoints must be a list of file paths")
             continue
+        runs += max(1, len(files))
         if reference and not files:
             problem("checkpoints", key, "a reference agent needs at least one checkpoint file")
+        if len(files) > MAX_RUNS_PER_HORIZON:
+            problem(
+                "checkpoints",
+                key,
+                f"{len(files)} runs at horizon {horizon}; at most {MAX_RUNS_PER_HORIZON}",
+            )
+            continue
         resolved = []
         for name in files:
-            file = (path.parent / name).resolve()
-            if not file.is_file():
+            file, why = resolve_inside(name, base, roots)
+            if file is None:
+                problem("checkpoints", key, str(why))
+            elif not file.is_file():
                 problem("checkpoints", key, f"checkpoint not found: {name!r}")
-            resolved.append(file)
+            else:
+                resolved.append(file)
         out[horizon] = tuple(resolved)
+    if task is not None and runs * task.episodes > MAX_LIFETIMES:
+        total = runs * task.episodes
+        problem(
+            "checkpoints",
+            None,
+            f"{runs} runs × {task.episodes} episodes = {total} lifetimes to score under "
+            f"protocol {task.protocol.version}; at most {MAX_LIFETIMES}",
+        )
     return out
