@@ -1,0 +1,116 @@
+"""Bootstrap intervals: each statistic once per resample (the old path) against once for all.
+
+Run: ``pytest benchmarks/test_metrics.py --benchmark-enable`` (figures in BENCHMARKS.md,
+"Bootstrap intervals"). Data: the committed ``reproduction/cartpole/lifetimes.csv`` (the
+shipped CartPole checkpoints, 8 agents x 6 horizons x 6 lifetimes).
+
+- ``per_horizon``: :func:`timegen.metrics.lifespan_by_horizon` and
+  :func:`~timegen.metrics.horizon_regression` of one agent (6 horizons, 7 intervals each,
+  plus the slope and intercept refits), as ``timegen reproduce`` computes them per agent.
+- ``pooled_km``: the Kaplan–Meier median of L/H over all 288 lifetimes with its interval
+  (the lifespan tasks' headline in ``summary.json``).
+
+The old path is ``scipy.stats.bootstrap(vectorized=False)`` with the Kaplan–Meier median
+read off ``scipy.stats.ecdf``'s curve, as before the change; each benchmark checks that both
+paths give the same numbers, then times them. Ratios print at the end of the run.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats
+
+from timegen import metrics
+from timegen.lifetimes import read_table
+
+TABLE = Path(__file__).resolve().parents[1] / "reproduction" / "cartpole" / "lifetimes.csv"
+
+
+def _old_km_median(lifespans: np.ndarray, censored: np.ndarray) -> float:
+    """The old statistic: first t with S(t) <= 0.5 on ``scipy.stats.ecdf``'s curve."""
+    times, survival = metrics.kaplan_meier(lifespans, censored)
+    below = np.flatnonzero(survival <= 0.5)
+    return float(times[below[0]]) if below.size else math.inf
+
+
+def _old_interval(statistic, *samples, paired=True, seed=0, n_resamples=metrics.N_RESAMPLES):
+    """The old :func:`timegen.metrics.interval`: the statistic called once per resample."""
+    if statistic is metrics.km_median_lifespan:
+        statistic = _old_km_median
+    value = float(statistic(*samples))
+    if min(len(s) for s in samples) < 2:
+        return metrics.Estimate(value, math.nan, math.nan)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = stats.bootstrap(
+            samples,
+            statistic,
+            paired=paired,
+            vectorized=False,
+            n_resamples=n_resamples,
+            confidence_level=metrics.CONFIDENCE,
+            method="percentile",
+            rng=np.random.default_rng(seed),
+        )
+    low, high = result.confidence_interval
+    return metrics.Estimate(value, float(low), float(high))
+
+
+@pytest.fixture(scope="module")
+def table() -> pd.DataFrame:
+    return read_table(TABLE)
+
+
+@pytest.fixture
+def old_path(monkeypatch):
+    monkeypatch.setattr(metrics, "interval", _old_interval)
+
+
+def _per_horizon(agent_table: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
+    return metrics.lifespan_by_horizon(agent_table), metrics.horizon_regression(agent_table)
+
+
+def _pooled_km(table: pd.DataFrame) -> metrics.Estimate:
+    ratio = metrics.lifespan_ratio(table).to_numpy(float)
+    return metrics.interval(metrics.km_median_lifespan, ratio, table["censored"].to_numpy(bool))
+
+
+def _one_agent(table: pd.DataFrame) -> pd.DataFrame:
+    return table[table["agent"] == sorted(table["agent"].unique())[0]]
+
+
+@pytest.fixture(scope="module")
+def reference(table) -> dict:
+    """The new path's numbers, which the old path must reproduce."""
+    return {"per_horizon": _per_horizon(_one_agent(table)), "pooled_km": _pooled_km(table)}
+
+
+@pytest.mark.benchmark(group="intervals-per-horizon")
+def test_per_horizon_old(benchmark, table, reference, old_path):
+    result = benchmark.pedantic(_per_horizon, args=(_one_agent(table),), rounds=2, iterations=1)
+    for old, new in zip(result, reference["per_horizon"], strict=True):
+        pd.testing.assert_frame_equal(old, new)
+
+
+@pytest.mark.benchmark(group="intervals-per-horizon")
+def test_per_horizon_new(benchmark, table):
+    benchmark.extra_info.update(baseline="test_per_horizon_old", target=20)
+    benchmark.pedantic(_per_horizon, args=(_one_agent(table),), rounds=10, iterations=1)
+
+
+@pytest.mark.benchmark(group="intervals-pooled-km")
+def test_pooled_km_old(benchmark, table, reference, old_path):
+    result = benchmark.pedantic(_pooled_km, args=(table,), rounds=2, iterations=1)
+    assert result == reference["pooled_km"]
+
+
+@pytest.mark.benchmark(group="intervals-pooled-km")
+def test_pooled_km_new(benchmark, table):
+    benchmark.extra_info.update(baseline="test_pooled_km_old", target=10)
+    benchmark.pedantic(_pooled_km, args=(table,), rounds=10, iterations=1)
