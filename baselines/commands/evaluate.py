@@ -1,0 +1,179 @@
+"""``timegen evaluate CHECKPOINT``: one reference checkpoint, uncapped, for a few lifetimes.
+
+For the researcher who just trained something: it reads the checkpoint (its kind, the id it
+was trained on and its training horizon H, :func:`timegen.baselines.checkpoint.load_checkpoint`),
+evaluates it with the horizon removed (:func:`timegen.evaluate.evaluate`, as scoring does)
+and prints each lifetime and the task's headline with 95% CIs (the same numbers
+``timegen score`` computes, :func:`timegen.scoring.summarize`): for lifespan tasks the
+indefinite fraction and the Kaplan–Meier median of L/H, for reward tasks the retention at
+10·H (a perturbation-suite ``--env`` gives the suite's headline). The defaults are the
+task's protocol (episodes, ``max_lifetime``, seeds), so the lifetimes are those a
+submission of this checkpoint would be scored on. Nothing is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from timegen.agents import AgentLoadError, load_agent
+from timegen.baselines.checkpoint import Checkpoint, CheckpointError, load_checkpoint
+from timegen.commands.options import nonnegative_int, positive_int
+from timegen.evaluate import evaluate
+from timegen.protocol import TaskProtocol
+from timegen.tasks import Task, get_task
+
+HELP = "evaluate one trained checkpoint uncapped and print its lifetimes and headline"
+"""One line for ``timegen --help``."""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``timegen evaluate``."""
+    parser.add_argument(
+        "checkpoint", type=Path, help="a reference agent's .npz (from timegen train)"
+    )
+    parser.add_argument(
+        "--episodes", type=positive_int, default=None, metavar="N",
+        help="uncapped lifetimes to run (default: the task protocol's, 5 for CartPole)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--max-lifetime", type=positive_int, default=None, metavar="STEPS",
+        help="cap of each lifetime; one that reaches it is censored (default: the task "
+        "protocol's, 1,000,000 for CartPole)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--env", default=None, metavar="ID",
+        help="the id to evaluate on (default: the one the checkpoint was trained on; a "
+        "perturbation-suite id of that task works too)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--seed", type=nonnegative_int, default=None, metavar="S",
+        help="environment seed of episode 0, episode e uses S + e (default: the protocol's, "
+        "1,000,000)",
+    )  # fmt: skip
+
+
+def _fail(message: str) -> int:
+    print(f"timegen evaluate: error: {message}", file=sys.stderr)
+    return 2
+
+
+def _task_for(checkpoint: Checkpoint, env: str | None) -> Task:
+    """The task to evaluate on; ValueError when the checkpoint was not trained for it."""
+    task = get_task(env or checkpoint.env_id)
+    if task.trained_on != checkpoint.env_id:
+        raise ValueError(
+            f"{checkpoint.path} was trained on {checkpoint.env_id}, but agents for {task.id} "
+            f"are trained on {task.trained_on}; give --env {checkpoint.env_id} or one of its "
+            "perturbation-suite ids"
+        )
+    return task
+
+
+def run(args: argparse.Namespace) -> int:
+    """Load, evaluate, print; exit 2 for a file or option that cannot be used."""
+    start = time.perf_counter()
+    try:
+        checkpoint = load_checkpoint(args.checkpoint)
+        task = _task_for(checkpoint, args.env)
+    except (CheckpointError, ValueError) as exc:
+        return _fail(str(exc))
+    horizon = checkpoint.horizon
+    if horizon is None:
+        return _fail(f"{args.checkpoint}: records no training horizon, so L/H is undefined "
+                     "(checkpoints written by timegen train record it)")  # fmt: skip
+    protocol = replace(
+        task.protocol,
+        horizons=(horizon,),
+        episodes=args.episodes or task.episodes,
+        max_lifetime=args.max_lifetime or task.max_lifetime,
+        seed=task.protocol.seed if args.seed is None else args.seed,
+    )
+    kind = checkpoint.spec.kind
+    try:
+        agent = load_agent(kind, args.checkpoint, task.trained_on, horizon)
+    except AgentLoadError as exc:
+        return _fail(str(exc))
+    last = protocol.seed + protocol.episodes - 1
+    print(f"{args.checkpoint}: {kind} ({checkpoint.spec.topology}) trained on "
+          f"{checkpoint.env_id} at H = {horizon}; {protocol.episodes} lifetimes on {task.id} "
+          f"(seeds {protocol.seed}..{last}), each capped at {protocol.max_lifetime:,} steps ...",
+          flush=True)  # fmt: skip
+    table = evaluate(agent, task.id, horizon, protocol.episodes, protocol.seed,
+                     protocol.max_lifetime, name=kind)  # fmt: skip
+    print(format_report(table, task, protocol))
+    print(f"wall time {time.perf_counter() - start:.1f} s")
+    return 1 if table["error"].fillna("").astype(bool).any() else 0
+
+
+def _fmt(value: Any, spec: str) -> str:
+    """A number as ``spec``; ``-`` when undefined (None, NaN), ``∞`` when infinite."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    if value in ("inf", math.inf):
+        return "∞"
+    if value in ("-inf", -math.inf):
+        return "-∞"
+    return format(value, spec)
+
+
+def _ended(row: dict[str, Any]) -> str:
+    if row["error"]:
+        return f"error: {row['error']}"
+    if row["diverged"]:
+        return f"diverged at step {row['diverged_at']:,}"
+    return "censored (reached max-lifetime)" if row["censored"] else "failed"
+
+
+def _columns(task: Task, table: pd.DataFrame) -> list[tuple[str, list[str]]]:
+    """The per-lifetime columns after the lifespan: what the task's headline is made of."""
+    from timegen import metrics  # deferred with scoring: scipy, so `timegen --help` stays fast
+
+    records = table.to_dict("records")
+    if task.kind == "lifespan":
+        columns = [("L/H", [f"{v:.2f}" for v in metrics.lifespan_ratio(table)])]
+        if task.is_suite:
+            post = metrics.post_perturbation_ratio(table)
+            columns.append(("(L−T)/H", [f"{v:.2f}" for v in post]))
+        return columns
+    columns = [
+        ("return", [f"{r['total_return']:.1f}" for r in records]),
+        ("retention_10", [_fmt(metrics.retention(r, 10), ".3f") for r in records]),
+    ]
+    if task.is_suite:
+        columns.append(("recovery", [_fmt(metrics.recovery(r), ".3f") for r in records]))
+    return columns
+
+
+def format_report(table: pd.DataFrame, task: Task, protocol: TaskProtocol) -> str:
+    """The lifetimes of ``table`` (one checkpoint's), one line each, and the task's headline
+    with its 95% CIs."""
+    from timegen import metrics  # deferred with scoring: scipy, so `timegen --help` stays fast
+    from timegen.scoring import summarize
+
+    records = table.fillna({"error": ""}).to_dict("records")
+    columns = _columns(task, table)
+    widths = [max(len(name), 8) for name, _ in columns]
+    header = " ".join(f"{name:>{w}}" for (name, _), w in zip(columns, widths, strict=True))
+    lines = [f"{'episode':>7} {'seed':>9} {'lifespan':>10} {header}  ended"]
+    for i, row in enumerate(records):
+        values = " ".join(f"{c[i]:>{w}}" for (_, c), w in zip(columns, widths, strict=True))
+        lines.append(f"{row['episode']:>7} {row['seed']:>9} {row['lifespan']:>10,} {values}  "
+                     f"{_ended(row)}")  # fmt: skip
+    summary = summarize(table, task.id, protocol)
+    for name, estimate in summary["headline"].items():
+        lines.append(
+            f"{metrics.LABELS.get(name, name)}: {_fmt(estimate['value'], '.3f')} "
+            f"[{_fmt(estimate['low'], '.3f')}, {_fmt(estimate['high'], '.3f')}] (95% CI)"
+        )
+    if task.kind == "reward" and not any(math.isfinite(metrics.retention(r, 10)) for r in records):
+        lines.append("(retention at 10·H needs lifetimes of 10·H steps or more and reward "
+                     "within H; raise --max-lifetime)")  # fmt: skip
+    return "\n".join(lines)

@@ -1,0 +1,108 @@
+"""``timegen evaluate CHECKPOINT``: shipped checkpoints with known lifetimes, and the errors.
+
+The known lifespans are the committed leaderboard's (``leaderboard/results/*/lifetimes.csv``,
+protocol seeds 1,000,000 + e, cap 10⁶): ann-abcd-ff-h100-s0 lives 2305, 1902, 576, 1717,
+1021 steps on CartPole; ant-ann-abcd-ff-h250-s0 lives 25 and 33 steps on Ant (returns 11.7,
+16.5). A small ``--max-lifetime`` keeps each run under a few seconds.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+from pathlib import Path
+
+import pytest
+
+from timegen.cli import build_parser, main
+
+SHIPPED = Path(__file__).resolve().parents[2] / "baselines" / "checkpoints"
+CARTPOLE_H100 = SHIPPED / "ann-abcd-ff-h100-s0.npz"
+ROW = re.compile(r"^\s*(\d+)\s+(\d+)\s+([\d,]+)\s+(.*)\s{2}(\S.*)$")
+
+
+def evaluate(capsys, *args: str) -> tuple[int, list[list[str]], str]:
+    """``timegen evaluate ARGS``: exit code, the lifetimes' rows (split) and stdout."""
+    code = main(["evaluate", *map(str, args)])
+    out = capsys.readouterr().out
+    rows = []
+    for line in out.splitlines():
+        match = ROW.match(line)
+        if match:
+            episode, seed, lifespan, values, ended = match.groups()
+            rows.append([episode, seed, lifespan.replace(",", ""), *values.split(), ended])
+    return code, rows, out
+
+
+def test_lifetimes_and_headline_of_a_cartpole_checkpoint(capsys):
+    code, rows, out = evaluate(capsys, CARTPOLE_H100, "--episodes", 3, "--max-lifetime", 2000)
+    assert code == 0
+    assert rows == [
+        ["0", "1000000", "2000", "20.00", "censored (reached max-lifetime)"],  # 2305 > cap
+        ["1", "1000001", "1902", "19.02", "failed"],
+        ["2", "1000002", "576", "5.76", "failed"],
+    ]
+    assert "trained on timegen/CartPole-v1 at H = 100" in out
+    # 1 of 3 censored; Kaplan–Meier: S = 2/3 after 5.76, 1/3 after 19.02, so the median is
+    # 19.02; a resample's median is 5.76, 19.02 or ∞, the interval spans the extremes
+    assert "Indefinite fraction: 0.333 [0.000, 1.000] (95% CI)" in out
+    assert "KM median L/H: 19.020 [5.760, ∞] (95% CI)" in out
+    assert re.search(r"^wall time \d+\.\d s$", out, re.MULTILINE)
+
+
+def test_the_defaults_are_the_protocol_and_seed_moves_the_episodes(capsys):
+    code, rows, _ = evaluate(capsys, CARTPOLE_H100, "--max-lifetime", 1800)
+    assert code == 0  # CartPole's protocol: 5 episodes from seed 1,000,000
+    assert [(r[1], r[2]) for r in rows] == [
+        ("1000000", "1800"), ("1000001", "1800"), ("1000002", "576"), ("1000003", "1717"),
+        ("1000004", "1021"),
+    ]  # fmt: skip
+    _, rows, _ = evaluate(capsys, CARTPOLE_H100, "--seed", 1000002, "--episodes", 2,
+                          "--max-lifetime", 1800)  # fmt: skip
+    assert [(r[0], r[1], r[2]) for r in rows] == [("0", "1000002", "576"), ("1", "1000003", "1717")]
+
+
+def test_a_reward_task_prints_returns_and_retention(capsys):
+    checkpoint = SHIPPED / "ant-ann-abcd-ff-h250-s0.npz"
+    code, rows, out = evaluate(capsys, checkpoint, "--episodes", 2, "--max-lifetime", 300)
+    assert code == 0
+    # both died before H = 250, so no reward after H: retention 0 exactly
+    assert rows == [
+        ["0", "1000000", "25", "11.7", "0.000", "failed"],
+        ["1", "1000001", "33", "16.5", "0.000", "failed"],
+    ]
+    assert "Retention at 10·H: 0.000 [0.000, 0.000] (95% CI)" in out
+
+
+def test_a_suite_id_of_the_trained_task_gives_the_suite_headline(capsys):
+    code, rows, out = evaluate(capsys, CARTPOLE_H100, "--env", "timegen/CartPole-HeavyPole-v1",
+                               "--episodes", 2, "--max-lifetime", 1000)  # fmt: skip
+    assert code == 0 and len(rows) == 2
+    for _, _, lifespan, ratio, post, _ in rows:  # perturbed at T = 2·H = 200
+        assert float(ratio) == pytest.approx(int(lifespan) / 100, abs=0.005)
+        assert float(post) == pytest.approx(max(int(lifespan) - 200, 0) / 100, abs=0.005)
+    assert "KM median (L−T)/H: " in out and "KM median L/H" not in out
+
+
+def test_unusable_files_and_ids_are_clear_errors(capsys, tmp_path):
+    assert main(["evaluate", str(tmp_path / "absent.npz")]) == 2
+    assert f"{tmp_path / 'absent.npz'}: no such checkpoint file" in capsys.readouterr().err
+    truncated = tmp_path / "truncated.npz"
+    truncated.write_bytes(CARTPOLE_H100.read_bytes()[:3000])
+    assert main(["evaluate", str(truncated)]) == 2
+    assert "truncated.npz: not a readable .npz checkpoint (truncated or corrupt?)" in (
+        capsys.readouterr().err
+    )
+    copy = shutil.copy(CARTPOLE_H100, tmp_path / "cartpole.npz")
+    assert main(["evaluate", str(copy), "--env", "timegen/Ant-v5"]) == 2
+    err = capsys.readouterr().err
+    assert "was trained on timegen/CartPole-v1, but agents for timegen/Ant-v5" in err
+    assert main(["evaluate", str(copy), "--env", "timegen/CartPol-v1"]) == 2
+    assert "Did you mean timegen/CartPole-v1" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["evaluate", str(copy), "--episodes", "0"])
+    assert "--episodes: must be a positive int, got '0'" in capsys.readouterr().err
+
+
+def test_evaluate_is_a_timegen_command():
+    assert "evaluate" in build_parser().format_help()
