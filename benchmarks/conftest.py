@@ -13,9 +13,13 @@ declare ``items``, else the ratio of median times.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable
+from pathlib import Path
 
 import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the tests' fixtures (tests/)
 
 
 def _benchmarks(config):

@@ -13,11 +13,13 @@ in millions of steps per second, after a compiling call.
 import json
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the tests' fixtures
+from tests.controllers import balancing_params
 from timegen.baselines import make_agent
-from timegen.baselines.controllers import balancing_params
 from timegen.baselines.kernels import cartpole_lifetimes
 from timegen.baselines.kernels_single import cartpole_lifetimes_single
 

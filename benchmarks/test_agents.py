@@ -13,7 +13,7 @@ Run: ``pytest benchmarks/test_agents.py --benchmark-enable``
   (:func:`timegen.baselines.kernels_single.cartpole_lifetimes_single`, one individual per
   thread; sparse for SNNs). Training and evaluation use whichever is faster
   (``fastest_cartpole_lifetimes``: ANNs above 16 individuals ``block``, else ``single``).
-  Individuals are the hand-wired balancers of ``timegen.baselines.controllers`` (rule
+  Individuals are the hand-wired balancers of ``tests/controllers.py`` (rule
   coefficients zero: plasticity is computed but changes nothing), so every lifetime lasts
   the horizon and the step count is exact. FLOP rates count the dense work (for the sparse
   SNN kernel: what a dense kernel would have computed).
@@ -33,8 +33,8 @@ import numpy as np
 import pytest
 from gymnasium.envs.classic_control.cartpole import CartPoleEnv
 
+from tests.controllers import balancing_params
 from timegen.baselines import cartpole_lifetimes, make_agent
-from timegen.baselines.controllers import balancing_params
 from timegen.baselines.kernels_single import cartpole_lifetimes_single
 
 NAIVE_STEPS = 3_000

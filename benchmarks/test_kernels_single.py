@@ -3,7 +3,7 @@
 Run: ``pytest benchmarks/test_kernels_single.py --benchmark-enable``
 
 - ``test_single_10m[snn-stdp]``: a 10,000,000-step uncapped lifetime (``horizon=None``) of
-  the hand-wired balancer (``timegen.baselines.controllers``) as ``snn-stdp`` ff (LIF, 4
+  the hand-wired balancer (``tests/controllers.py``) as ``snn-stdp`` ff (LIF, 4
   sub-steps) in :func:`~timegen.baselines.kernels_single.cartpole_lifetimes_single`; the
   target is under 60 s (``extra_info["target_s"]``).
 - ``test_throughput_p1[kind]`` / ``test_single_p1[kind]``: the same shorter lifetime in the
@@ -16,8 +16,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tests.controllers import balancing_params
 from timegen.baselines import cartpole_lifetimes, make_agent
-from timegen.baselines.controllers import balancing_params
 from timegen.baselines.kernels_single import cartpole_lifetimes_single
 
 LONG = 10_000_000

@@ -22,7 +22,7 @@ Measured in the same run, agent + environment steps per second, population ``P``
   ``benchmarks/conftest.py`` and in the "timegen kernel vs JAX" section) is timegen's
   speed-up over JAX.
 
-Both sides run the hand-wired balancers of :mod:`timegen.baselines.controllers` (rule
+Both sides run the hand-wired balancers of ``tests/controllers.py`` (rule
 coefficients zero: every Oja update is computed but changes nothing), so every individual
 lives the whole horizon on both sides and the step count is exact. JAX is compiled once
 outside the timed region; each timed call ends in ``block_until_ready``.
@@ -38,8 +38,8 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
+from tests.controllers import balancing_params
 from timegen.baselines import cartpole_lifetimes, make_agent, rules
-from timegen.baselines.controllers import balancing_params
 from timegen.baselines.numerics import TANH_CLAMP, TINY
 
 HOST_DEVICES = 2

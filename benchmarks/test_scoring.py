@@ -7,7 +7,7 @@ Run: ``pytest benchmarks/test_scoring.py --benchmark-enable``
   its time projected to 10M steps is the baseline.
 - ``test_evaluate_10m_steps_snn_stdp``: :func:`timegen.evaluate.evaluate` of one uncapped
   lifetime of a balancing ``snn-stdp`` ff (4 sub-steps; the hand-wired balancer of
-  ``timegen.baselines.controllers``, STDP computed every step), censored at 10,000,000.
+  ``tests/controllers.py``, STDP computed every step), censored at 10,000,000.
   Target: under 60 s on 2 cores.
 """
 
@@ -16,8 +16,8 @@ from __future__ import annotations
 import pytest
 from gymnasium.envs.classic_control.cartpole import CartPoleEnv
 
+from tests.controllers import balancing_params
 from timegen.baselines import make_agent
-from timegen.baselines.controllers import balancing_params
 from timegen.evaluate import evaluate
 
 LIFETIME = 10_000_000

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
+from tests.controllers import balancing_params
 from timegen.baselines import make_agent
-from timegen.baselines.controllers import balancing_params
 from timegen.evaluate import _batched, _identity, _sequential, evaluate
 
 CARTPOLE = "timegen/CartPole-v1"

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from gymnasium.envs.classic_control.cartpole import CartPoleEnv
 
-from tests.controllers import WEAK_GAINS, lifespan_on_gymnasium
+from tests.controllers import WEAK_GAINS, balancing_params, lifespan_on_gymnasium
 from timegen.commands.score import format_summary
 from timegen.lifetimes import read_table
 from timegen.protocol import TaskProtocol
@@ -149,7 +149,6 @@ def test_a_broken_checkpoint_loses_no_other_runs_lifetimes(tmp_path, capsys, exe
 def _balancing_submission(folder: Path, horizons=(100, 200, 400, 800)) -> Path:
     """A reference submission whose runs each take ~1 s (5 lifetimes censored at 10⁶)."""
     from timegen.baselines import checkpoint, make_agent
-    from timegen.baselines.controllers import balancing_params
 
     agent = make_agent("ann-static", 4, 2, True)
     for h in horizons:

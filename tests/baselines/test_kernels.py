@@ -7,6 +7,7 @@ import pytest
 from gymnasium.envs.classic_control.cartpole import CartPoleEnv
 
 from tests.baselines.options import cartpole_options
+from tests.controllers import balancing_params
 from timegen.baselines import make_agent
 from timegen.baselines.kernels import (
     _cartpole_step,
@@ -176,8 +177,6 @@ def test_cartpole_kernel_rejects_other_envs():
 @pytest.mark.parametrize("kind", ["ann-oja", "ann-abcd", "snn-stdp", "snn-oja"])
 def test_balancing_controllers_last_the_benchmark_horizon(kind):
     """The benchmarks' hand-wired individuals must survive their whole horizon."""
-    from timegen.baselines.controllers import balancing_params
-
     for topology in ("ff", "rnn"):
         agent = make_agent(kind, 4, 2, True, topology)
         params = np.tile(balancing_params(agent), (4, 1))

@@ -6,8 +6,8 @@ import pytest
 from gymnasium.envs.classic_control.cartpole import CartPoleEnv
 
 from tests.baselines.options import cartpole_options
+from tests.controllers import balancing_params
 from timegen.baselines import make_agent
-from timegen.baselines.controllers import balancing_params
 from timegen.baselines.kernels import cartpole_lifetimes
 from timegen.baselines.kernels_single import (
     SINGLE_MAX_POPULATION,
