@@ -18,11 +18,15 @@ Ask/tell, as in evosax. The three kinds of data are separate dataclasses:
 - :class:`ESState`: the live state of the strategy (generation, σ, α, Adam moments).
 
 Candidates are never stored: candidate ``i`` of generation ``g`` is regenerated from the
-integer seed of the run, ``g`` and ``i`` (see :func:`perturbation`: an offset into a shared
+integer seed of the run, ``g`` and ``i`` (see :func:`epsilon`: an offset into a shared
 table of Gaussian noise, as in Salimans et al.), so a worker that knows ``θ``, ``σ`` and the
 seed rebuilds any slice of the population, and only seeds and fitnesses need to travel. All
 arithmetic is float64 and in a fixed order, so the same seed gives the same numbers bit for
 bit whatever evaluates the fitness.
+
+Naming: the ES *noise* (ε, and ``v_i = s_i σ ε`` of :meth:`Population.noise`) is not a
+*perturbation*, which in timegen means only a mid-life change of the world
+(``timegen.perturbations``).
 """
 
 from __future__ import annotations
@@ -44,36 +48,42 @@ _EVAL_STREAM = 1
 
 @dataclass(frozen=True)
 class ESHyperParams:
-    """Hyper-parameters of OpenAI-ES; the defaults are the paper's plain update."""
+    """Hyper-parameters of OpenAI-ES; the defaults are the paper's plain update.
+
+    Each field's docstring (its first sentence) is also the help of its ``timegen train``
+    option.
+    """
 
     population: int
-    """N, candidates per generation (even when ``antithetic``)."""
+    """Candidates per generation N, >= 2, even with antithetic sampling."""
     sigma: float = 0.1
-    """σ₀, the initial standard deviation of the perturbations."""
+    """Initial noise std σ. Candidate i is θ + σ ε_i (σ₀ in the formulas)."""
     lr: float = 0.01
-    """α₀, the initial learning rate."""
+    """Initial learning rate α. α₀ in the formulas."""
     antithetic: bool = False
     """Mirrored sampling: candidates ``2k`` and ``2k+1`` are ``θ + σε_k`` and ``θ - σε_k``."""
     shaping: Shaping = "none"
-    """``none``: r_i is the raw fitness (the paper); ``centered_rank``: ranks in [-0.5, 0.5]."""
+    """Fitness shaping: ``none`` is the raw fitness (the paper), ``centered_rank`` ranks in
+    [-0.5, 0.5]."""
     optimizer: Optimizer = "sgd"
-    """``sgd``: θ += α g (the paper); ``adam``: Adam ascent on g (Kingma & Ba 2015)."""
+    """Update rule: ``sgd`` is θ += α g (the paper), ``adam`` Adam ascent on g (Kingma & Ba
+    2015)."""
     weight_decay: float = 0.0
     """L2 coefficient λ: the ascent direction is ``g - λθ``."""
     lr_decay: float = 1.0
-    """α ← max(α · lr_decay, lr_min) after every generation."""
+    """Learning-rate decay: α ← max(α · lr_decay, lr_min) after every generation."""
     lr_min: float = 0.0
-    """Floor of the learning rate."""
+    """Floor of the learning rate α."""
     sigma_decay: float = 1.0
-    """σ ← max(σ · sigma_decay, sigma_min) after every generation."""
+    """Noise decay: σ ← max(σ · sigma_decay, sigma_min) after every generation."""
     sigma_min: float = 0.0
-    """Floor of σ."""
+    """Floor of the noise std σ."""
     beta1: float = 0.9
-    """Adam's first-moment decay."""
+    """First-moment decay β₁ of Adam."""
     beta2: float = 0.999
-    """Adam's second-moment decay."""
+    """Second-moment decay β₂ of Adam."""
     eps: float = 1e-8
-    """Adam's denominator offset."""
+    """Denominator offset of Adam."""
 
     def __post_init__(self) -> None:
         if isinstance(self.population, bool) or not isinstance(self.population, int | np.integer):
@@ -114,7 +124,7 @@ class ESState:
     """Live state of the strategy between generations."""
 
     seed: int
-    """Integer seed of the run; with the generation it determines every perturbation."""
+    """Integer seed of the run; with the generation it determines all the noise."""
     generation: int
     """Index of the next generation to ask for (= number of updates done)."""
     sigma: float
@@ -142,7 +152,7 @@ def noise_table() -> np.ndarray:
     """The shared noise table: ``NOISE_TABLE_SIZE`` N(0, 1) float32 draws, built once per process.
 
     Salimans et al.'s workers share one table of Gaussian noise and exchange only offsets into
-    it, so a perturbation is a slice instead of M fresh draws (about 50x cheaper to rebuild).
+    it, so a noise vector ε is a slice instead of M fresh draws (about 50x cheaper to rebuild).
     """
     rng = np.random.default_rng(NOISE_TABLE_SEED)
     table = rng.standard_normal(NOISE_TABLE_SIZE, dtype=np.float32)
@@ -156,7 +166,7 @@ def noise_offset(seed: int, generation: int, index: int, num_params: int) -> int
     return int((int(hi) << 32 | int(lo)) % (NOISE_TABLE_SIZE - num_params + 1))
 
 
-def perturbation(seed: int, generation: int, index: int, num_params: int) -> np.ndarray:
+def epsilon(seed: int, generation: int, index: int, num_params: int) -> np.ndarray:
     """ε for noise index ``index`` of ``generation``: ``(M,)`` N(0, 1) values, from seeds only.
 
     ``ε = table[o : o + M]`` (as float64) with ``o = noise_offset(...)``. When M exceeds a
@@ -215,7 +225,7 @@ class Population:
             raise ValueError(f"bad slice {start}:{stop} of a population of {self.size}")
         return start, stop
 
-    def perturbations(
+    def noise(
         self, start: int = 0, stop: int | None = None, out: np.ndarray | None = None
     ) -> np.ndarray:
         """``v_i = s_i σ ε_{k(i)}`` of candidates ``start .. stop-1``, ``(stop - start, M)``
@@ -227,7 +237,7 @@ class Population:
         for row, i in enumerate(range(start, stop)):
             k, sign = self.noise_index(i)
             if k != last:
-                eps, last = perturbation(self.seed, self.generation, k, self.num_params), k
+                eps, last = epsilon(self.seed, self.generation, k, self.num_params), k
             np.multiply(eps, sign * self.sigma, out=out[row])
         return out
 
@@ -236,17 +246,17 @@ class Population:
         start: int = 0,
         stop: int | None = None,
         out: np.ndarray | None = None,
-        perturbations: np.ndarray | None = None,
+        noise: np.ndarray | None = None,
     ) -> np.ndarray:
         """Candidates ``start .. stop-1``, ``θ + v_i``, as a ``(stop - start, M)`` float64 array.
 
-        ``out``: write them there. ``perturbations``: the slice's :meth:`perturbations`, when
-        already computed (a worker computes them ahead, while it waits for θ).
+        ``out``: write them there. ``noise``: the slice's :meth:`noise`, when already
+        computed (a worker computes it ahead, while it waits for θ).
         """
         start, stop = self._bounds(start, stop)
-        if perturbations is None:
-            perturbations = self.perturbations(start, stop, out=out)
-        return np.add(perturbations, self.mean, out=out)  # IEEE addition is commutative
+        if noise is None:
+            noise = self.noise(start, stop, out=out)
+        return np.add(noise, self.mean, out=out)  # IEEE addition is commutative
 
 
 def centered_ranks(fitness: np.ndarray) -> np.ndarray:
@@ -289,7 +299,7 @@ def gradient_estimate(population: Population, shaped: np.ndarray) -> np.ndarray:
         weights[k] = weights.get(k, 0.0) + sign * float(shaped[i])
     g = np.zeros(population.num_params)
     for k in sorted(weights):
-        g += weights[k] * perturbation(population.seed, population.generation, k, g.shape[0])
+        g += weights[k] * epsilon(population.seed, population.generation, k, g.shape[0])
     return g / (population.size * population.sigma)
 
 
@@ -430,12 +440,12 @@ __all__ = [
     "OpenES",
     "Population",
     "centered_ranks",
+    "epsilon",
     "evaluation_seed",
     "from_arrays",
     "gradient_estimate",
     "noise_offset",
     "noise_table",
-    "perturbation",
     "shape_fitness",
     "to_arrays",
 ]

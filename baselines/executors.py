@@ -1,8 +1,8 @@
 """Executors: where the fitness of an ES population is computed.
 
 One interface, three places (the ES is Salimans et al. 2017, "Evolution Strategies as a
-Scalable Alternative to Reinforcement Learning", whose workers also rebuild perturbations
-from seeds):
+Scalable Alternative to Reinforcement Learning", whose workers also rebuild the noise from
+seeds):
 
 - :class:`SerialExecutor`: in this process;
 - :class:`ProcessExecutor`: a local pool of worker processes (the default; all cores);
@@ -13,7 +13,7 @@ thread (a worker is one core; the serial executor lets numba use every core). Ea
 it then receives a :class:`~timegen.baselines.es.Population` (θ, σ and integer seeds) and a slice
 ``start:stop`` of candidate indices, regenerates those candidates from the seeds and returns
 their fitnesses; no candidate matrix crosses the wire. While the driver updates θ, a worker
-computes the next generation's perturbations ahead (:class:`Candidates`). A candidate's
+computes the next generation's noise ahead (:class:`Candidates`). A candidate's
 fitness depends only on its parameters and the generation's evaluation seed, so the result
 is bit-identical whichever executor and however many workers compute it.
 
@@ -31,9 +31,10 @@ import multiprocessing
 import os
 import pickle
 import socket
+import threading
 from collections.abc import Callable
 from dataclasses import replace
-from multiprocessing.connection import Connection
+from multiprocessing.connection import Client, Connection, Listener
 from typing import Any, Protocol
 
 import numpy as np
@@ -68,14 +69,14 @@ def split(population: Population, chunks: int) -> list[tuple[int, int]]:
 
 class Candidates:
     """A worker's candidates, rebuilt from the seeds into buffers kept from one generation to
-    the next, with the next generation's perturbations computed ahead.
+    the next, with the next generation's noise computed ahead.
 
     - Buffers: a fresh multi-megabyte array costs a page fault per 4 KiB page, about 1 ms per
       generation for 64 ``ann-abcd`` candidates on this project's 2-core VM.
-    - Ahead: the perturbations ``v_i = s_i σ ε_{k(i)}`` do not depend on θ. After replying,
-      while the driver updates θ, a worker computes those of generation ``g + 1`` (σ guessed
+    - Ahead: the noise ``v_i = s_i σ ε_{k(i)}`` does not depend on θ. After replying, while
+      the driver updates θ, a worker computes that of generation ``g + 1`` (σ guessed
       unchanged); when θ arrives only ``θ + v_i`` remains. A wrong guess (σ decayed, another
-      generation) is detected by the key and the perturbations are recomputed: same numbers.
+      generation) is detected by the key and the noise is recomputed: same numbers.
     """
 
     def __init__(self) -> None:
@@ -97,15 +98,15 @@ class Candidates:
         """Candidates ``start:stop`` (valid until the next call)."""
         ahead = self._ahead.pop(self._key(population, start, stop), None)
         out = self._buffer("params", stop - start, population.num_params)
-        return population.params(start, stop, out=out, perturbations=ahead)
+        return population.params(start, stop, out=out, noise=ahead)
 
     def compute_ahead(self, population: Population, slices: list[tuple[int, int]]) -> None:
-        """Compute the perturbations of the generation after ``population`` for ``slices``."""
+        """Compute the noise of the generation after ``population`` for ``slices``."""
         upcoming = replace(population, generation=population.generation + 1)
         self._ahead.clear()
         for n, (a, b) in enumerate(slices):
             out = self._buffer(("ahead", n), b - a, population.num_params)
-            self._ahead[self._key(upcoming, a, b)] = upcoming.perturbations(a, b, out=out)
+            self._ahead[self._key(upcoming, a, b)] = upcoming.noise(a, b, out=out)
 
 
 def evaluate_slice(
@@ -201,7 +202,7 @@ def serve(conn: Connection, fitness: FitnessFunction) -> None:
     slice])`` or ``("error", exception)`` until ``None`` arrives or the driver is gone.
 
     Between a reply and the next message the worker computes the next generation's
-    perturbations (:class:`Candidates`), unless that message is already waiting. Compiled
+    noise (:class:`Candidates`), unless that message is already waiting. Compiled
     code runs on one thread here (numba's setting is per thread, and a Ray actor serves from
     a thread of its own)."""
     single_threaded()
@@ -375,11 +376,7 @@ class _RayWorker:
     def listen(self, authkey: bytes) -> tuple[str, int]:
         """Serve :func:`serve` on one authenticated TCP connection (accepted in a thread);
         the address to connect to."""
-        import threading
-        from multiprocessing.connection import Listener
-
-        import ray
-
+        ray = import_ray()  # a Ray actor: Ray is installed here
         listener = Listener((ray.util.get_node_ip_address(), 0), authkey=authkey)
 
         def accept_and_serve() -> None:
@@ -439,9 +436,6 @@ class RayExecutor(_Connections, Executor):
 
     def _connect(self, timeout: float) -> list[Connection]:
         """One connection per actor, or none (actor calls) where one cannot be made."""
-        import threading
-        from multiprocessing.connection import Client
-
         authkey = os.urandom(32)
         addresses = self._ray.get([a.listen.remote(authkey) for a in self._actors])
         conns: list[Connection | None] = [None] * len(addresses)

@@ -9,7 +9,13 @@ A *cell* is one (agent kind, topology, horizon, training seed): train with ES
 (:func:`timegen.baselines.training.train_agent`, in-process), then evaluate the trained
 mean parameters θ for ``episodes`` uncapped lifetimes. Cells are independent jobs spread
 over the executor (:mod:`timegen.jobs`); a finished cell leaves ``cells/<cell>.csv`` and is
-skipped when the command is run again, an interrupted one resumes its ES run.
+skipped when the command is run again, an interrupted one resumes its ES run. The ES
+settings of a grid are an :class:`~timegen.baselines.es.ESHyperParams`
+(:data:`~timegen.baselines.training.RECIPE` unless the grid says otherwise).
+
+:func:`run_experiment` reports its silent phases through ``say`` (one line before the cells,
+whose first run compiles the kernels, and one before the tables and figures, whose bootstrap
+intervals take a while); its wall time covers everything up to the report.
 """
 
 from __future__ import annotations
@@ -19,13 +25,20 @@ import math
 import platform
 import shutil
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
+from tqdm.auto import tqdm
 
-from timegen import metrics
+from timegen import metrics, plots
+from timegen.baselines.checkpoint import load_checkpoint
+from timegen.baselines.es import ESHyperParams
+from timegen.baselines.training import RECIPE, TrainConfig, train_agent
+from timegen.evaluate import evaluate
+from timegen.jobs import iter_jobs
 from timegen.lifetimes import make_table, read_table, write_table
 from timegen.protocol import EVAL_SEED
 
@@ -40,16 +53,12 @@ class Experiment:
     topologies: tuple[str, ...]
     horizons: tuple[int, ...]
     seeds: tuple[int, ...]
-    population: int
     generations: int
     episodes: int
     """Uncapped lifetimes per trained agent."""
     max_lifetime: int
-    sigma: float = 0.1
-    lr: float = 0.02
-    optimizer: str = "adam"
-    shaping: str = "centered_rank"
-    antithetic: bool = True
+    es: ESHyperParams = RECIPE
+    """The ES settings of every cell (population, σ, α, sampling, shaping, optimizer)."""
     neuron: str = "lif"
     train_episodes: int = 1
     shipped: bool = False
@@ -95,7 +104,6 @@ CARTPOLE = Experiment(
     topologies=("ff", "rnn"),
     horizons=(100, 200, 400, 800, 1600, 3000),
     seeds=(0, 1, 2),
-    population=64,
     generations=100,
     episodes=2,
     max_lifetime=10_000_000,
@@ -105,10 +113,10 @@ CARTPOLE_QUICK = replace(
     topologies=("ff",),
     horizons=(100, 400),
     seeds=(0,),
-    population=32,
     generations=60,
     episodes=2,
     max_lifetime=100_000,
+    es=replace(RECIPE, population=32),
 )
 CARTPOLE_SHIPPED = replace(CARTPOLE, episodes=2, max_lifetime=100_000, shipped=True)
 ANT = Experiment(
@@ -118,14 +126,18 @@ ANT = Experiment(
     topologies=("ff",),
     horizons=(250, 500, 1000),
     seeds=(0,),
-    population=32,
     generations=12,
     episodes=1,
     max_lifetime=10_000,
-    sigma=0.05,
+    es=replace(RECIPE, population=32, sigma=0.05),
 )
 ANT_QUICK = replace(
-    ANT, horizons=(20, 40), population=8, generations=2, episodes=1, max_lifetime=200
+    ANT,
+    horizons=(20, 40),
+    generations=2,
+    episodes=1,
+    max_lifetime=200,
+    es=replace(ANT.es, population=8),
 )
 EXPERIMENTS = {
     ("cartpole", False): CARTPOLE,
@@ -137,9 +149,7 @@ EXPERIMENTS = {
 
 def shipped_checkpoints() -> Path:
     """Where the reference checkpoints of the full CartPole run are installed."""
-    import timegen.baselines
-
-    return Path(timegen.baselines.__file__).resolve().parent / "checkpoints"
+    return Path(__file__).resolve().parent / "checkpoints"
 
 
 RULE_PANELS = {
@@ -157,11 +167,6 @@ RULE_PANELS = {
 
 def run_cell(job: tuple[Cell, str]) -> dict[str, Any]:
     """Train one cell (resuming an interrupted run) and evaluate it; returns its timings."""
-    from timegen.baselines.checkpoint import load_checkpoint
-    from timegen.baselines.es import ESHyperParams
-    from timegen.baselines.training import TrainConfig, train_agent
-    from timegen.evaluate import evaluate
-
     cell, out_text = job
     out = Path(out_text)
     exp = cell.experiment
@@ -175,14 +180,7 @@ def run_cell(job: tuple[Cell, str]) -> dict[str, Any]:
         generations=exp.generations,
         seed=cell.seed,
         episodes=exp.train_episodes,
-        es=ESHyperParams(
-            population=exp.population,
-            sigma=exp.sigma,
-            lr=exp.lr,
-            antithetic=exp.antithetic,
-            shaping=exp.shaping,  # type: ignore[arg-type]
-            optimizer=exp.optimizer,  # type: ignore[arg-type]
-        ),
+        es=exp.es,
     )
     start = time.perf_counter()
     if exp.shipped:
@@ -219,6 +217,10 @@ def run_cell(job: tuple[Cell, str]) -> dict[str, Any]:
     return timing
 
 
+def _quiet(line: str) -> None:
+    """The default ``say``: print nothing."""
+
+
 def run_experiment(
     exp: Experiment,
     out: Path,
@@ -226,38 +228,41 @@ def run_experiment(
     workers: int | None = None,
     address: str | None = None,
     progress: bool = True,
+    say: Callable[[str], None] = _quiet,
+    start: float | None = None,
 ) -> dict[str, Any]:
-    """Run every unfinished cell, then write tables and figures; returns the report dict."""
-    from timegen.jobs import iter_jobs
+    """Run every unfinished cell, then write tables and figures; returns the report dict.
 
+    ``say(line)`` announces the phases that show no progress. ``start``: the
+    ``time.perf_counter()`` the report's wall time counts from (default: now).
+    """
+    start = time.perf_counter() if start is None else start
     out.mkdir(parents=True, exist_ok=True)
     (out / "cells").mkdir(exist_ok=True)
-    settings = {k: v for k, v in asdict(exp).items()}
-    (out / "experiment.json").write_text(json.dumps(settings, indent=2) + "\n")
-    todo = [c for c in exp.cells() if not (out / "cells" / f"{c.name}.csv").exists()]
-    start = time.perf_counter()
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=len(exp.cells()), initial=len(exp.cells()) - len(todo), unit="cell")
+    (out / "experiment.json").write_text(json.dumps(asdict(exp), indent=2) + "\n")
+    cells = exp.cells()
+    todo = [c for c in cells if not (out / "cells" / f"{c.name}.csv").exists()]
+    if todo:
+        done = len(cells) - len(todo)
+        say(
+            f"running {len(todo)} of {len(cells)} cells ({executor} executor); the first run "
+            f"after installing compiles the kernels first (~40 s at {done}/{len(cells)})..."
+        )
     jobs = [(cell, str(out)) for cell in todo]
-    for _, timing in iter_jobs(executor, run_cell, jobs, workers, address):
-        if bar is not None:
+    bar = tqdm(total=len(cells), initial=len(cells) - len(todo), unit="cell", disable=not progress)
+    with bar:
+        for _, timing in iter_jobs(executor, run_cell, jobs, workers, address):
             fitness = timing["final_mean_fitness"]  # NaN for shipped cells: nothing trained
             trained = "" if math.isnan(fitness) else f" fitness {fitness:.0f}"
             bar.set_postfix_str(f"{timing['cell']}{trained}")
             bar.update(1)
-    if bar is not None:
-        bar.close()
-    wall = time.perf_counter() - start
-    return write_outputs(exp, out, wall)
+    say("summarising: the lifetimes table, bootstrap confidence intervals and figures...")
+    return write_outputs(exp, out, start)
 
 
-def write_outputs(exp: Experiment, out: Path, wall_seconds: float) -> dict[str, Any]:
-    """Gather the cells into the lifetimes table, results tables, figures and report."""
-    from timegen import plots
-
+def write_outputs(exp: Experiment, out: Path, start: float) -> dict[str, Any]:
+    """Gather the cells into the lifetimes table, results tables, figures and report (whose
+    wall time runs from ``start``, a ``time.perf_counter()``, to the figures written)."""
     tables = [read_table(out / "cells" / f"{c.name}.csv") for c in exp.cells()]
     table = pd.concat(tables, ignore_index=True) if tables else make_table([])
     write_table(table, out / "lifetimes.csv")
@@ -265,7 +270,6 @@ def write_outputs(exp: Experiment, out: Path, wall_seconds: float) -> dict[str, 
     report: dict[str, Any] = {
         "experiment": exp.name,
         "settings": asdict(exp),
-        "wall_seconds_this_invocation": wall_seconds,
         "cpu_seconds_train": sum(t["train_seconds"] for t in timings),
         "cpu_seconds_eval": sum(t["eval_seconds"] for t in timings),
         "python": platform.python_version(),
@@ -284,6 +288,7 @@ def write_outputs(exp: Experiment, out: Path, wall_seconds: float) -> dict[str, 
     report["by_horizon"] = by_h.to_dict("records")
     for filename, groups in RULE_PANELS[exp.name].items():
         plots.panels(table, groups, out / filename, kind)
+    report["wall_seconds_this_invocation"] = time.perf_counter() - start
     (out / "report.json").write_text(json.dumps(report, indent=2, default=str) + "\n")
     return report
 

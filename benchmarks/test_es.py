@@ -22,7 +22,7 @@ minus the ideal time (the same fitness call made in-process on one thread, divid
 number of workers), relative to that ideal time (each the fastest of 15 calls, the two
 kinds of call interleaved, one generation after another). Start-up excluded, it is what the
 executor costs per generation: transfer, scheduling, and with 2 workers also load imbalance,
-less what the workers save by computing perturbations ahead (the driver rebuilds them).
+less what the workers save by computing the noise ahead (the driver rebuilds it).
 """
 
 from __future__ import annotations
@@ -218,7 +218,7 @@ def _best_times(fns, repeat: int = CALLS) -> list[float]:
 
 def _successive(trained, count: int) -> list[Population]:
     """``count`` populations of successive generations around the trained θ (as a training
-    run sends them: a worker computes the next generation's perturbations ahead)."""
+    run sends them: a worker computes the next generation's noise ahead)."""
     first = OpenES(trained.params.mean.shape[0], HYPER).ask(trained.params, trained.state)
     return [replace(first, generation=first.generation + g) for g in range(count)]
 
@@ -265,11 +265,11 @@ def test_executor_overhead_measured_in_the_workers(problem, kind, workers, tmp_p
     on this VM also counts the difference between two processes' speeds (the workers run on
     the other vCPU, and a vCPU's speed varies); here both times come from the same call.
     The workers time only the fitness call, so what remains is everything else the executor
-    does: sending the population, adding θ to the perturbations (computed ahead while the
+    does: sending the population, adding θ to the noise (computed ahead while the
     driver ran the previous ``tell``), returning the fitnesses, waking the driver.
     """
     if kind == "ray":
-        import ray
+        import ray  # optional and heavy: only the Ray rows of this benchmark need it
 
         ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])  # actors cannot import it
     fitness, trained, _ = problem

@@ -1,9 +1,15 @@
-"""``timegen reproduce cartpole|ant [--quick]``: the paper's experiments end to end."""
+"""``timegen reproduce cartpole|ant [--quick | --shipped]``: the paper's experiments end to end.
+
+Progress goes to stderr: the cells' bar and a line before each phase that shows none (the
+kernels' compilation on a first run, then the tables and figures); stdout has the results
+table and the wall time of the whole command.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
+import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -26,7 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     parser.add_argument(
         "--out", type=Path, default=None,
-        help="output folder (default: reproduce-<experiment>[-quick])",
+        help="output folder (default: reproduce-<experiment>[-quick|-shipped])",
     )  # fmt: skip
     parser.add_argument(
         "--max-lifetime", type=positive_int, default=None, metavar="STEPS",
@@ -37,8 +43,31 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
 
+def _error(message: str) -> int:
+    print(f"timegen reproduce: error: {message}", file=sys.stderr)
+    return 2
+
+
+def _say(line: str) -> None:
+    """A phase line, on stderr with the progress bar."""
+    print(line, file=sys.stderr, flush=True)
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the experiment and print its results table."""
+    start = time.perf_counter()
+    problem = executor_problem(args)
+    if problem:
+        return _error(problem)
+    if args.shipped and args.experiment != "cartpole":
+        return _error(
+            f"--shipped evaluates the shipped CartPole checkpoints only; no {args.experiment} "
+            f"checkpoints are shipped. Train and evaluate them with 'timegen reproduce "
+            f"{args.experiment}', or run 'timegen reproduce cartpole --shipped'"
+        )
+    if args.shipped and args.quick:
+        return _error("--shipped takes no --quick (it trains nothing); drop one of the two")
+    # deferred: the experiments import the compiled agents (numba), only when this runs
     from timegen.baselines.reproduce import (
         CARTPOLE_SHIPPED,
         EXPERIMENTS,
@@ -46,29 +75,20 @@ def run(args: argparse.Namespace) -> int:
         run_experiment,
     )
 
-    problem = executor_problem(args)
-    if problem:
-        print(f"timegen reproduce: error: {problem}", file=sys.stderr)
-        return 2
-    if args.shipped:
-        if args.experiment != "cartpole":
-            print("timegen reproduce: error: --shipped evaluates the shipped CartPole checkpoints "
-                  f"only (no {args.experiment} checkpoints are evaluated this way); run "
-                  "'timegen reproduce cartpole --shipped'", file=sys.stderr)  # fmt: skip
-            return 2
-        if args.quick:
-            print("timegen reproduce: error: --shipped takes no --quick (it trains nothing; "
-                  "drop one of the two)", file=sys.stderr)  # fmt: skip
-            return 2
-        experiment = CARTPOLE_SHIPPED
-    else:
-        experiment = EXPERIMENTS[(args.experiment, args.quick)]
+    experiment = CARTPOLE_SHIPPED if args.shipped else EXPERIMENTS[(args.experiment, args.quick)]
     if args.max_lifetime is not None:
         experiment = replace(experiment, max_lifetime=args.max_lifetime)
     suffix = "-shipped" if args.shipped else "-quick" if args.quick else ""
     out = args.out or Path(f"reproduce-{args.experiment}{suffix}")
     report = run_experiment(
-        experiment, out, args.executor, args.workers, args.address, not args.no_progress
+        experiment,
+        out,
+        args.executor,
+        args.workers,
+        args.address,
+        progress=not args.no_progress,
+        say=_say,
+        start=start,
     )
     print(format_report(report))
     print(f"results in {out}/: lifetimes.csv, results_by_horizon.csv, report.json, figures")

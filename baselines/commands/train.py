@@ -6,171 +6,89 @@ Reinforcement Learning"; the defaults are the recipe that learns the reference a
 sampling, centred ranks, Adam). ``--no-antithetic --shaping none --optimizer sgd`` gives
 the paper's plain update. Writes ``run.json``, ``es_state.npz``, ``log.csv``,
 ``agent_mean.npz`` and ``agent_best.npz`` (checkpoints of the mean θ and of the best
-candidate) to ``--out`` (see :mod:`timegen.baselines.training`). Every argument is checked
-before any work starts.
+candidate) to ``--out`` (see :mod:`timegen.baselines.run_directory`). Every argument is
+checked before any work starts.
 
-The defaults are read from ``RECIPE`` and :class:`~timegen.baselines.training.TrainConfig`
-(not repeated here): an ES option left out stays None and is filled in :func:`run`, and
-``--help`` looks them up when it is printed (building the parser imports no baselines, so
-``timegen --help`` stays fast).
+The options of the run and of the ES are the fields of
+:class:`~timegen.baselines.training.TrainConfig` and
+:class:`~timegen.baselines.es.ESHyperParams`
+(:func:`~timegen.commands.options.add_dataclass_options`): their names, types, defaults
+(``TrainConfig``'s, and for the ES its ``es`` default, ``RECIPE``) and help (the fields'
+docstrings) are written only there. They are added when the command is used
+(:func:`~timegen.commands.options.build_when_used`): the dataclasses import the compiled
+agents, and ``timegen --help`` should not wait for them.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
-from dataclasses import fields, replace
+from dataclasses import fields
 from pathlib import Path
-from typing import Any
 
 from timegen.commands.options import (
+    add_dataclass_options,
     add_executor_options,
+    build_when_used,
+    comma_separated,
+    dataclass_values,
     executor_problem,
     nonnegative_int,
     positive_int,
 )
-
-_FROM_CONFIG = ("generations", "seed")
-"""Options whose defaults are :class:`~timegen.baselines.training.TrainConfig`'s; the other
-ES options default to :data:`~timegen.baselines.training.RECIPE`'s fields."""
+from timegen.tasks import get_task
 
 HELP = "train a reference plastic agent with evolution strategies"
 """One line for ``timegen --help``."""
 
+EPILOG = (
+    "The ES defaults are the recipe that learns the reference agents on CartPole "
+    "(timegen.baselines.training.RECIPE: antithetic sampling, centred ranks, Adam). "
+    "--no-antithetic --shaping none --optimizer sgd gives the paper's plain update, whose "
+    "step grows with the fitness scale (on CartPole at H=200 it needs --lr 0.001). log.csv "
+    "counts per generation the lifetimes that diverged and marks tied generations (every "
+    "candidate with the same fitness: ES has no gradient there)."
+)
 
-def _defaults() -> dict[str, Any]:
-    """The defaults of the ES options (imports the baselines)."""
-    from timegen.baselines.training import RECIPE, TrainConfig
-
-    recipe = {f.name: getattr(RECIPE, f.name) for f in fields(RECIPE)}
-    config = {f.name: f.default for f in fields(TrainConfig) if f.name in _FROM_CONFIG}
-    return {**recipe, **config}
-
-
-def _help_shows_defaults(parser: argparse.ArgumentParser, actions: list[argparse.Action]) -> None:
-    """Have ``parser``'s help show the real defaults of ``actions`` (looked up when printed)."""
-    format_help = parser.format_help
-
-    def with_defaults() -> str:
-        defaults = _defaults()
-        for action in actions:
-            action.default = defaults[action.dest]
-        return format_help()
-
-    parser.format_help = with_defaults  # type: ignore[method-assign]
-
-
-def _hidden(text: str) -> tuple[int, ...]:
-    try:
-        sizes = tuple(int(x) for x in text.split(","))
-    except ValueError:
-        sizes = ()
-    if not sizes or min(sizes) < 1:
-        raise argparse.ArgumentTypeError(f"must be positive ints separated by commas: {text!r}")
-    return sizes
+RUN_OPTIONS = ("agent", "topology", "neuron", "hidden", "env", "horizon", "episodes")
+"""The :class:`~timegen.baselines.training.TrainConfig` fields under "what to train"."""
+ES_OPTIONS = ("generations", "seed")
+"""Its fields under "evolution strategy", before every ``ESHyperParams`` field."""
+REQUIRED = ("agent", "env", "horizon")
+"""Options without a default: what to train, where and at which horizon is always said."""
+TYPES = {
+    "hidden": comma_separated(positive_int, "positive ints"),
+    "horizon": positive_int,
+    "episodes": positive_int,
+    "generations": nonnegative_int,
+    "seed": nonnegative_int,
+}
+"""Stricter parsers than the fields' types."""
+METAVARS = {
+    "agent": "KIND",
+    "env": "ID",
+    "hidden": "N,N",
+    "horizon": "H",
+    "generations": "G",
+    "seed": "S",
+    "population": "P",
+}
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Options of ``timegen train``."""
-    parser.epilog = (
-        "The ES defaults are the recipe that learns the reference agents on CartPole "
-        "(timegen.baselines.training.RECIPE: antithetic sampling, centred ranks, Adam). "
-        "--no-antithetic --shaping none --optimizer sgd gives the paper's plain update, whose "
-        "step grows with the fitness scale (on CartPole at H=200 it needs --lr 0.001). log.csv "
-        "counts per generation the lifetimes that diverged and marks tied generations (every "
-        "candidate with the same fitness: ES has no gradient there)."
-    )
+def _add_options(parser: argparse.ArgumentParser) -> None:
+    """Every option of ``timegen train`` (see the module docstring)."""
+    # deferred: these import the compiled agents (numba), only when the command is used
+    from timegen.baselines.training import TrainConfig
+
+    config = {f.name: f for f in fields(TrainConfig)}
+    common = {"types": TYPES, "metavars": METAVARS, "required": REQUIRED}
+    parser.epilog = EPILOG
     run = parser.add_argument_group("what to train")
-    run.add_argument(
-        "--agent",
-        required=True,
-        metavar="KIND",
-        help="agent kind, e.g. ann-abcd, snn-stdp (see timegen.baselines.AGENTS)",
-    )
-    run.add_argument(
-        "--topology",
-        choices=("ff", "rnn"),
-        default="ff",
-        help="feedforward or recurrent (default: ff)",
-    )
-    run.add_argument(
-        "--neuron",
-        choices=("lif", "if"),
-        default="lif",
-        help="spiking neuron of SNN agents (default: lif; ignored for ANNs)",
-    )
-    run.add_argument(
-        "--hidden",
-        type=_hidden,
-        default=(32, 32),
-        metavar="N,N",
-        help="hidden layer sizes (default: 32,32)",
-    )
-    run.add_argument("--env", required=True, metavar="ID", help="a timegen/ id (timegen envs)")
-    run.add_argument(
-        "--horizon",
-        required=True,
-        type=positive_int,
-        metavar="H",
-        help="training horizon: every lifetime is truncated at step H",
-    )
-    run.add_argument(
-        "--episodes",
-        type=positive_int,
-        default=1,
-        help="episodes per candidate; fitness is their mean (default: 1)",
-    )
+    add_dataclass_options(run, TrainConfig, names=RUN_OPTIONS, **common)
     es = parser.add_argument_group("evolution strategy (defaults: the recipe that learns)")
-    actions = [
-        es.add_argument(
-            "--population",
-            type=int,
-            metavar="P",
-            help="candidates per generation, >= 2, even with antithetic sampling "
-            "(default: %(default)s)",
-        ),
-        es.add_argument(
-            "--generations",
-            type=nonnegative_int,
-            metavar="G",
-            help="generations in total (default: %(default)s)",
-        ),
-        es.add_argument(
-            "--seed",
-            type=nonnegative_int,
-            metavar="S",
-            help="integer seed of the run (default: %(default)s)",
-        ),
-        es.add_argument(
-            "--sigma", type=float, help="initial perturbation std σ (default: %(default)s)"
-        ),
-        es.add_argument("--lr", type=float, help="initial learning rate α (default: %(default)s)"),
-        es.add_argument(
-            "--antithetic",
-            action=argparse.BooleanOptionalAction,
-            help="mirrored sampling, even P (default: %(default)s)",
-        ),
-        es.add_argument(
-            "--shaping",
-            choices=("none", "centered_rank"),
-            help="fitness shaping; none is the raw fitness (default: %(default)s)",
-        ),
-        es.add_argument(
-            "--optimizer",
-            choices=("sgd", "adam"),
-            help="update rule; sgd is the paper's (default: %(default)s)",
-        ),
-        es.add_argument("--weight-decay", type=float, help="L2 coefficient (default: %(default)s)"),
-        es.add_argument(
-            "--lr-decay", type=float, help="α decay per generation (default: %(default)s)"
-        ),
-        es.add_argument("--lr-min", type=float, help="α floor (default: %(default)s)"),
-        es.add_argument(
-            "--sigma-decay", type=float, help="σ decay per generation (default: %(default)s)"
-        ),
-        es.add_argument("--sigma-min", type=float, help="σ floor (default: %(default)s)"),
-    ]
-    _help_shows_defaults(parser, actions)
+    add_dataclass_options(es, TrainConfig, names=ES_OPTIONS, **common)
+    recipe = config["es"].default
+    add_dataclass_options(es, type(recipe), defaults=recipe, **common)
     where = parser.add_argument_group("where")
     where.add_argument(
         "--out",
@@ -191,6 +109,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     where.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``timegen train``, added when the command is used."""
+    build_when_used(parser, _add_options)
+
+
 def _error(message: str) -> int:
     print(f"timegen train: error: {message}", file=sys.stderr)
     return 2
@@ -198,8 +121,10 @@ def _error(message: str) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Check every argument, then train; 0 on success, 2 on bad input."""
+    # deferred: the compiled agents (numba), imported when the command runs
     from timegen.baselines import AGENTS
-    from timegen.envs import get_task
+    from timegen.baselines.es import ESHyperParams
+    from timegen.baselines.training import RunDirectoryError, TrainConfig, train_agent
 
     if args.agent not in AGENTS:
         return _error(f"unknown agent kind {args.agent!r}; choose from {', '.join(AGENTS)}")
@@ -207,35 +132,20 @@ def run(args: argparse.Namespace) -> int:
         get_task(args.env)
     except ValueError as error:
         return _error(str(error))
-    if args.population is not None and args.population < 2:
+    if args.population < 2:
         return _error(f"--population must be at least 2, got {args.population}")
+    if args.antithetic and args.population % 2:
+        return _error(
+            f"--population must be even with antithetic sampling (on by default), got "
+            f"{args.population}; pass --no-antithetic for an odd population"
+        )
     problem = executor_problem(args)
     if problem:
         return _error(problem)
-
-    from timegen.baselines.training import RECIPE, RunDirectoryError, TrainConfig, train_agent
-
-    given = {f.name: getattr(args, f.name) for f in fields(RECIPE) if f.name in args}
-    given = {name: value for name, value in given.items() if value is not None}
-    population = given.get("population", RECIPE.population)
-    if given.get("antithetic", RECIPE.antithetic) and population % 2:
-        return _error(
-            f"--population must be even with antithetic sampling (the default), got "
-            f"{population}; pass --no-antithetic for an odd population"
-        )
-    run_options = {k: getattr(args, k) for k in _FROM_CONFIG if getattr(args, k) is not None}
     try:
-        hyper = replace(RECIPE, **given)
         config = TrainConfig(
-            agent=args.agent,
-            env=args.env,
-            horizon=args.horizon,
-            topology=args.topology,
-            neuron=args.neuron,
-            hidden=tuple(args.hidden),
-            episodes=args.episodes,
-            es=hyper,
-            **run_options,
+            **dataclass_values(TrainConfig, args),
+            es=ESHyperParams(**dataclass_values(ESHyperParams, args)),
         )
         fitness = config.fitness()
         result = train_agent(

@@ -18,29 +18,35 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium import spaces
 
+import timegen
+import timegen.baselines.es as es
+from timegen.baselines import make_agent
 from timegen.baselines.es import (
     NOISE_TABLE_SEED,
     ESHyperParams,
     OpenES,
     Population,
     centered_ranks,
+    epsilon,
     evaluation_seed,
     from_arrays,
     noise_table,
-    perturbation,
     to_arrays,
 )
 from timegen.baselines.executors import (
     Candidates,
     ProcessExecutor,
     SerialExecutor,
+    evaluate_slice,
     make_executor,
     split,
 )
-from timegen.baselines.fitness import Sphere
+from timegen.baselines.fitness import AgentFitness, Sphere, episode_seeds, observation_scale
 from timegen.baselines.training import (
     HISTORY,
     LOG_COLUMNS,
@@ -97,7 +103,7 @@ def test_noise_table_is_standard_normal():
 def test_huge_parameter_vectors_draw_fresh_noise():
     m = 2**21 + 1
     rng = np.random.default_rng(np.random.SeedSequence(3, spawn_key=(0, 1, 2)))
-    np.testing.assert_array_equal(perturbation(3, 1, 2, m), rng.standard_normal(m))
+    np.testing.assert_array_equal(epsilon(3, 1, 2, m), rng.standard_normal(m))
 
 
 def test_paper_update_equals_hand_computation():
@@ -125,11 +131,11 @@ def test_antithetic_pairs_mirror_and_update_by_hand():
     cands = pop.params()
     for k in range(2):
         np.testing.assert_allclose(cands[2 * k] + cands[2 * k + 1], 2 * params.mean, atol=1e-15)
-    eps0 = perturbation(7, 0, 0, 3)
+    eps0 = epsilon(7, 0, 0, 3)
     np.testing.assert_array_equal(cands[1], params.mean - 0.2 * eps0)
     r = [4.0, 1.0, -1.0, 2.0]
     new, _ = strategy.tell(params, state, pop, np.array(r))
-    eps1 = perturbation(7, 0, 1, 3)
+    eps1 = epsilon(7, 0, 1, 3)
     for j in range(3):
         # 1/(Nσ) Σ_k (r_{2k} - r_{2k+1}) ε_k
         g = ((r[0] - r[1]) * eps0[j] + (r[2] - r[3]) * eps1[j]) / (4 * 0.2)
@@ -226,21 +232,19 @@ def test_population_slices_match_the_whole():
     assert pop.eval_seed == evaluation_seed(3, 2) != evaluation_seed(3, 3)
 
 
-def test_perturbations_are_the_candidates_minus_the_mean():
+def test_noise_is_the_candidates_minus_the_mean():
     pop = Population(np.arange(5.0), 0.3, seed=3, generation=2, size=6, antithetic=True)
-    v = pop.perturbations(1, 5)
-    eps1 = perturbation(3, 2, 1, 5)
+    v = pop.noise(1, 5)
+    eps1 = epsilon(3, 2, 1, 5)
     np.testing.assert_array_equal(v[1], 0.3 * eps1)  # candidate 2 = θ + σ ε_1
     np.testing.assert_array_equal(v[2], -0.3 * eps1)  # candidate 3 = θ - σ ε_1
-    np.testing.assert_array_equal(pop.params(1, 5, perturbations=v), pop.params(1, 5))
+    np.testing.assert_array_equal(pop.params(1, 5, noise=v), pop.params(1, 5))
     out = np.empty((4, 5))
     assert pop.params(1, 5, out=out) is out
     np.testing.assert_array_equal(out, pop.params()[1:5])
 
 
 def test_worker_candidates_computed_ahead_are_used_and_equal(monkeypatch):
-    import timegen.baselines.es as es
-
     pop = Population(np.arange(7.0), 0.2, seed=5, generation=3, size=8, antithetic=True)
     slices = [(0, 4), (4, 8)]
     upcoming = replace(pop, mean=np.arange(7.0) - 1.0, generation=4)
@@ -249,9 +253,9 @@ def test_worker_candidates_computed_ahead_are_used_and_equal(monkeypatch):
     candidates.compute_ahead(pop, slices)
 
     def no_noise(*args):
-        raise AssertionError("the perturbations were computed again")
+        raise AssertionError("the noise was computed again")
 
-    monkeypatch.setattr(es, "perturbation", no_noise)
+    monkeypatch.setattr(es, "epsilon", no_noise)
     for (a, b), want in zip(slices, expected, strict=True):
         np.testing.assert_array_equal(candidates.params(upcoming, a, b), want)
     monkeypatch.undo()
@@ -337,14 +341,23 @@ def _diverged_by_hand(fitness, hyper, mean0, seed, generations):
     return counts
 
 
-@pytest.mark.parametrize("fitness", [Sphere(6), _DivergingSphere(6)], ids=["1d", "2d"])
-def test_process_pool_is_bit_identical_to_serial_for_any_worker_count(fitness):
+def _assert_pool_equals_serial(fitness, workers: int, chunks: int) -> None:
     serial = run_es(fitness, HYPER, np.zeros(6), seed=1, generations=4)
-    for workers, chunks in ((1, 1), (2, 1), (2, 3)):
-        with ProcessExecutor(fitness, workers=workers, chunks_per_worker=chunks) as ex:
-            assert ex.workers == workers
-            other = run_es(fitness, HYPER, np.zeros(6), seed=1, generations=4, executor=ex)
-        _assert_same_run(serial, other)
+    with ProcessExecutor(fitness, workers=workers, chunks_per_worker=chunks) as ex:
+        assert ex.workers == workers
+        other = run_es(fitness, HYPER, np.zeros(6), seed=1, generations=4, executor=ex)
+    _assert_same_run(serial, other)
+
+
+def test_process_pool_is_bit_identical_to_serial():
+    _assert_pool_equals_serial(_DivergingSphere(6), workers=2, chunks=3)  # uneven slices
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("fitness", [Sphere(6), _DivergingSphere(6)], ids=["1d", "2d"])
+@pytest.mark.parametrize(("workers", "chunks"), [(1, 1), (2, 1), (2, 3)])
+def test_process_pool_is_bit_identical_to_serial_for_any_worker_count(fitness, workers, chunks):
+    _assert_pool_equals_serial(fitness, workers, chunks)
 
 
 class _Raising:
@@ -390,6 +403,7 @@ def ray_local():
     ray.shutdown()
 
 
+@pytest.mark.slow  # Ray starts in ~5 s: the process pool's tests cover the shared protocol
 @pytest.mark.parametrize("fitness", [Sphere(6), _DivergingSphere(6)], ids=["1d", "2d"])
 @pytest.mark.parametrize("direct", [True, False])
 def test_ray_is_bit_identical_to_serial_for_any_worker_count(ray_local, direct, fitness):
@@ -402,6 +416,7 @@ def test_ray_is_bit_identical_to_serial_for_any_worker_count(ray_local, direct, 
     assert ray_local.is_initialized()  # the executor did not shut down a Ray it did not start
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("direct", [True, False])
 def test_ray_workers_report_errors_and_deaths(ray_local, direct):
     population = OpenES(2, HYPER).ask(*OpenES(2, HYPER).init(np.zeros(2), 0))
@@ -525,8 +540,6 @@ def test_resuming_a_state_without_the_new_history_is_refused(tmp_path):
 
 
 def test_fitness_rows_pass_through_executors_and_bad_shapes_are_refused():
-    from timegen.baselines.executors import evaluate_slice
-
     population = OpenES(3, HYPER).ask(*OpenES(3, HYPER).init(np.zeros(3), 0))
 
     def rows(k):
@@ -600,13 +613,6 @@ def test_serial_executor_reports_one_worker():
 
 def _by_hand(kind, env_id, horizon, params, seed, hidden=(8, 8)):
     """One lifetime of one candidate, stepped here with Gymnasium and the single-form agent."""
-    import gymnasium as gym
-    from gymnasium import spaces
-
-    import timegen
-    from timegen.baselines import make_agent
-    from timegen.baselines.fitness import observation_scale
-
     task = timegen.get_task(env_id)
     env = gym.make(env_id, horizon=horizon)
     discrete = isinstance(env.action_space, spaces.Discrete)
@@ -633,8 +639,6 @@ def _by_hand(kind, env_id, horizon, params, seed, hidden=(8, 8)):
 
 @pytest.mark.parametrize("kind", ["ann-abcd", "snn-stdp"])
 def test_cartpole_fitness_is_steps_survived_on_both_paths(kind):
-    from timegen.baselines.fitness import AgentFitness, episode_seeds
-
     kernel = AgentFitness(kind, "timegen/CartPole-v1", 60, agent_options={"hidden": (8, 8)})
     generic = AgentFitness(kind, "timegen/CartPole-v1", 60, agent_options={"hidden": (8, 8)},
                            use_kernel=False)  # fmt: skip
@@ -653,8 +657,6 @@ def test_cartpole_fitness_is_steps_survived_on_both_paths(kind):
 
 @pytest.mark.parametrize("kind", ["ann-abcd", "snn-stdp"])
 def test_fitness_counts_the_episodes_that_diverged_on_both_paths(kind):
-    from timegen.baselines.fitness import AgentFitness
-
     options = {"agent_options": {"hidden": (8, 8)}, "episodes": 3}
     kernel = AgentFitness(kind, "timegen/CartPole-v1", 60, **options)
     generic = AgentFitness(kind, "timegen/CartPole-v1", 60, use_kernel=False, **options)
@@ -670,8 +672,6 @@ def test_fitness_counts_the_episodes_that_diverged_on_both_paths(kind):
 
 
 def test_a_diverging_agent_run_logs_its_diverged_lifetimes(tmp_path):
-    from timegen.baselines.fitness import AgentFitness
-
     fitness = AgentFitness("ann-abcd", "timegen/CartPole-v1", 20, episodes=2,
                            agent_options={"hidden": (4, 4)})  # fmt: skip
     hyper = ESHyperParams(population=4, antithetic=True)
@@ -687,8 +687,6 @@ def test_a_diverging_agent_run_logs_its_diverged_lifetimes(tmp_path):
 
 
 def test_several_episodes_average_their_lifetimes():
-    from timegen.baselines.fitness import AgentFitness, episode_seeds
-
     f = AgentFitness("ann-abcd", "timegen/CartPole-v1", 60, episodes=3,
                      agent_options={"hidden": (8, 8)})  # fmt: skip
     params = np.stack([f.init_params(np.random.default_rng(i)) for i in range(3)])
@@ -700,8 +698,6 @@ def test_several_episodes_average_their_lifetimes():
 
 
 def test_ant_fitness_is_the_forward_reward_not_the_survival_bonus():
-    from timegen.baselines.fitness import AgentFitness, episode_seeds
-
     f = AgentFitness("ann-hebbian", "timegen/Ant-v5", 8, agent_options={"hidden": (4, 4)})
     assert f.task.fitness_key == "reward_forward"
     params = np.stack([f.init_params(np.random.default_rng(i)) for i in range(2)])

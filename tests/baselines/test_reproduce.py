@@ -1,49 +1,127 @@
-"""The paper reproduction: quick grids end to end, resumable, same numbers on any executor."""
+"""The paper reproduction: a tiny grid end to end from the CLI (the quick grids themselves
+behind ``-m slow``), resumable, same numbers on any executor, phase lines, wall time."""
 
+import time
 from dataclasses import replace
 
 import pandas as pd
 import pytest
 
+import timegen.baselines.reproduce as reproduce
+from timegen import plots
+from timegen.baselines.reproduce import (
+    ANT,
+    ANT_QUICK,
+    CARTPOLE,
+    CARTPOLE_QUICK,
+    RECIPE,
+    RULE_PANELS,
+    run_experiment,
+)
 from timegen.cli import main
 from timegen.lifetimes import read_table
-from timegen.baselines.reproduce import CARTPOLE_QUICK, run_experiment
 
 TINY = replace(
     CARTPOLE_QUICK,
     kinds=("ann-abcd", "snn-stdp"),
     horizons=(50, 100),
-    population=8,
     generations=3,
     episodes=2,
     max_lifetime=2_000,
+    es=replace(CARTPOLE_QUICK.es, population=8),
 )
+"""Two kinds at two horizons, 3 generations of 8 candidates: seconds, not minutes."""
+TINY_ANT = replace(
+    ANT_QUICK, horizons=(10, 20), max_lifetime=40, es=replace(ANT_QUICK.es, population=4)
+)
+""":data:`ANT_QUICK` at shorter horizons and caps."""
 
 
-def test_cartpole_quick_runs_end_to_end_from_the_cli(tmp_path, capsys):
-    assert main(["reproduce", "cartpole", "--quick", "--out", str(tmp_path), "--no-progress"]) == 0
-    printed = capsys.readouterr().out
+@pytest.fixture
+def no_figures(monkeypatch):
+    """Figures drawn as nothing (their data is tested in the plots' tests); the calls are
+    returned."""
+    calls: list[tuple] = []
+    monkeypatch.setattr(plots, "panels", lambda *args, **kwargs: calls.append(args))
+    return calls
+
+
+def _reproduce(experiment: str, out, *extra: str) -> list[str]:
+    return ["reproduce", experiment, "--out", str(out), "--no-progress", *extra]
+
+
+def _check_cartpole_outputs(out, experiment, printed: str) -> None:
     assert "mean uncapped lifespan" in printed and "mean lifespan =" in printed
-    table = read_table(tmp_path / "lifetimes.csv")
-    cells = CARTPOLE_QUICK.cells()
-    assert len(table) == len(cells) * CARTPOLE_QUICK.episodes
-    assert set(table["agent"]) == {f"{k}-ff" for k in CARTPOLE_QUICK.kinds}
-    assert (table["censored"] == (table["lifespan"] == CARTPOLE_QUICK.max_lifetime)).all()
+    table = read_table(out / "lifetimes.csv")
+    assert len(table) == len(experiment.cells()) * experiment.episodes
+    assert set(table["agent"]) == {f"{k}-ff" for k in experiment.kinds}
+    assert (table["censored"] == (table["lifespan"] == experiment.max_lifetime)).all()
     for name in ("results_by_horizon.csv", "regression.csv", "report.json", "fig_ann_ff.png"):
-        assert (tmp_path / name).stat().st_size > 0
-    regression = pd.read_csv(tmp_path / "regression.csv")
+        assert (out / name).stat().st_size > 0
+    regression = pd.read_csv(out / "regression.csv")
     assert set(regression["agent"]) == set(table["agent"])
 
 
-def test_ant_quick_runs_end_to_end_from_the_cli(tmp_path, capsys):
-    assert main(["reproduce", "ant", "--quick", "--out", str(tmp_path), "--no-progress"]) == 0
-    assert "retention 2H" in capsys.readouterr().out
-    table = read_table(tmp_path / "lifetimes.csv")
+def test_a_tiny_grid_runs_end_to_end_from_the_cli_and_says_each_phase(
+    tmp_path, capsys, monkeypatch
+):
+    monkeypatch.setitem(reproduce.EXPERIMENTS, ("cartpole", True), TINY)
+    assert main(_reproduce("cartpole", tmp_path, "--quick", "--executor", "serial")) == 0
+    captured = capsys.readouterr()
+    _check_cartpole_outputs(tmp_path, TINY, captured.out)
+    lines = captured.err.splitlines()
+    cells = next(i for i, line in enumerate(lines) if line.startswith("running 4 of 4 cells"))
+    assert "compiles the kernels" in lines[cells]
+    summary = next(i for i, line in enumerate(lines) if line.startswith("summarising"))
+    assert cells < summary and "bootstrap" in lines[summary]
+    assert "wall time" in captured.out
+
+
+def test_the_wall_time_covers_the_tables_and_figures(tmp_path, monkeypatch):
+    monkeypatch.setattr(plots, "panels", lambda *args, **kwargs: time.sleep(0.25))
+    said: list[str] = []
+    report = run_experiment(TINY, tmp_path, executor="serial", progress=False, say=said.append)
+    assert report["wall_seconds_this_invocation"] >= 0.25 * len(RULE_PANELS["cartpole"])
+    assert [line.split(" ")[0] for line in said] == ["running", "summarising:"]
+    said.clear()
+    run_experiment(TINY, tmp_path, executor="serial", progress=False, say=said.append)
+    assert [line.split(" ")[0] for line in said] == ["summarising:"]  # no cell left to run
+
+
+def test_the_grids_take_their_es_settings_as_one_es_hyperparams():
+    assert CARTPOLE.es == RECIPE
+    assert CARTPOLE_QUICK.es == replace(RECIPE, population=32)
+    assert ANT.es == replace(RECIPE, population=32, sigma=0.05)
+    assert ANT_QUICK.es == replace(RECIPE, population=8, sigma=0.05)
+    assert reproduce.CARTPOLE_SHIPPED.es == RECIPE
+
+
+@pytest.mark.slow
+def test_cartpole_quick_runs_end_to_end_from_the_cli(tmp_path, capsys):
+    assert main(_reproduce("cartpole", tmp_path, "--quick")) == 0
+    _check_cartpole_outputs(tmp_path, CARTPOLE_QUICK, capsys.readouterr().out)
+
+
+def _check_ant_outputs(out, printed: str) -> None:
+    assert "retention 2H" in printed
+    table = read_table(out / "lifetimes.csv")
     assert set(table["agent"]) == {"ann-abcd-ff", "snn-abcd-ff"}
-    assert (tmp_path / "fig_ant.png").stat().st_size > 0
+    assert (out / "fig_ant.png").stat().st_size > 0
 
 
-def test_same_numbers_on_serial_and_process_and_finished_cells_are_skipped(tmp_path):
+def test_a_tiny_ant_grid_runs_end_to_end_from_the_cli(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(reproduce.EXPERIMENTS, ("ant", True), TINY_ANT)
+    assert main(_reproduce("ant", tmp_path, "--quick", "--executor", "serial")) == 0
+    _check_ant_outputs(tmp_path, capsys.readouterr().out)
+
+
+@pytest.mark.slow
+def test_ant_quick_runs_end_to_end_from_the_cli(tmp_path, capsys):
+    assert main(_reproduce("ant", tmp_path, "--quick")) == 0
+    _check_ant_outputs(tmp_path, capsys.readouterr().out)
+
+
+def test_same_numbers_on_serial_and_process_and_finished_cells_are_skipped(tmp_path, no_figures):
     serial = run_experiment(TINY, tmp_path / "serial", executor="serial", progress=False)
     process = run_experiment(TINY, tmp_path / "process", executor="process", progress=False)
     a = read_table(tmp_path / "serial" / "lifetimes.csv")
@@ -59,22 +137,21 @@ def test_shipped_option_errors_name_what_was_wrong(tmp_path, capsys):
     assert main(["reproduce", "ant", "--shipped", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "CartPole checkpoints only" in err and "--quick" not in err
+    assert "timegen reproduce ant'" in err  # what to run instead
     assert main(["reproduce", "cartpole", "--shipped", "--quick", "--out", str(tmp_path)]) == 2
     assert "takes no --quick" in capsys.readouterr().err
 
 
 def test_max_lifetime_option_caps_the_evaluation(tmp_path, monkeypatch):
     """``--max-lifetime`` replaces the experiment's cap (checked before any cell runs)."""
-    import timegen.baselines.reproduce
-
     seen = {}
 
     def fake_run(experiment, out, *args, **kwargs):
         seen["max_lifetime"] = experiment.max_lifetime
         return {"stop": True}
 
-    monkeypatch.setattr(timegen.baselines.reproduce, "run_experiment", fake_run)
-    monkeypatch.setattr(timegen.baselines.reproduce, "format_report", lambda report: "")
+    monkeypatch.setattr(reproduce, "run_experiment", fake_run)
+    monkeypatch.setattr(reproduce, "format_report", lambda report: "")
     args = ["reproduce", "cartpole", "--max-lifetime", "1234", "--out", str(tmp_path)]
     assert main(args) == 0
     assert seen["max_lifetime"] == 1234

@@ -1,7 +1,8 @@
 """``timegen train``: smoke runs for every agent kind, input errors, executors, kill-and-resume.
 
-The slow learning test (``pytest -m slow tests/test_train_cli.py``) trains ``ann-abcd`` and
-``snn-stdp`` (ff) on timegen/CartPole-v1 at H=200 to a generation mean fitness >= 195.
+Behind ``-m slow``: every executor and worker count (Ray included) against serial, a SIGKILL
+mid-run then ``--resume``, and the learning test, which trains ``ann-abcd`` and ``snn-stdp``
+(ff) on timegen/CartPole-v1 at H=200 to a generation mean fitness >= 195.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import timegen.baselines.training as training
 from timegen.baselines import AGENTS, load_checkpoint
 from timegen.baselines.es import ESHyperParams
 from timegen.baselines.training import HISTORY, RECIPE, TrainConfig, load_npz
@@ -89,7 +91,6 @@ class _Captured(Exception):
 
 def _config_of(monkeypatch, tmp_path, *extra: str) -> TrainConfig:
     """The :class:`TrainConfig` that ``timegen train ... *extra`` would train."""
-    import timegen.baselines.training as training
 
     def capture(config, *args, **kwargs):
         raise _Captured(config)
@@ -169,6 +170,18 @@ def _assert_same(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> None:
         np.testing.assert_array_equal(a[key], b[key], err_msg=key)
 
 
+def test_a_process_pool_gives_the_serial_checkpoints(tmp_path):
+    common = ["--population", "8", "--generations", "2", "--hidden", "4,4", "--lr", "0.05"]
+    runs = {
+        "serial": ["--executor", "serial"],
+        "process": ["--executor", "process", "--workers", "2"],
+    }
+    for name, extra in runs.items():
+        assert main(_train(tmp_path / name, *common, *extra)) == 0
+    _assert_same(_arrays(tmp_path / "serial"), _arrays(tmp_path / "process"))
+
+
+@pytest.mark.slow
 def test_executors_and_worker_counts_give_bit_identical_checkpoints(tmp_path):
     pytest.importorskip("ray", reason='Ray is not installed (pip install "timegen[ray]")')
     common = ["--population", "16", "--generations", "3", "--hidden", "8,8", "--lr", "0.05",
@@ -194,6 +207,7 @@ def _generation_on_disk(out: Path) -> int:
         return -1
 
 
+@pytest.mark.slow  # test_es.py's test_sigkill_and_resume_equals_an_uninterrupted_run is fast
 def test_sigkill_then_resume_equals_an_uninterrupted_cli_run(tmp_path):
     generations = 150
     args = _train(tmp_path / "killed", "--population", "32", "--generations", str(generations),
