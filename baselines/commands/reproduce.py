@@ -13,6 +13,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+from timegen.baselines import reproduce
 from timegen.commands.options import add_executor_options, executor_problem, positive_int
 
 HELP = "reproduce the paper's experiments"
@@ -67,20 +68,15 @@ def run(args: argparse.Namespace) -> int:
         )
     if args.shipped and args.quick:
         return _error("--shipped takes no --quick (it trains nothing); drop one of the two")
-    # deferred: the experiments import the compiled agents (numba), only when this runs
-    from timegen.baselines.reproduce import (
-        CARTPOLE_SHIPPED,
-        EXPERIMENTS,
-        format_report,
-        run_experiment,
-    )
-
-    experiment = CARTPOLE_SHIPPED if args.shipped else EXPERIMENTS[(args.experiment, args.quick)]
+    if args.shipped:
+        experiment = reproduce.CARTPOLE_SHIPPED
+    else:
+        experiment = reproduce.EXPERIMENTS[(args.experiment, args.quick)]
     if args.max_lifetime is not None:
         experiment = replace(experiment, max_lifetime=args.max_lifetime)
     suffix = "-shipped" if args.shipped else "-quick" if args.quick else ""
     out = args.out or Path(f"reproduce-{args.experiment}{suffix}")
-    report = run_experiment(
+    report = reproduce.run_experiment(
         experiment,
         out,
         args.executor,
@@ -90,6 +86,6 @@ def run(args: argparse.Namespace) -> int:
         say=_say,
         start=start,
     )
-    print(format_report(report))
+    print(reproduce.format_report(report))
     print(f"results in {out}/: lifetimes.csv, results_by_horizon.csv, report.json, figures")
     return 0

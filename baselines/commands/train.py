@@ -14,9 +14,7 @@ The options of the run and of the ES are the fields of
 :class:`~timegen.baselines.es.ESHyperParams`
 (:func:`~timegen.commands.options.add_dataclass_options`): their names, types, defaults
 (``TrainConfig``'s, and for the ES its ``es`` default, ``RECIPE``) and help (the fields'
-docstrings) are written only there. They are added when the command is used
-(:func:`~timegen.commands.options.build_when_used`): the dataclasses import the compiled
-agents, and ``timegen --help`` should not wait for them.
+docstrings) are written only there.
 """
 
 from __future__ import annotations
@@ -26,10 +24,12 @@ import sys
 from dataclasses import fields
 from pathlib import Path
 
+from timegen.baselines import AGENTS, training
+from timegen.baselines.es import ESHyperParams
+from timegen.baselines.training import RunDirectoryError, TrainConfig
 from timegen.commands.options import (
     add_dataclass_options,
     add_executor_options,
-    build_when_used,
     comma_separated,
     dataclass_values,
     executor_problem,
@@ -51,9 +51,9 @@ EPILOG = (
 )
 
 RUN_OPTIONS = ("agent", "topology", "neuron", "hidden", "env", "horizon", "episodes")
-"""The :class:`~timegen.baselines.training.TrainConfig` fields under "what to train"."""
-ES_OPTIONS = ("generations", "seed")
-"""Its fields under "evolution strategy", before every ``ESHyperParams`` field."""
+"""The :class:`~timegen.baselines.training.TrainConfig` fields under "what to train"; its
+other fields (``generations``, ``seed``) come under "evolution strategy", before every
+``ESHyperParams`` field."""
 REQUIRED = ("agent", "env", "horizon")
 """Options without a default: what to train, where and at which horizon is always said."""
 TYPES = {
@@ -75,20 +75,16 @@ METAVARS = {
 }
 
 
-def _add_options(parser: argparse.ArgumentParser) -> None:
-    """Every option of ``timegen train`` (see the module docstring)."""
-    # deferred: these import the compiled agents (numba), only when the command is used
-    from timegen.baselines.training import TrainConfig
-
-    config = {f.name: f for f in fields(TrainConfig)}
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``timegen train`` (see the module docstring)."""
     common = {"types": TYPES, "metavars": METAVARS, "required": REQUIRED}
     parser.epilog = EPILOG
     run = parser.add_argument_group("what to train")
     add_dataclass_options(run, TrainConfig, names=RUN_OPTIONS, **common)
     es = parser.add_argument_group("evolution strategy (defaults: the recipe that learns)")
-    add_dataclass_options(es, TrainConfig, names=ES_OPTIONS, **common)
-    recipe = config["es"].default
-    add_dataclass_options(es, type(recipe), defaults=recipe, **common)
+    rest = [f.name for f in fields(TrainConfig) if f.name not in (*RUN_OPTIONS, "es")]
+    add_dataclass_options(es, TrainConfig, names=rest, **common)
+    add_dataclass_options(es, ESHyperParams, defaults=TrainConfig.es, **common)  # RECIPE
     where = parser.add_argument_group("where")
     where.add_argument(
         "--out",
@@ -109,11 +105,6 @@ def _add_options(parser: argparse.ArgumentParser) -> None:
     where.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Options of ``timegen train``, added when the command is used."""
-    build_when_used(parser, _add_options)
-
-
 def _error(message: str) -> int:
     print(f"timegen train: error: {message}", file=sys.stderr)
     return 2
@@ -121,11 +112,6 @@ def _error(message: str) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Check every argument, then train; 0 on success, 2 on bad input."""
-    # deferred: the compiled agents (numba), imported when the command runs
-    from timegen.baselines import AGENTS
-    from timegen.baselines.es import ESHyperParams
-    from timegen.baselines.training import RunDirectoryError, TrainConfig, train_agent
-
     if args.agent not in AGENTS:
         return _error(f"unknown agent kind {args.agent!r}; choose from {', '.join(AGENTS)}")
     try:
@@ -148,7 +134,7 @@ def run(args: argparse.Namespace) -> int:
             es=ESHyperParams(**dataclass_values(ESHyperParams, args)),
         )
         fitness = config.fitness()
-        result = train_agent(
+        result = training.train_agent(
             config,
             args.out,
             executor=args.executor,

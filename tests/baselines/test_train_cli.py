@@ -13,6 +13,7 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
@@ -129,6 +130,18 @@ def test_help_shows_the_recipes_numbers(capsys):
                   "learning rate α (default: 0.02)", "std σ (default: 0.1)", "(default: True)",
                   "(default: centered_rank)", "(default: adam)", "--no-antithetic"):  # fmt: skip
         assert shown in text, shown
+
+
+def test_every_config_field_is_an_option_with_its_default_and_docstring(capsys):
+    with pytest.raises(SystemExit):
+        main(["train", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    for f in [*fields(TrainConfig), *fields(ESHyperParams)]:
+        if f.name != "es":
+            assert f"--{f.name.replace('_', '-')}" in text, f.name
+    assert "--beta2 BETA2 second-moment decay β₂ of Adam (default: 0.999)" in text
+    assert "--hidden N,N hidden layer sizes (default: 32,32)" in text
+    assert "--topology {ff,rnn}" in text and "--neuron {lif,if}" in text
 
 
 @pytest.mark.parametrize("horizon", ["0", "-3", "2.5", "abc"])

@@ -216,29 +216,3 @@ def dataclass_values(cls: type, args: argparse.Namespace) -> dict[str, Any]:
     """The fields of ``cls`` that ``args`` holds, by name (to build a ``cls`` from options)."""
     given = vars(args)
     return {f.name: given[f.name] for f in dataclasses.fields(cls) if f.name in given}
-
-
-def build_when_used(
-    parser: argparse.ArgumentParser, build: Callable[[argparse.ArgumentParser], None]
-) -> None:
-    """Have ``build(parser)`` add ``parser``'s options the first time it parses arguments or
-    formats its help or usage, not now.
-
-    A command whose options are derived from dataclasses in heavy modules (``timegen train``'s
-    from the ES and training dataclasses, which import numba) then costs nothing until it is
-    used, and ``timegen --help`` and the other commands stay fast.
-    """
-    built = False
-
-    def deferred(method: Callable[..., Any]) -> Callable[..., Any]:
-        def call(*args: Any, **kwargs: Any) -> Any:
-            nonlocal built
-            if not built:
-                built = True
-                build(parser)
-            return method(*args, **kwargs)
-
-        return call
-
-    for name in ("parse_known_args", "format_help", "format_usage"):
-        setattr(parser, name, deferred(getattr(parser, name)))
