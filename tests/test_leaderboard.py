@@ -1,9 +1,11 @@
 """The leaderboard: a board built from a temporary folder of submissions (two reference
 agents, one scripted third-party agent), its ranking, results.csv, README, cache, and the
-problems that must not stop a build."""
+problems that must not stop a build. (More in tests/leaderboard/: rendering, incomplete and
+failed entries.)"""
 
 import json
 import math
+import re
 import shutil
 from pathlib import Path
 
@@ -15,7 +17,8 @@ from timegen import leaderboard
 from timegen.baselines import checkpoint, make_agent
 from timegen.cli import main
 from timegen.leaderboard import Entry, build, rank, read_results
-from timegen.protocol import TaskProtocol
+from timegen.leaderboard import board as board_module
+from timegen.protocol import VERSION, TaskProtocol
 from timegen.submission import Submission, load_submission
 
 CARTPOLE = "timegen/CartPole-v1"
@@ -78,9 +81,9 @@ def board(tmp_path_factory):
 
 
 def table_names(markdown: str) -> list[str]:
-    """Submission names of the README's task table, in order."""
-    rows = [line for line in markdown.splitlines() if line.startswith("| ") and "---" not in line]
-    return [row.split(" | ")[1] for row in rows[1:]]
+    """Submission names of the README's task tables, in order (a name links to its file)."""
+    cells = [line.split(" | ") for line in markdown.splitlines() if line.startswith("| ")]
+    return [re.match(r"\[(.+?)\]\(", c[1])[1] for c in cells if c[1].startswith("[")]
 
 
 def test_the_board_ranks_by_indefinite_fraction_then_km_median(board):
@@ -113,7 +116,8 @@ def test_results_csv_has_one_row_per_submission_with_the_headline_cis(board):
     assert first["submission"] == THIRD_PARTY and first["agent"] == "linear_controller:make_agent"
     assert first["indefinite_fraction"] == 1.0 and first["km_median_lifespan_ratio"] == math.inf
     assert first["lifetimes"] == 4 and first["horizons"] == "100 200"
-    assert set(csv["protocol"]) == {"v1"} and set(csv["timegen_version"]) == {timegen.__version__}
+    assert set(csv["protocol"]) == {VERSION}
+    assert set(csv["timegen_version"]) == {timegen.__version__}
     for row in csv.itertuples():
         summary = json.loads((root / "results" / row.submission / "summary.json").read_text())
         est = summary["headline"]["indefinite_fraction"]
@@ -132,7 +136,7 @@ def test_the_board_files_are_written(board):
     plots = sorted(p.name for p in (root / "plots").glob("*.png"))
     assert plots == ["CartPole-v1_lifespan_vs_horizon.png", "CartPole-v1_survival.png"]
     readme = (root / "README.md").read_text()
-    assert "Protocol **v1**" in readme and "results as of **20" in readme
+    assert f"Protocol **{VERSION}**" in readme and "results as of **20" in readme
     assert "](plots/CartPole-v1_survival.png)" in readme
     assert "max_lifetime 500 steps" in readme  # the protocol that was actually used
     page = (root / "index.html").read_text()
@@ -162,7 +166,7 @@ def test_the_cache_key_covers_protocol_and_timegen_versions(tmp_path, monkeypatc
     assert key == leaderboard.cache_key(sub, TINY[CARTPOLE])
     longer = TaskProtocol(CARTPOLE, (100, 200), episodes=2, max_lifetime=900, seed=50)
     assert leaderboard.cache_key(sub, longer) != key
-    monkeypatch.setattr(leaderboard, "VERSION", "v2")
+    monkeypatch.setattr(board_module, "VERSION", "v3")
     assert leaderboard.cache_key(sub, TINY[CARTPOLE]) != key
     monkeypatch.undo()
     monkeypatch.setattr(timegen, "__version__", "9.9.9")
@@ -173,12 +177,13 @@ def test_duplicates_unknown_tasks_and_failed_scorings_are_reported_and_the_rest_
     subs = tmp_path / "submissions"
     subs.mkdir()
     shutil.copytree(EXAMPLE_AGENTS, tmp_path / "agents")
+    shutil.copytree(SCRIPTED, tmp_path / "scripted")  # paths stay inside the board
     balancer(subs, "good")
     balancer(subs, "twin", file="twin-a.toml")
     balancer(subs, "twin", file="twin-b.toml")
     balancer(subs, "elsewhere", env_id="timegen/NoSuchTask-v0")
     broken = (
-        f'entry_point = "scripted_agents:misbehaving"\npath = "{SCRIPTED}"\n'
+        'entry_point = "scripted_agents:misbehaving"\npath = "../scripted"\n'
         'kwargs = { what = "raise", at = 5 }'
     )
     write_submission(subs, "broken", broken, '"100" = []')
@@ -261,7 +266,7 @@ def test_leaderboard_validate_command(tmp_path, capsys):
     assert main(["leaderboard", "validate", str(good), str(bad)]) == 2
     err = capsys.readouterr().err
     assert f"{bad}:9: checkpoint not found: 'missing.npz'" in err
-    assert f"{bad}:10: horizon 7 is not in protocol v1" in err
+    assert f"{bad}:10: horizon 7 is not in protocol {VERSION}" in err
     (root / "pr").mkdir()
     clash = balancer(root / "pr", "good", file="clash.toml")
     assert main(["leaderboard", "validate", str(clash), "--root", str(root)]) == 2
@@ -347,34 +352,3 @@ def test_every_leaderboard_action_describes_itself(action, says, capsys):
     assert exit_info.value.code == 0
     head = capsys.readouterr().out.split("options:")[0]
     assert says in " ".join(head.split())  # the description, above the options
-
-
-HOSTILE = (
-    "<img src=x onerror=alert(2)>",
-    "<script>alert(1)</script>",
-    "![x](javascript:alert(3))",
-    "[click](http://evil.example)",
-    "`code` *bold* a|b",
-)
-
-
-def test_hostile_strings_are_literal_in_readme_and_html(tmp_path):
-    """Authors and agent strings a submission supplies render as text in README.md and
-    index.html: no tag, link, image, code span or extra table cell (issue 16, case 6)."""
-    agent = {"entry_point": HOSTILE[3]}
-    sub = Submission(Path("/x/evil.toml"), "evil", HOSTILE, CARTPOLE, "", agent, {})
-    summary = {"lifetimes": 10, "headline": {"indefinite_fraction": {"value": 0.5, "low": 0.1,
-               "high": 0.9}, "km_median_lifespan_ratio": {"value": 2.0, "low": 1.0,
-               "high": 3.0}}}  # fmt: skip
-    board = rank([Entry(sub, "cached", summary)])
-    protocols = {CARTPOLE: TINY[CARTPOLE]}
-    readme = leaderboard.render_markdown(tmp_path, board, [HOSTILE[0]], protocols, "2026-12-15")
-    row = next(line for line in readme.splitlines() if line.startswith("| 1 |"))
-    assert "<" not in row and "](" not in row and "`" not in row.replace("\\`", "")
-    assert row.count(" | ") == readme.splitlines()[readme.splitlines().index(row) - 2].count(
-        " | "
-    )  # as many cells as the header: the pipe stayed inside its cell
-    assert "&lt;script&gt;" in row and "\\[click\\]" in row and "\\!\\[x\\]" in row
-    assert "<img" not in readme and "<script" not in readme
-    page = leaderboard.render_html(tmp_path, board, [HOSTILE[1]], protocols, "2026-12-15")
-    assert "<script>alert" not in page and "<img src=x" not in page

@@ -2,14 +2,17 @@
 column header re-sorts the table, the plots load from relative links; a screenshot is saved.
 
 Drives Debian's ``chromium`` through the DevTools protocol over a websocket
-(``websocket-client``, in the ``dev`` extra). Skipped only when no Chromium binary exists.
+(``websocket-client``, in the ``dev`` extra). Skipped only when no Chromium binary exists and
+this is not CI: in CI (``CI`` set; ``.ci/run`` installs chromium) a missing browser fails.
 """
 
 import base64
 import json
+import os
 import shutil
 import subprocess
 import time
+from pathlib import Path
 
 import pytest
 
@@ -23,8 +26,10 @@ FLAGS = (
     "--hide-scrollbars", "--window-size=1280,1400", "--remote-debugging-port=0",
 )  # fmt: skip
 
+IN_CI = bool(os.environ.get("CI"))
 pytestmark = pytest.mark.skipif(
-    CHROMIUM is None, reason="no chromium binary on PATH (Debian: apt-get install chromium)"
+    CHROMIUM is None and not IN_CI,
+    reason="no chromium binary on PATH (Debian: apt-get install chromium)",
 )
 
 
@@ -64,6 +69,7 @@ class DevTools:
 @pytest.fixture
 def browser(tmp_path):
     """A headless Chromium with a fresh profile; yields the browser's DevTools URL base."""
+    assert CHROMIUM is not None, "CI must run the browser test: install Debian's chromium"
     profile = tmp_path / "profile"
     process = subprocess.Popen(
         [CHROMIUM, *FLAGS, f"--user-data-dir={profile}", "about:blank"],
@@ -109,6 +115,14 @@ def column(page: DevTools, index: int) -> list[str]:
     )
 
 
+def names(page: DevTools) -> list[str]:
+    """The submissions of the task table's rows, top to bottom."""
+    return page.js(
+        "Array.from(document.querySelectorAll('#table-CartPole-v1 tbody tr'))"
+        ".map(r => r.dataset.submission)"
+    )
+
+
 def click_header(page: DevTools, text: str) -> None:
     """Scroll the header cell whose text starts with ``text`` into view and click it."""
     x, y = page.js(
@@ -126,24 +140,33 @@ def test_index_html_sorts_by_a_clicked_header(tmp_path, browser):
     assert report.ok, report.problems
     page = open_page(browser, (root / "index.html").as_uri())
 
-    ranked = column(page, 1)
+    ranked = names(page)
     assert sorted(ranked) == sorted([*REFERENCES, THIRD_PARTY])  # one row per submission
     assert ranked[0] == THIRD_PARTY and column(page, 0) == ["1", "2", "3"]
+    assert column(page, 2)[0] == "linear_controller (third-party)"  # a readable agent name
     assert page.js("Array.from(document.images).every(i => i.complete && i.naturalWidth > 0)")
     assert page.js("document.images.length") == 2
+    assert page.js("document.querySelectorAll('figcaption').length") == 2
+    links = page.js(
+        "Array.from(document.querySelectorAll('#table-CartPole-v1 td.entry a'))"
+        ".map(a => decodeURI(a.href))"
+    )
+    assert len(links) == 6  # each entry: its submission file and its results folder
+    for link in links:
+        assert Path(link.removeprefix("file://")).exists(), link
 
     click_header(page, "Submission")
-    by_name = column(page, 1)
+    by_name = names(page)
     assert by_name == sorted(ranked) and by_name != ranked
     click_header(page, "Submission")
-    assert column(page, 1) == sorted(ranked, reverse=True)
+    assert names(page) == sorted(ranked, reverse=True)
     assert page.js(
         "Array.from(document.querySelectorAll('#table-CartPole-v1 th'))"
         ".map(h => h.getAttribute('aria-sort'))"
     ) == [None, "descending", None, None, None, None, None]
 
     click_header(page, "Rank")
-    assert column(page, 1) == ranked
+    assert names(page) == ranked
     page.js("window.scrollTo(0, 0)")
     shot = page.call("Page.captureScreenshot", format="png", captureBeyondViewport=True)
     screenshot = tmp_path / "leaderboard.png"

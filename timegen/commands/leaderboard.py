@@ -4,8 +4,10 @@
   scoring them (exit 2 when any is invalid); with ``--root``, a name already used on that
   board is an error too.
 - ``timegen leaderboard build [--root leaderboard]``: score missing or stale entries under
-  protocol v1 and write the board (exit 1 when a problem was found; the board is still
-  written).
+  their task's protocol and write the board (exit 1 when a problem was found; the board is
+  still written). An overall bar over the runs (``--no-progress`` hides it) and a line
+  before each phase go to stderr; the wall time printed covers the whole build (scoring,
+  figures and files).
 - ``timegen leaderboard requirements FILE...``: the extra pip requirements of submissions,
   one per line (for CI to install before scoring).
 """
@@ -14,7 +16,10 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
+
+from timegen import leaderboard
 
 HELP = "validate submissions and build the leaderboard"
 """One line for ``timegen --help``."""
@@ -54,6 +59,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     build.add_argument(
         "--no-figures", action="store_true", help="skip the PNG figures (existing plots are kept)"
     )
+    build.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     build.add_argument(
         "--step-timeout",
         type=float,
@@ -70,9 +76,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _validate(args: argparse.Namespace) -> int:
-    from timegen.leaderboard import validate
-
-    problems = validate(args.files, root=args.root)
+    problems = leaderboard.validate(args.files, root=args.root)
     for problem in problems:
         print(problem, file=sys.stderr)
     if problems:
@@ -82,21 +86,27 @@ def _validate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _build(args: argparse.Namespace) -> int:
-    from timegen.leaderboard import build
+def _say(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
 
+
+def _build(args: argparse.Namespace) -> int:
+    start = time.perf_counter()
     if not (args.root / "submissions").is_dir():
         print(f"error: {args.root / 'submissions'} is not a folder", file=sys.stderr)
         return 2
-    report = build(
+    report = leaderboard.build(
         args.root,
         figures=not args.no_figures,
         step_timeout=args.step_timeout,
-        log=lambda message: print(message, file=sys.stderr, flush=True),
+        log=_say,
+        progress=not args.no_progress,
     )
+    wall = time.perf_counter() - start
     print(
         f"{len(report.names('scored'))} scored, {len(report.names('cached'))} cached, "
-        f"{len(report.names('failed'))} failed; wrote {len(report.written)} files in {args.root}"
+        f"{len(report.names('failed'))} failed; wrote {len(report.written)} files in {args.root} "
+        f"(wall time {_duration(wall)})"
     )
     if report.problems:
         print(
@@ -109,10 +119,14 @@ def _build(args: argparse.Namespace) -> int:
     return 0
 
 
-def _requirements(args: argparse.Namespace) -> int:
-    from timegen.leaderboard import requirements
+def _duration(seconds: float) -> str:
+    """``12m57s`` or ``8.3s``."""
+    minutes, rest = divmod(seconds, 60)
+    return f"{int(minutes)}m{rest:02.0f}s" if minutes else f"{rest:.1f}s"
 
-    for requirement in requirements(args.files):
+
+def _requirements(args: argparse.Namespace) -> int:
+    for requirement in leaderboard.requirements(args.files):
         print(requirement)
     return 0
 

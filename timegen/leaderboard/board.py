@@ -1,0 +1,346 @@
+"""Building a board: cache keys, scoring what is stale, keeping what a failure did not
+replace, and writing the board's files.
+
+**Cache.** A stored result is reused only when its cache key matches: the SHA-256 over the
+submission file, its checkpoints, the ``.py`` files of a third-party agent's ``path``
+folder, the protocol version and settings, and timegen's version. A result whose scoring
+failed is never reused.
+
+**Nothing is lost.** A new result is scored into ``results/.<name>.new/`` (each finished run
+kept there at once, so an interrupted build resumes) and swapped in only once completely
+written. When a rebuild fails (the scoring raises, an agent misbehaves, or the submission
+file became invalid) and a complete earlier result exists, that result stays, on disk and on
+the board, marked failed with the reason. ``results/<name>/`` is removed only when no
+submission file declares ``name`` any more (valid or not).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import sys
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import astuple, dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+import timegen
+from timegen import scoring
+from timegen.files import write_atomic
+from timegen.protocol import VERSION, TaskProtocol
+from timegen.submission import Submission, missing_runs, sha256_file
+from timegen.tasks import TASKS, get_task
+
+from . import page, readme
+from .entry import BuildReport, Entry
+from .figures import write_plots
+from .load import (
+    declared_name,
+    duplicate_problems,
+    load_each,
+    names_to_keep,
+    read_leniently,
+    submission_files,
+    unique_names,
+)
+from .ranking import rank
+from .results_csv import write_csv
+
+Log = Callable[[str], None]
+
+
+def now() -> str:
+    """The current UTC time, ISO 8601 to the second."""
+    return datetime.now(UTC).isoformat(timespec="seconds")
+
+
+# ------------------------------------------------------------------------ cache
+
+
+def file_digests(submission: Submission) -> dict[str, str]:
+    """Path (relative to the TOML's folder) -> SHA-256 of every dependency."""
+    base = submission.path.parent
+    return {
+        Path(os.path.relpath(f, base)).as_posix(): sha256_file(f) for f in submission.dependencies()
+    }
+
+
+def cache_key(submission: Submission, protocol: TaskProtocol) -> str:
+    """SHA-256 of the dependencies' digests, the protocol (version, settings), timegen's version."""
+    record = {
+        "files": file_digests(submission),
+        "protocol": [VERSION, *map(str, astuple(protocol))],
+        "timegen": timegen.__version__,
+    }
+    return hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()
+
+
+def stored_summary(out: Path) -> dict[str, Any] | None:
+    """The complete result stored in ``out`` (its summary), or None: none, unreadable, or
+    one whose scoring failed (a failed scoring stores no cache key)."""
+    try:
+        summary = json.loads((out / "summary.json").read_text())
+    except (OSError, ValueError):
+        return None
+    if not summary.get("leaderboard", {}).get("cache_key"):
+        return None
+    return summary if (out / "lifetimes.csv").is_file() else None
+
+
+def cached_summary(out: Path, key: str) -> dict[str, Any] | None:
+    """The stored summary in ``out`` when its cache key is ``key`` (else None)."""
+    summary = stored_summary(out)
+    return summary if summary and summary["leaderboard"]["cache_key"] == key else None
+
+
+# ---------------------------------------------------------------------- scoring
+
+
+def scratch_folder(out: Path) -> Path:
+    """Where a new result for ``out`` is scored before it is swapped in."""
+    return out.with_name(f".{out.name}.new")
+
+
+def swap_in(new: Path, out: Path) -> None:
+    """Replace ``out`` by the completely written ``new`` (without its per-run files)."""
+    shutil.rmtree(new / "runs", ignore_errors=True)
+    old = out.with_name(f".{out.name}.old")
+    shutil.rmtree(old, ignore_errors=True)
+    if out.exists():
+        out.rename(old)
+    new.rename(out)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def score_entry(
+    submission: Submission,
+    protocol: TaskProtocol,
+    out: Path,
+    figures: bool = True,
+    step_timeout: float = 10.0,
+) -> Entry:
+    """Score one submission into ``out``; never raises.
+
+    The new result replaces what was in ``out`` only once it is completely written. A
+    scoring that raises, or one that records an error while ``out`` holds a complete earlier
+    result, leaves that result in place and on the entry (``previous``).
+    """
+    key = cache_key(submission, protocol)
+    new = scratch_folder(out)
+    previous = stored_summary(out)
+    kept = " (the previous result is kept)" if previous else ""
+    try:
+        result = scoring.score_submission(
+            submission, protocol=protocol, step_timeout=step_timeout, out=new
+        )
+    except Exception as exc:  # a submission must not bring the board down
+        message = f"scoring raised {type(exc).__name__}: {exc}{kept}"
+        return Entry(submission, "failed", previous or {}, message, previous=bool(previous))
+    if result.error and previous:  # the runs scored are kept in `new` for the next build
+        return Entry(submission, "failed", previous, result.error + kept, previous=True)
+    result.summary["leaderboard"] = {
+        "cache_key": None if result.error else key,
+        "files": file_digests(submission),
+        "scored_at": now(),
+    }
+    scoring.write_results(result, new, figures=figures)
+    swap_in(new, out)
+    status = "failed" if result.error else "scored"
+    return Entry(submission, status, result.summary, result.error)
+
+
+def previous_entry(path: Path, root: Path, problem: str) -> Entry | None:
+    """For a submission file that is invalid now, its earlier complete result as a failed
+    entry (None when there is none, or its task is unknown)."""
+    data = read_leniently(path) or {}
+    name = declared_name(path)
+    summary = stored_summary(root / "results" / name) if name else None
+    if summary is None or summary.get("env_id") not in TASKS:
+        return None
+    table = data.get("checkpoints")
+    checkpoints = {
+        int(h): tuple(Path(f) for f in files if isinstance(f, str))
+        for h, files in (table.items() if isinstance(table, dict) else ())
+        if str(h).isdigit() and isinstance(files, list)
+    }
+    agent = data.get("agent")
+    sub = Submission(
+        path=path.resolve(),
+        name=str(name),
+        authors=tuple(map(str, summary.get("authors") or ())),
+        env_id=summary["env_id"],
+        description=str(data.get("description", "")),
+        agent=dict(agent) if isinstance(agent, dict) else {},
+        checkpoints=checkpoints,
+    )
+    return Entry(sub, "failed", summary, f"{problem} (the previous result is kept)", previous=True)
+
+
+def prune_results(root: Path, keep: set[str]) -> None:
+    """Remove ``results/<name>/`` folders (and scratch folders) of submissions that are no
+    longer on the board."""
+    for folder in (root / "results").glob("*/"):
+        name = folder.name
+        if name.startswith(".") and name.endswith((".new", ".old")):
+            if name[1:-4] not in keep:
+                shutil.rmtree(folder)
+        elif name not in keep and (folder / "summary.json").is_file():
+            shutil.rmtree(folder)
+
+
+@dataclass
+class _Progress:
+    """The build's messages and its overall bar (over runs: one per checkpoint)."""
+
+    bar: Any
+    log: Log
+
+    def say(self, message: str) -> None:
+        with tqdm.external_write_mode(file=sys.stderr):
+            self.log(message)
+
+
+def _runs(submission: Submission) -> int:
+    return sum(max(1, len(files)) for files in submission.checkpoints.values())
+
+
+def collect(
+    root: Path,
+    submissions: Sequence[Submission],
+    protocols: Mapping[str, TaskProtocol],
+    figures: bool,
+    step_timeout: float,
+    progress: _Progress,
+) -> list[Entry]:
+    """An entry per submission: the cached result when fresh, else a new score."""
+    entries: dict[str, Entry] = {}
+    stale = []
+    for sub in submissions:
+        summary = cached_summary(root / "results" / sub.name, cache_key(sub, protocols[sub.env_id]))
+        if summary is None:
+            stale.append(sub)
+        else:
+            entries[sub.name] = Entry(sub, "cached", summary)
+            progress.bar.update(_runs(sub))
+    progress.say(
+        f"{len(entries)} of {len(submissions)} submissions cached; scoring {len(stale)} "
+        f"({sum(map(_runs, stale))} runs)"
+    )
+    for sub in stale:
+        progress.say(f"scoring {sub.name} ({sub.env_id}, {_runs(sub)} runs) ...")
+        progress.bar.set_postfix_str(sub.name)
+        out = root / "results" / sub.name
+        entry = score_entry(sub, protocols[sub.env_id], out, figures, step_timeout)
+        progress.bar.update(_runs(sub))
+        progress.say(f"{entry.status:7} {sub.name}" + (f": {entry.error}" if entry.error else ""))
+        entries[sub.name] = entry
+    return [entries[s.name] for s in submissions]
+
+
+def build(
+    root: str | Path = "leaderboard",
+    protocols: Mapping[str, TaskProtocol] | None = None,
+    figures: bool = True,
+    step_timeout: float = 10.0,
+    log: Log = lambda message: None,
+    progress: bool = False,
+) -> BuildReport:
+    """Score what is missing or stale and write the board's files into ``root``.
+
+    ``protocols`` overrides the protocol of some tasks (tests use tiny ones); every other
+    task uses its own (:attr:`timegen.tasks.Task.protocol`). Problems are collected in the
+    report, never raised. ``log`` receives a line before each phase; ``progress`` shows an
+    overall bar over the runs on stderr.
+    """
+    root = Path(root)
+    (root / "results").mkdir(parents=True, exist_ok=True)
+    files = submission_files(root)
+    log(f"reading {len(files)} submission files in {root / 'submissions'} ...")
+    loaded, problems = load_each(files, root)
+    problems += duplicate_problems(loaded)
+    submissions = unique_names(loaded)
+    chosen = {
+        s.env_id: (protocols or {}).get(s.env_id) or get_task(s.env_id).protocol
+        for s in submissions
+    }
+    total = sum(map(_runs, submissions))
+    with tqdm(
+        total=total,
+        unit="run",
+        desc="leaderboard",
+        file=sys.stderr,
+        disable=not progress,
+        dynamic_ncols=True,
+    ) as bar:
+        entries = collect(root, submissions, chosen, figures, step_timeout, _Progress(bar, log))
+    problems += [f"{e.submission.path}: scoring failed: {e.error}" for e in entries if e.error]
+    kept = _previous_entries(root, files, loaded, problems)
+    problems += [
+        f"{e.submission.path}: its result scored on {e.summary['leaderboard']['scored_at'][:10]} "
+        "is kept on the board until the file is valid again"
+        for e in kept
+    ]
+    entries += kept
+    for entry in entries:
+        env_id = entry.submission.env_id
+        protocol = chosen.setdefault(
+            env_id, (protocols or {}).get(env_id) or get_task(env_id).protocol
+        )
+        entry.missing = tuple(missing_runs(entry.submission, protocol))
+    keep = names_to_keep(files)
+    if keep is not None:  # a file whose name cannot be read might own any folder
+        prune_results(root, keep)
+    return BuildReport(
+        entries, problems, write_board(root, entries, problems, chosen, figures, log)
+    )
+
+
+def _previous_entries(
+    root: Path, files: Sequence[Path], loaded: Sequence[Submission], problems: Sequence[str]
+) -> list[Entry]:
+    """Failed entries, with their earlier results, for the files that are invalid now."""
+    valid = {s.path for s in loaded}
+    out = []
+    for path in files:
+        if path.resolve() in valid:
+            continue
+        mine = [p for p in problems if p.startswith(str(path))]
+        entry = previous_entry(path, root, "; ".join(mine) or f"{path}: invalid")
+        if entry is not None:
+            out.append(entry)
+    return out
+
+
+def write_board(
+    root: Path,
+    entries: Sequence[Entry],
+    problems: Sequence[str],
+    protocols: Mapping[str, TaskProtocol],
+    figures: bool,
+    log: Log,
+) -> list[Path]:
+    """Write ``results.csv``, the figures, ``README.md`` and ``index.html``."""
+    board = rank(entries)
+    written = [write_csv(entries, root / "results.csv")]
+    if figures:
+        log(f"drawing the figures of {len(board)} task{'' if len(board) == 1 else 's'} ...")
+        written += write_plots(root, board)
+    date = board_date(entries)
+    log("writing README.md and index.html ...")
+    for name, render in (("README.md", readme.render_markdown), ("index.html", page.render_html)):
+        write_atomic(root / name, render(root, board, entries, problems, protocols, date))
+        written.append(root / name)
+    return written
+
+
+def board_date(entries: Sequence[Entry]) -> str:
+    """The date of the newest result on the board (today when there is none)."""
+    stamps = [
+        e.summary.get("leaderboard", {}).get("scored_at") or "" for e in entries if e.has_result
+    ]
+    return (max(stamps, default="") or now())[:10]

@@ -1,0 +1,111 @@
+"""A board's submission files: finding, loading and validating them.
+
+Problems (an invalid file, e.g. an unknown task; two submissions with one name) are
+returned as ``file:line: message`` strings, never raised, so the rest of a board is still
+built.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+from timegen.submission import Submission, SubmissionError, load_submission
+
+
+def submission_files(root: Path) -> list[Path]:
+    """The submission files of a board, sorted."""
+    return sorted((root / "submissions").glob("*.toml"))
+
+
+def read_leniently(path: Path) -> dict[str, Any] | None:
+    """A submission file's TOML table without validation (None if it cannot be read)."""
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return None
+
+
+def declared_name(path: Path) -> str | None:
+    """The ``name`` a submission file declares, read leniently (None if it cannot be read):
+    a file that fails validation still owns its results folder."""
+    name = (read_leniently(path) or {}).get("name")
+    return name if isinstance(name, str) else None
+
+
+def load_all(paths: Iterable[Path], root: Path | None = None) -> tuple[list[Submission], list[str]]:
+    """Load ``paths``; invalid files and every file of a duplicated name become problems.
+
+    ``root`` is the folder tree the submissions' paths must stay inside (a board's folder;
+    default: :func:`timegen.submission.load_submission`'s)."""
+    loaded, problems = load_each(paths, root)
+    return unique_names(loaded), problems + duplicate_problems(loaded)
+
+
+def load_each(
+    paths: Iterable[Path], root: Path | None = None
+) -> tuple[list[Submission], list[str]]:
+    """Load ``paths`` (each file once, inside ``root``); invalid files become problems."""
+    loaded: list[Submission] = []
+    problems: list[str] = []
+    unique = {Path(p).resolve(): Path(p) for p in reversed(list(paths))}  # each file once
+    for path in reversed(unique.values()):
+        try:
+            loaded.append(load_submission(path, root=root))
+        except SubmissionError as exc:
+            problems.extend(exc.problems)
+    return loaded, problems
+
+
+def duplicate_problems(submissions: Sequence[Submission]) -> list[str]:
+    """A problem per name that more than one of ``submissions`` uses."""
+    by_name: dict[str, list[Submission]] = {}
+    for sub in submissions:
+        by_name.setdefault(sub.name, []).append(sub)
+    return [
+        f"duplicate name {name!r} in {', '.join(str(s.path) for s in subs)}: names must be "
+        "unique; none is ranked"
+        for name, subs in by_name.items()
+        if len(subs) > 1
+    ]
+
+
+def unique_names(submissions: Sequence[Submission]) -> list[Submission]:
+    """``submissions`` without those whose name another one uses too."""
+    names = [s.name for s in submissions]
+    return [s for s in submissions if names.count(s.name) == 1]
+
+
+def validate(paths: Sequence[Path], root: Path | None = None) -> list[str]:
+    """Problems of the submission files ``paths`` (empty when all are valid).
+
+    With ``root`` (a board's folder), every path must stay inside it, and a name that another
+    submission of that board already uses is a problem.
+    """
+    valid, problems = load_all(paths, root)
+    if root is not None:
+        mine = {Path(p).resolve() for p in paths}
+        others, _ = load_each(p for p in submission_files(root) if p.resolve() not in mine)
+        taken = {s.name: s.path for s in others}
+        for sub in valid:
+            if sub.name in taken:
+                problems.append(
+                    f"{sub.path}: name {sub.name!r} is already used by {taken[sub.name]}"
+                )
+    return problems
+
+
+def requirements(paths: Sequence[Path]) -> list[str]:
+    """The extra pip requirements of the valid submissions among ``paths``, deduplicated."""
+    valid, _ = load_all(paths)
+    found = (r for s in valid for r in s.agent.get("requirements", []))
+    return list(dict.fromkeys(found))
+
+
+def names_to_keep(paths: Sequence[Path]) -> set[str] | None:
+    """The names whose results a build keeps: every name a submission file declares, valid or
+    not (None when some file's name cannot be read: then nothing may be removed)."""
+    names = {declared_name(p) for p in paths}
+    return None if None in names else names  # type: ignore[return-value]
