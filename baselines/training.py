@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -91,6 +91,32 @@ def run_identity(
     return identity
 
 
+@dataclass(frozen=True)
+class StopRule:
+    """Stop a run once the population's mean fitness has reached ``target`` in each of the
+    last ``patience`` generations (e.g. 0.95·H on a lifespan task: the agents reached H).
+
+    The rule reads only the run's history, so a resumed or extended run that already met it
+    stops at once, and a run is judged the same however often it was interrupted.
+    """
+
+    target: float
+    patience: int = 3
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.patience, int) and self.patience >= 1):
+            raise ValueError(f"patience must be an int >= 1, got {self.patience!r}")
+
+    def reached_at(self, means: Sequence[float]) -> int | None:
+        """The number of generations after which the rule was first met (None: not yet)."""
+        streak = 0
+        for generation, mean in enumerate(means, start=1):
+            streak = streak + 1 if mean >= self.target else 0
+            if streak >= self.patience:
+                return generation
+        return None
+
+
 @dataclass
 class TrainResult:
     """The outcome of :func:`run_es`."""
@@ -104,6 +130,8 @@ class TrainResult:
     diverged, tied``; length = generations)."""
     out: Path | None = None
     """The run directory."""
+    reached_at: int | None = None
+    """With a :class:`StopRule`: the generations after which it was met (None: never)."""
 
 
 def split_fitness(values: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
@@ -220,6 +248,7 @@ def run_es(
     progress: bool = False,
     checkpoint_interval: float = 0.0,
     extras_interval: float = 2.0,
+    stop: StopRule | None = None,
 ) -> TrainResult:
     """Run OpenAI-ES for ``generations`` generations from θ₀ = ``mean0`` (or ``mean0()``).
 
@@ -230,7 +259,9 @@ def run_es(
     from the state (after the state is on disk), at most every ``extras_interval`` seconds
     and always with the first and the last checkpoint; 0 writes them every generation. With
     ``checkpoint_interval`` > 0, checkpoints are at least that many seconds apart (the last
-    generation is always written). ``executor`` defaults to in-process evaluation.
+    generation is always written). ``executor`` defaults to in-process evaluation. With
+    ``stop``, the run ends early once the :class:`StopRule` is met (``generations`` is then
+    the most it runs).
     """
     if isinstance(generations, bool) or not isinstance(generations, int) or generations < 0:
         raise ValueError(f"generations must be an int >= 0, got {generations!r}")
@@ -250,7 +281,7 @@ def run_es(
     executor = executor or SerialExecutor(fitness)
     start = min(state.generation, generations)
     with tqdm(total=generations, initial=start, unit="gen", disable=not progress) as bar:
-        while state.generation < generations:
+        while state.generation < generations and not _met(stop, history):
             params, state = _generation(strategy, executor, params, state, history, checkpoints)
             checkpoints.hold(params, state, history)
             _show(bar, history)
@@ -261,7 +292,12 @@ def run_es(
         state=state,
         history=history.arrays(),
         out=None if directory is None else directory.path,
+        reached_at=None if stop is None else stop.reached_at(history.columns["mean"]),
     )
+
+
+def _met(stop: StopRule | None, history: History) -> bool:
+    return stop is not None and stop.reached_at(history.columns["mean"]) is not None
 
 
 _INIT_STREAM = 2
@@ -300,6 +336,12 @@ class TrainConfig:
     """Integer seed of the run. θ₀, all the ES noise and every episode derive from it."""
     episodes: int = 1
     """Episodes per candidate; its fitness is their mean."""
+    stop_at: float = 0.0
+    """Stop early once the population's mean fitness reaches this fraction of the best
+    possible (H, on a lifespan task) in ``patience`` consecutive generations; 0 never stops
+    early. Like ``generations``, not part of the run's identity."""
+    patience: int = 3
+    """Consecutive generations at ``stop_at`` that end the run."""
     es: ESHyperParams = RECIPE
     """The ES hyper-parameters (population, σ, α, sampling, shaping, optimizer, decays)."""
 
@@ -314,6 +356,20 @@ class TrainConfig:
             episodes=self.episodes,
             agent_options={"hidden": tuple(self.hidden)},
         )
+
+    def stop_rule(self, fitness: AgentFitness) -> StopRule | None:
+        """The :class:`StopRule` of ``stop_at`` and ``patience`` (None when ``stop_at`` is 0);
+        an error on a task without a best possible fitness (reward tasks)."""
+        if not self.stop_at:
+            return None
+        if not 0 < self.stop_at <= 1:
+            raise ValueError(f"stop_at must be in (0, 1], got {self.stop_at!r}")
+        if fitness.max_fitness is None:
+            raise ValueError(
+                f"stop_at needs a task with a best possible fitness; {self.env} is a reward "
+                "task (train it for a fixed number of generations)"
+            )
+        return StopRule(self.stop_at * fitness.max_fitness, self.patience)
 
     def problem(self, fitness: AgentFitness) -> dict[str, Any]:
         """What the run optimises (part of its identity in ``run.json``)."""
@@ -393,6 +449,7 @@ def train_agent(
             on_checkpoint=on_checkpoint,
             progress=progress,
             checkpoint_interval=checkpoint_interval,
+            stop=config.stop_rule(fitness),
         )
 
 
@@ -405,6 +462,7 @@ __all__ = [
     "RUN_FILE",
     "STATE_FILE",
     "RunDirectoryError",
+    "StopRule",
     "TrainConfig",
     "TrainResult",
     "check_run_directory",
