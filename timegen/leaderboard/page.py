@@ -96,21 +96,24 @@ def _figures(root: Path, task: str) -> list[str]:
     out = []
     for figure in task_figures(root, task):
         src = esc(figure.path.as_posix())
-        wide = ' class="wide"' if get_task(task).kind == "reward" else ""
         out.append(
-            f'<figure{wide}><a href="{src}"><img src="{src}" alt="{esc(figure.caption)}"></a>'
+            f'<figure><a href="{src}"><img src="{src}" alt="{esc(figure.caption)}"></a>'
             f"<figcaption>{esc(figure.caption)}</figcaption></figure>"
         )
     return out
 
 
 def _nav(board: Mapping[str, object], incomplete: bool, problems: bool) -> str:
-    links = [f'<a href="#{esc(slug(t))}">{esc(slug(t))}</a>' for t in board]
-    if incomplete:
-        links.append('<a href="#incomplete">Incomplete submissions</a>')
-    if problems:
-        links.append('<a href="#not-ranked">Not ranked</a>')
-    return f"<nav>Tasks: {' '.join(links)}</nav>" if links else ""
+    def links(tasks: list[str]) -> str:
+        return " ".join(f'<a href="#{esc(slug(t))}">{esc(slug(t))}</a>' for t in tasks)
+
+    paper = [t for t in board if not get_task(t).is_suite]
+    suite = [t for t in board if get_task(t).is_suite]
+    parts = [f"Tasks: {links(paper)}"] if paper else []
+    parts += [f"Perturbation suite: {links(suite)}"] if suite else []
+    parts += ['<a href="#incomplete">Incomplete submissions</a>'] if incomplete else []
+    parts += ['<a href="#not-ranked">Not ranked</a>'] if problems else []
+    return f"<nav>{' · '.join(parts)}</nav>" if parts else ""
 
 
 def _incomplete(waiting: Sequence[Entry], root: Path) -> list[str]:
