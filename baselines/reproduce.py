@@ -6,8 +6,12 @@ horizon (Figures 2-3, A = 14.78 for feedforward ABCD); and ABCD ANN / rate-ABCD 
 Ant at horizons 250, 500, 1000 (Figures 6-7, cumulative reward over time).
 
 A *cell* is one (agent kind, topology, horizon, training seed): train with ES
-(:func:`timegen.baselines.training.train_agent`, in-process), then evaluate the trained
-mean parameters θ for ``episodes`` uncapped lifetimes. Cells are independent jobs spread
+(:func:`timegen.baselines.training.train_agent`, in-process) until the population's mean
+fitness reaches ``stop_at``·H in ``patience`` consecutive generations or ``generations`` have
+run, then evaluate the trained mean parameters θ for ``episodes`` uncapped lifetimes. Every
+cell records whether it reached H and after how many generations (``cells.csv``); cells that
+did not are kept and shown, but the horizon regression and the verdicts
+(:mod:`timegen.baselines.verdicts`) use only those that did. Cells are independent jobs spread
 over the executor (:mod:`timegen.jobs`); a finished cell leaves ``cells/<cell>.csv`` and is
 skipped when the command is run again, an interrupted one resumes its ES run. The ES
 settings of a grid are an :class:`~timegen.baselines.es.ESHyperParams`
@@ -30,14 +34,18 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
+import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
 from timegen import metrics, plots
+from timegen.baselines import verdicts
 from timegen.baselines.checkpoint import load_checkpoint
 from timegen.baselines.es import ESHyperParams
 from timegen.baselines.training import RECIPE, TrainConfig, train_agent
 from timegen.evaluate import evaluate
+from timegen.files import write_atomic
 from timegen.jobs import iter_jobs
 from timegen.lifetimes import make_table, read_table, write_table
 from timegen.protocol import EVAL_SEED
@@ -61,6 +69,11 @@ class Experiment:
     """The ES settings of every cell (population, σ, α, sampling, shaping, optimizer)."""
     neuron: str = "lif"
     train_episodes: int = 1
+    stop_at: float = 0.95
+    """Train a cell until the population's mean fitness reaches this fraction of H (lifespan
+    tasks; 0: always ``generations``)..."""
+    patience: int = 3
+    """... in this many consecutive generations; a cell that does so *reached H*."""
     shipped: bool = False
     """Evaluate the checkpoints shipped in ``timegen/baselines/checkpoints`` instead of
     training (what the README's Quickstart runs)."""
@@ -104,9 +117,9 @@ CARTPOLE = Experiment(
     topologies=("ff", "rnn"),
     horizons=(100, 200, 400, 800, 1600, 3000),
     seeds=(0, 1, 2),
-    generations=100,
-    episodes=2,
-    max_lifetime=10_000_000,
+    generations=300,  # at most: a cell stops once it reached H
+    episodes=5,
+    max_lifetime=10_000_000,  # the paper's 10⁷ steps
 )
 CARTPOLE_QUICK = replace(
     CARTPOLE,
@@ -119,6 +132,7 @@ CARTPOLE_QUICK = replace(
     es=replace(RECIPE, population=32),
 )
 CARTPOLE_SHIPPED = replace(CARTPOLE, episodes=2, max_lifetime=100_000, shipped=True)
+"""The Quickstart: the shipped checkpoints of :data:`CARTPOLE`, 2 lifetimes each to 10⁵."""
 ANT = Experiment(
     name="ant",
     env_id="timegen/Ant-v5",
@@ -126,10 +140,11 @@ ANT = Experiment(
     topologies=("ff",),
     horizons=(250, 500, 1000),
     seeds=(0,),
-    generations=12,
-    episodes=1,
-    max_lifetime=10_000,
+    generations=100,
+    episodes=2,
+    max_lifetime=10_000,  # 10·H for the longest horizon
     es=replace(RECIPE, population=32, sigma=0.05),
+    stop_at=0.0,  # a reward task has no best possible fitness: always 100 generations
 )
 ANT_QUICK = replace(
     ANT,
@@ -139,6 +154,9 @@ ANT_QUICK = replace(
     max_lifetime=200,
     es=replace(ANT.es, population=8),
 )
+BASELINE_AGENTS = ("random", "static")
+"""Reward-task yardsticks evaluated beside the agents: uniform random actions, and the
+zero action (:class:`YardstickAgent`)."""
 EXPERIMENTS = {
     ("cartpole", False): CARTPOLE,
     ("cartpole", True): CARTPOLE_QUICK,
@@ -165,6 +183,50 @@ RULE_PANELS = {
 }
 
 
+def shipped_training(cell: Cell) -> dict[str, Any]:
+    """How a shipped checkpoint was trained, from the checkpoints' ``MANIFEST.json``:
+    generations run, when it reached H (None: it did not) and its final mean fitness."""
+    manifest = json.loads((shipped_checkpoints() / "MANIFEST.json").read_text())
+    entry = manifest["files"].get(f"{cell.name}.npz", {})
+    return {
+        "generations": entry.get("generations"),
+        "reached_at": entry.get("reached_at"),
+        "final_mean_fitness": entry.get("final_mean_fitness", math.nan),
+    }
+
+
+class YardstickAgent:
+    """A reward task's yardstick: ``random`` (uniform random actions, seeded per lifetime)
+    or ``static`` (the zero action, the middle of the box)."""
+
+    def __init__(self, name: str, action_space: gym.spaces.Box):
+        if name not in BASELINE_AGENTS:
+            raise ValueError(f"yardstick must be one of {BASELINE_AGENTS}, got {name!r}")
+        self.name, self.space = name, action_space
+
+    def reset(self, seed: int | None = None) -> None:
+        """Start a lifetime; ``random`` draws its actions from ``seed``."""
+        self.space.seed(seed)
+
+    def act(self, obs: Any) -> np.ndarray:
+        """A random action, or the centre of the action box."""
+        if self.name == "random":
+            return self.space.sample()
+        return ((self.space.low + self.space.high) / 2).astype(self.space.dtype)
+
+
+def run_yardstick(job: tuple[Experiment, str, int, str]) -> dict[str, Any]:
+    """Evaluate one yardstick at one horizon (a picklable job); ``cells/<name>-h<H>.csv``."""
+    exp, name, horizon, out = job
+    env = gym.make(exp.env_id, horizon=horizon)
+    agent = YardstickAgent(name, env.action_space)
+    env.close()
+    table = evaluate(agent, exp.env_id, horizon, episodes=exp.episodes, seed=EVAL_SEED,
+                     max_lifetime=exp.max_lifetime, name=name)  # fmt: skip
+    write_table(table, Path(out) / "cells" / f"{name}-h{horizon}.csv")
+    return {"cell": f"{name}-h{horizon}"}
+
+
 def run_cell(job: tuple[Cell, str]) -> dict[str, Any]:
     """Train one cell (resuming an interrupted run) and evaluate it; returns its timings."""
     cell, out_text = job
@@ -180,18 +242,26 @@ def run_cell(job: tuple[Cell, str]) -> dict[str, Any]:
         generations=exp.generations,
         seed=cell.seed,
         episodes=exp.train_episodes,
+        stop_at=exp.stop_at,
+        patience=exp.patience,
         es=exp.es,
     )
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     if exp.shipped:
         checkpoint = shipped_checkpoints() / f"{cell.name}.npz"
+        training = shipped_training(cell)
     else:
         resume = (run_dir / "run.json").exists()
-        train_agent(config, run_dir, executor="serial", resume=resume)
+        result = train_agent(config, run_dir, executor="serial", resume=resume)
         checkpoint = out / "checkpoints" / f"{cell.name}.npz"
         checkpoint.parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(run_dir / "agent_mean.npz", checkpoint)
-    trained = time.perf_counter()
+        training = {
+            "generations": int(result.state.generation),
+            "reached_at": result.reached_at,
+            "final_mean_fitness": float(result.history["mean"][-1]),
+        }
+    trained, cpu_trained = time.perf_counter(), time.process_time()
     agent = load_checkpoint(checkpoint).make_agent()
     table = evaluate(
         agent,
@@ -204,17 +274,32 @@ def run_cell(job: tuple[Cell, str]) -> dict[str, Any]:
         run=cell.seed,
     )
     (out / "cells").mkdir(parents=True, exist_ok=True)
-    write_table(table, out / "cells" / f"{cell.name}.csv")
     timing = {
         "cell": cell.name,
+        "agent": cell.agent,
+        "horizon": cell.horizon,
+        "run": cell.seed,
+        **training,
+        # a reward task has no best possible fitness, so "reached H" is not defined there
+        "reached_h": training["reached_at"] is not None if exp.stop_at else None,
+        "max_generations": exp.generations,
         "train_seconds": trained - start,
         "eval_seconds": time.perf_counter() - trained,
-        "final_mean_fitness": (
-            math.nan if exp.shipped else float(pd.read_csv(run_dir / "log.csv")["mean"].iloc[-1])
-        ),
+        "train_cpu_seconds": cpu_trained - cpu_start,
+        "eval_cpu_seconds": time.process_time() - cpu_trained,
     }
-    (out / "cells" / f"{cell.name}.json").write_text(json.dumps(timing))
+    write_atomic(out / "cells" / f"{cell.name}.json", json.dumps(timing))
+    write_table(table, out / "cells" / f"{cell.name}.csv")  # last: it marks the cell done
     return timing
+
+
+def training_note(timing: dict[str, Any]) -> str:
+    """How a cell's training went, in a few words (the progress bar, the report)."""
+    if timing["reached_h"] is None:
+        return f"trained {timing['generations']} generations"
+    if timing["reached_h"]:
+        return f"reached H after {timing['reached_at']} generations"
+    return f"did not reach H in {timing['generations']} generations"
 
 
 def _quiet(line: str) -> None:
@@ -252,56 +337,101 @@ def run_experiment(
     bar = tqdm(total=len(cells), initial=len(cells) - len(todo), unit="cell", disable=not progress)
     with bar:
         for _, timing in iter_jobs(executor, run_cell, jobs, workers, address):
-            fitness = timing["final_mean_fitness"]  # NaN for shipped cells: nothing trained
-            trained = "" if math.isnan(fitness) else f" fitness {fitness:.0f}"
-            bar.set_postfix_str(f"{timing['cell']}{trained}")
+            bar.set_postfix_str(f"{timing['cell']} {training_note(timing)}")
             bar.update(1)
+    yardsticks = [] if exp.stop_at or exp.shipped else [
+        (exp, name, h, str(out)) for name in BASELINE_AGENTS for h in exp.horizons
+        if not (out / "cells" / f"{name}-h{h}.csv").exists()
+    ]  # fmt: skip
+    if yardsticks:
+        say(f"evaluating the random and static yardsticks ({len(yardsticks)} jobs)...")
+        for _ in iter_jobs(executor, run_yardstick, yardsticks, workers, address):
+            pass
     say("summarising: the lifetimes table, bootstrap confidence intervals and figures...")
     return write_outputs(exp, out, start)
 
 
 def write_outputs(exp: Experiment, out: Path, start: float) -> dict[str, Any]:
-    """Gather the cells into the lifetimes table, results tables, figures and report (whose
-    wall time runs from ``start``, a ``time.perf_counter()``, to the figures written)."""
-    tables = [read_table(out / "cells" / f"{c.name}.csv") for c in exp.cells()]
+    """Gather the cells into the lifetimes table, ``cells.csv``, results tables, verdicts,
+    figures and report (whose wall time runs from ``start``, a ``time.perf_counter()``, to
+    the figures written)."""
+    names = [c.name for c in exp.cells()]
+    if not exp.stop_at and not exp.shipped:
+        names += [f"{y}-h{h}" for y in BASELINE_AGENTS for h in exp.horizons]
+    tables = [read_table(out / "cells" / f"{name}.csv") for name in names]
     table = pd.concat(tables, ignore_index=True) if tables else make_table([])
     write_table(table, out / "lifetimes.csv")
     timings = [json.loads((out / "cells" / f"{c.name}.json").read_text()) for c in exp.cells()]
+    cells = pd.DataFrame(timings)
+    cells.to_csv(out / "cells.csv", index=False)
     report: dict[str, Any] = {
         "experiment": exp.name,
         "settings": asdict(exp),
-        "cpu_seconds_train": sum(t["train_seconds"] for t in timings),
-        "cpu_seconds_eval": sum(t["eval_seconds"] for t in timings),
+        "cells": len(cells),
+        "cells_reached_h": int(cells["reached_h"].fillna(False).astype(bool).sum()),
+        "cells_unjudged": int(cells["reached_h"].isna().sum()),
+        "cpu_seconds_train": float(cells["train_cpu_seconds"].sum()),
+        "cpu_seconds_eval": float(cells["eval_cpu_seconds"].sum()),
         "python": platform.python_version(),
     }
     if exp.env_id.endswith("CartPole-v1"):
-        by_h = metrics.lifespan_by_horizon(table)
-        regression = metrics.horizon_regression(table)
-        by_h.to_csv(out / "results_by_horizon.csv", index=False)
-        regression.to_csv(out / "regression.csv", index=False)
         kind = "lifespan"
+        by_h = with_reached_counts(metrics.lifespan_by_horizon(table), cells)
+        reached, _, _ = verdicts.reached_only(table, cells)
+        regression = metrics.horizon_regression(reached)
+        excluded = cells[~cells["reached_h"].astype(bool)].groupby("agent").size()
+        regression["cells_excluded"] = [int(excluded.get(a, 0)) for a in regression["agent"]]
+        regression.to_csv(out / "regression.csv", index=False)
         report["regression"] = regression.to_dict("records")
+        found = verdicts.judge_ann_slopes(table, cells) + verdicts.judge_snn_indefinite(
+            table, cells
+        )
     else:
-        by_h = metrics.reward_by_horizon(table)
-        by_h.to_csv(out / "results_by_horizon.csv", index=False)
         kind = "reward"
+        by_h = metrics.reward_by_horizon(table)
+        found = ant_verdicts(table)
+    by_h.to_csv(out / "results_by_horizon.csv", index=False)
+    verdicts.verdict_table(found).to_csv(out / "verdicts.csv", index=False)
     report["by_horizon"] = by_h.to_dict("records")
+    report["verdicts"] = [v.to_dict() for v in found]
     for filename, groups in RULE_PANELS[exp.name].items():
         plots.panels(table, groups, out / filename, kind)
     report["wall_seconds_this_invocation"] = time.perf_counter() - start
-    (out / "report.json").write_text(json.dumps(report, indent=2, default=str) + "\n")
+    write_atomic(out / "report.json", json.dumps(report, indent=2, default=str) + "\n")
     return report
 
 
+def with_reached_counts(by_h: pd.DataFrame, cells: pd.DataFrame) -> pd.DataFrame:
+    """``by_h`` with ``cells`` and ``cells_reached_h`` per (agent, horizon)."""
+    counts = cells.groupby(["agent", "horizon"])["reached_h"].agg(
+        cells="size", cells_reached_h=lambda r: int(r.astype(bool).sum())
+    )
+    return by_h.merge(counts.reset_index(), on=["agent", "horizon"], how="left")
+
+
+def ant_verdicts(table: pd.DataFrame) -> list[verdicts.Verdict]:
+    """Claim 3, with the random yardstick's in-horizon rate (upper end of its CI) as the
+    bar an agent must clear to count as walking."""
+    random = table[table["agent"] == "random"]
+    rates = np.array([metrics.cumulative_return(r, np.array([r["horizon"]]))[0] / r["horizon"]
+                      for r in random.to_dict("records")])  # fmt: skip
+    bar = metrics.interval(np.mean, rates).high if rates.size > 1 else math.inf
+    return verdicts.judge_ant(table, random_rate=bar)
+
+
 def format_report(report: dict[str, Any]) -> str:
-    """The results as a short text table."""
+    """The results as a short text table, then what they say, in plain words."""
     lines = []
     for row in report["by_horizon"]:
+        mark = ""
+        if row.get("cells") and row.get("cells_reached_h") != row["cells"]:
+            mark = f"  (reached H: {row['cells_reached_h']} of {row['cells']} cells)"
         if "mean_lifespan" in row:
             lines.append(
                 f"{row['agent']:>14} H={row['horizon']:>5}  mean uncapped lifespan "
                 f"{row['mean_lifespan']:>12,.0f} [{row['mean_lifespan_low']:,.0f}, "
                 f"{row['mean_lifespan_high']:,.0f}]  indefinite {row['indefinite_fraction']:.0%}"
+                + mark
             )
         else:
             lines.append(
@@ -312,46 +442,114 @@ def format_report(report: dict[str, Any]) -> str:
     for fit in report.get("regression", []):
         lines.append(
             f"{fit['agent']:>14} mean lifespan = {fit['A']:.2f}·H + {fit['B']:.0f}  "
-            f"(A 95% CI [{fit['A_low']:.2f}, {fit['A_high']:.2f}], R² {fit['r2']:.2f})"
+            f"(A 95% CI [{fit['A_low']:.2f}, {fit['A_high']:.2f}], R² {fit['r2']:.2f}; "
+            f"{fit['cells_excluded']} cells that did not reach H left out)"
         )
+    lines += ["", *plain_words(report)]
     lines.append(
         f"wall time {report['wall_seconds_this_invocation']:.0f} s "
-        f"(train {report['cpu_seconds_train']:.0f} s, evaluate {report['cpu_seconds_eval']:.0f} s"
-        " summed over cells)"
+        f"(process time: train {report['cpu_seconds_train']:.0f} s, evaluate "
+        f"{report['cpu_seconds_eval']:.0f} s, summed over cells)"
     )
     return "\n".join(lines)
 
 
-def ship(out: Path, checkpoints: Path, submissions: Path, command: str) -> list[Path]:
+def plain_words(report: dict[str, Any]) -> list[str]:
+    """Which agents outlive their horizon, which are indefinite, and the verdict on each of
+    the paper's claims (the Quickstart's last lines)."""
+    lines = []
+    rows = [r for r in report["by_horizon"] if "indefinite_fraction" in r]
+    if rows:
+        cap = report["settings"]["max_lifetime"]
+        by_agent: dict[str, list[dict[str, Any]]] = {}
+        for row in rows:
+            by_agent.setdefault(row["agent"], []).append(row)
+        outlive = [
+            a for a, rs in by_agent.items() if all(r["median_lifespan_ratio"] > 1 for r in rs)
+        ]
+        indefinite = [
+            a for a, rs in by_agent.items() if all(r["indefinite_fraction"] == 1 for r in rs)
+        ]
+        lines.append(
+            "Outlive their training horizon at every H (median lifespan > H): "
+            + (", ".join(outlive) or "none")
+        )
+        lines.append(
+            f"Indefinite at every H (every lifetime reached the {cap:,}-step cap): "
+            + (", ".join(indefinite) or "none")
+        )
+        lines.append(
+            f"{report['cells_reached_h']} of {report['cells']} trained agents reached their "
+            "horizon in training; the regression and the verdicts use only those."
+        )
+    lines.append("What this says about the paper's claims:")
+    for v in report.get("verdicts", []):
+        lines.append(f"  {v['agent']}: {v['verdict']} ({v['reason']})")
+    return lines
+
+
+def describe_training(exp: Experiment, cells: list[dict[str, Any]], command: str) -> str:
+    """How a reference entry's agents were trained and whether they reached H (one line for
+    its submission's ``description``)."""
+    es = exp.es
+    mirrored = ", mirrored sampling" if es.antithetic else ""
+    recipe = (f"OpenAI-ES, population {es.population}, σ {es.sigma}, {es.optimizer} lr "
+              f"{es.lr}{mirrored}, {es.shaping} fitness")  # fmt: skip
+    if exp.stop_at:
+        until = (f"until the population's mean fitness reached {exp.stop_at:g}·H for "
+                 f"{exp.patience} generations (at most {exp.generations})")  # fmt: skip
+        reached = sum(bool(c.get("reached_h")) for c in cells)
+        outcome = f"; {reached} of {len(cells)} agents reached H"
+    else:
+        until, outcome = f"for {exp.generations} generations", ""
+    seeds = ", ".join(map(str, exp.seeds))
+    return f"Trained with {recipe}, {until}, seeds {seeds}, by `{command}`{outcome}."
+
+
+def ship(exp: Experiment, out: Path, checkpoints: Path, submissions: Path,
+         command: str) -> list[Path]:  # fmt: skip
     """Copy a finished full run's checkpoints into the package and enter them as submissions.
 
-    Writes ``checkpoints/<cell>.npz``, ``checkpoints/MANIFEST.json`` (the command, the
-    experiment settings and every file's cell) and one ``submissions/<agent>.toml`` per
-    (kind, topology) listing its checkpoints per training horizon.
+    Writes ``checkpoints/<prefix><cell>.npz`` (prefix ``ant-`` for the Ant), records in
+    ``checkpoints/MANIFEST.json`` the command, the experiment settings and every file's
+    cell with how its training went (generations, ``reached_at``, ``reached_h``), and writes
+    one ``submissions/<prefix><agent>.toml`` per (kind, topology) listing its checkpoints per
+    training horizon, its description saying how it was trained and whether it reached H.
     """
+    prefix = "" if exp.name == "cartpole" else f"{exp.name}-"
     exp_settings = json.loads((out / "experiment.json").read_text())
     checkpoints.mkdir(parents=True, exist_ok=True)
     submissions.mkdir(parents=True, exist_ok=True)
-    cells = CARTPOLE.cells()
-    for cell in cells:
-        shutil.copyfile(out / "checkpoints" / f"{cell.name}.npz", checkpoints / f"{cell.name}.npz")
-    manifest = {
-        "command": command,
-        "experiment": exp_settings,
-        "files": {f"{c.name}.npz": asdict(c) | {"experiment": exp_settings["name"]} for c in cells},
-    }
-    (checkpoints / "MANIFEST.json").write_text(json.dumps(manifest, indent=2, default=str) + "\n")
+    manifest_path = checkpoints / "MANIFEST.json"
+    manifest = json.loads(manifest_path.read_text()) if manifest_path.exists() else {"files": {}}
+    manifest.setdefault("experiments", {})[exp.name] = {"command": command,
+                                                        "experiment": exp_settings}  # fmt: skip
+    training: dict[str, dict[str, Any]] = {}
+    for cell in exp.cells():
+        name = f"{prefix}{cell.name}.npz"
+        shutil.copyfile(out / "checkpoints" / f"{cell.name}.npz", checkpoints / name)
+        timing = json.loads((out / "cells" / f"{cell.name}.json").read_text())
+        training[cell.name] = timing
+        manifest["files"][name] = {
+            "experiment": exp.name, "kind": cell.kind, "topology": cell.topology,
+            "horizon": cell.horizon, "seed": cell.seed,
+            **{k: timing.get(k) for k in ("generations", "reached_at", "reached_h",
+                                          "final_mean_fitness")},
+        }  # fmt: skip
+    manifest.pop("command", None)  # the first format kept one command for every file
+    manifest.pop("experiment", None)
+    write_atomic(manifest_path, json.dumps(manifest, indent=2, default=str) + "\n")
     written = []
     relative = Path("..", "..", *checkpoints.parts[-2:])
-    for kind in CARTPOLE.kinds:
-        for topology in CARTPOLE.topologies:
+    for kind in exp.kinds:
+        for topology in exp.topologies:
             agent = f"{kind}-{topology}"
+            mine = [training[c.name] for c in exp.cells() if c.agent == agent]
             lines = [
-                f'name = "{agent}"',
+                f'name = "{prefix}{agent}"',
                 'authors = ["timegen reference agents"]',
-                f'env_id = "{CARTPOLE.env_id}"',
-                f'description = "Reference {kind} ({topology}), trained by '
-                f'`{command}` (seeds {", ".join(map(str, CARTPOLE.seeds))})"',
+                f'env_id = "{exp.env_id}"',
+                f"description = {json.dumps(describe_training(exp, mine, command))}",
                 "",
                 "[agent]",
                 f'kind = "{kind}"',
@@ -359,12 +557,13 @@ def ship(out: Path, checkpoints: Path, submissions: Path, command: str) -> list[
                 "",
                 "[checkpoints]",
             ]
-            for horizon in CARTPOLE.horizons:
+            for horizon in exp.horizons:
                 files = ", ".join(
-                    f'"{relative / f"{agent}-h{horizon}-s{seed}.npz"}"' for seed in CARTPOLE.seeds
+                    f'"{relative / f"{prefix}{agent}-h{horizon}-s{seed}.npz"}"'
+                    for seed in exp.seeds
                 )
                 lines.append(f'"{horizon}" = [{files}]')
-            path = submissions / f"{agent}.toml"
-            path.write_text("\n".join(lines) + "\n")
+            path = submissions / f"{prefix}{agent}.toml"
+            write_atomic(path, "\n".join(lines) + "\n")
             written.append(path)
     return written
