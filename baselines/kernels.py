@@ -27,6 +27,9 @@ from timegen.baselines.networks import Layout
 from timegen.baselines.neurons import TIE_WEIGHT, SNNSettings, encode_observation
 from timegen.baselines.numerics import DTYPE, TINY, fast_tanh
 from timegen.baselines.rules import trace_decay
+from timegen.envs.cartpole import cartpole_step as _cartpole_step
+from timegen.envs.compiled import is_truncated as _is_truncated
+from timegen.horizon import is_censored, is_truncated, step_limit
 
 STATIC, HEBBIAN, OJA, ABCD, STDP = 0, 1, 2, 3, 4
 GAINS = 8
@@ -396,8 +399,6 @@ def _snn_step_all(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv
 
 # ---------------------------------------------------------------- CartPole (Gymnasium physics)
 
-from timegen.envs.cartpole import cartpole_step as _cartpole_step  # noqa: E402
-
 
 @njit(cache=True)
 def _argmax(x, p):
@@ -440,7 +441,7 @@ def _ann_cartpole(rule, rec, ws, rs, cw, cr, xs, prev, acc, acc2, u, chk, state,
         for p in range(nb):
             alive += lf[p] < 0
         t = 0
-        while t < cap and alive > 0:
+        while not _is_truncated(t, cap) and alive > 0:
             for k in range(4):
                 for p in range(nb):
                     obs[k, p] = np.float32(st[k, p])
@@ -464,7 +465,7 @@ def _snn_cartpole(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv
         for p in range(nb):
             alive += lf[p] < 0
         t = 0
-        while t < cap and alive > 0:
+        while not _is_truncated(t, cap) and alive > 0:
             for k in range(4):
                 for p in range(nb):
                     o, g = np.float32(st[k, p]), consts[GAINS + k]
@@ -690,7 +691,8 @@ def cartpole_initial_states(seeds: Sequence[int]) -> np.ndarray:
 def cartpole_arguments(
     agent, params: np.ndarray, horizon: int | None, max_lifetime: int, seeds: int | Sequence[int]
 ) -> tuple:
-    """Checked arguments of the CartPole kernels: ``(agent, params (P, M), seeds, cap)``."""
+    """Checked arguments of the CartPole kernels: ``(agent, params (P, M), seeds, cap)``;
+    ``cap`` is :func:`timegen.horizon.step_limit`, the step at which a lifetime is truncated."""
     from timegen.baselines.agents import AgentSpec, make_agent
 
     if isinstance(agent, AgentSpec):
@@ -702,8 +704,7 @@ def cartpole_arguments(
     seeds = [int(seeds)] * n_pop if np.ndim(seeds) == 0 else [int(s) for s in seeds]
     if len(seeds) != n_pop:
         raise ValueError(f"got {len(seeds)} seeds for {n_pop} individuals")
-    cap = int(max_lifetime if horizon is None else min(horizon, max_lifetime))
-    return agent, params, seeds, cap
+    return agent, params, seeds, step_limit(horizon, max_lifetime)
 
 
 def cartpole_lifetimes(
@@ -738,7 +739,7 @@ def cartpole_lifetimes(
     else:
         _snn_cartpole(*net._snn_args(), state, cap, life, term, div)
     life, term, div = (from_blocks(a, n_pop) for a in (life, term, div))
-    return CartPoleLifetimes(life, term, ~(term | div), div)
+    return CartPoleLifetimes(life, term, is_censored(term | div, is_truncated(life, cap)), div)
 
 
 def num_threads() -> int:

@@ -60,6 +60,8 @@ from timegen.baselines.kernels import (
     snn_constants,
 )
 from timegen.baselines.numerics import DTYPE
+from timegen.envs.compiled import is_truncated as _is_truncated
+from timegen.horizon import is_censored, is_truncated
 
 INF = np.float32(np.inf)
 
@@ -273,7 +275,7 @@ def _ann_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p, st, cap, actions):
     u = np.zeros(wide, DTYPE)
     n_out = sizes[n_layers]
     t = 0
-    while t < cap:
+    while not _is_truncated(t, cap):
         for k in range(4):
             xs[0, k] = np.float32(st[k, p])
         finite = True  # every input sum of this step is finite
@@ -346,7 +348,7 @@ def _snn_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p, st, cap, substeps, 
     n_out = sizes[n_layers]
     n_obs = sizes[0] // 2
     t = 0
-    while t < cap:
+    while not _is_truncated(t, cap):
         for k in range(n_obs):
             o, g = np.float32(st[k, p]), consts[GAINS + k]
             cur[0, k] = max(o, ZERO) * g
@@ -521,7 +523,7 @@ def cartpole_lifetimes_single(
         consts = snn_constants(s, int(sizes[0]) // 2)
         _snn_lifetimes(code, rec, w, r, cw, cr, sizes, woff, roff, int(s.substeps), consts,
                        state, cap, life, term, div, actions)  # fmt: skip
-    res = CartPoleLifetimes(life, term, ~(term | div), div)
+    res = CartPoleLifetimes(life, term, is_censored(term | div, is_truncated(life, cap)), div)
     if record_actions:
         object.__setattr__(res, "actions", actions)
     return res

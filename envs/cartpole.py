@@ -17,13 +17,16 @@ from gymnasium.envs.classic_control.cartpole import CartPoleEnv as GymCartPoleEn
 from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv as GymCartPoleVectorEnv
 from gymnasium.vector import AutoresetMode
 
+from timegen.envs.compiled import count_step, is_truncated, reset_all, reset_counts
 from timegen.horizon import (
     DEFAULT_MAX_LIFETIME,
     HorizonArg,
     check_horizon,
     check_max_lifetime,
     per_env_horizons,
+    step_limits,
 )
+from timegen.recording import LifetimeCounters
 
 
 class CartPoleEnv(GymCartPoleEnv):
@@ -89,11 +92,14 @@ def cartpole_step(state, i, action):  # fmt: skip
 
 @numba.njit(cache=True)
 def _step_cartpoles(state, action, steps, limits, prev_done, fresh, sutton_barto,
-                    obs, reward, terminated, truncated):  # fmt: skip
+                    obs, reward, terminated, truncated,
+                    horizon, schedule, total, at_horizon, taken, next_sample,
+                    samples):  # fmt: skip
     """One Euler step of every CartPole, in Gymnasium's operation order (bit-identical).
 
     Environments that ended on the previous step are reset instead to the next column of
     ``fresh`` (Gymnasium's NEXT_STEP autoreset: reward 0, not terminated, not truncated).
+    Every step taken is counted in the lifetime counters (:mod:`timegen.recording`).
     """
     k = 0
     for i in range(state.shape[1]):
@@ -105,12 +111,15 @@ def _step_cartpoles(state, action, steps, limits, prev_done, fresh, sutton_barto
             reward[i] = 0.0
             terminated[i] = False
             truncated[i] = False
+            reset_counts(i, schedule, total, at_horizon, taken, next_sample)
         else:
             done = cartpole_step(state, i, action[i])
             steps[i] += 1
             terminated[i] = done
-            truncated[i] = steps[i] >= limits[i]
+            truncated[i] = is_truncated(steps[i], limits[i])
             reward[i] = (-1.0 if done else 0.0) if sutton_barto else 1.0
+            count_step(i, steps[i], reward[i], horizon, schedule, total, at_horizon, taken,
+                       next_sample, samples)  # fmt: skip
         for j in range(4):
             obs[i, j] = state[j, i]
 
@@ -126,8 +135,10 @@ class CartPoleVectorEnv(GymCartPoleVectorEnv):
     - step counters are int64, so lifetimes far beyond 2**31 steps are counted correctly.
 
     Autoreset is ``NEXT_STEP``: the step after an episode ends resets that environment and
-    returns reward 0. When episodes end, ``info["timegen"]`` holds arrays ``lifespan``,
-    ``terminated`` and ``censored``, valid where the mask ``info["_timegen"]`` is True.
+    returns reward 0. When episodes end, ``info["timegen"]`` holds the lifetime's record,
+    the one the scalar id's recorder gives (:mod:`timegen.lifetimes`: ``lifespan``,
+    ``censored``, returns split at ``training_horizon`` or the env's horizon, checkpoints),
+    in an object array valid where the mask ``info["_timegen"]`` is True.
     """
 
     metadata = {  # noqa: RUF012 (Gymnasium's convention: a class-level dict)
@@ -151,8 +162,9 @@ class CartPoleVectorEnv(GymCartPoleVectorEnv):
         horizons = per_env_horizons(horizon, num_envs)
         self.horizons = horizons
         self.training_horizon = check_horizon(training_horizon)
-        self.limits = np.array(
-            [self.max_lifetime if h is None else h for h in horizons], dtype=np.int64
+        self.limits = step_limits(horizons, self.max_lifetime)
+        self._counts = LifetimeCounters(
+            [self.training_horizon or h for h in horizons], int(self.limits.max())
         )
         super().__init__(
             num_envs=num_envs,
@@ -167,6 +179,7 @@ class CartPoleVectorEnv(GymCartPoleVectorEnv):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         obs, info = super().reset(seed=seed, options=options)
         self.steps = np.zeros(self.num_envs, dtype=np.int64)
+        reset_all(np.arange(self.num_envs), *self._counts.resetting)
         return obs, info
 
     def step(
@@ -205,15 +218,12 @@ class CartPoleVectorEnv(GymCartPoleVectorEnv):
             reward,
             terminated,
             truncated,
+            *self._counts.arguments,
         )
         done = terminated | truncated
         self.prev_done = done
         info: dict[str, Any] = {}
         if done.any():
-            info["timegen"] = {
-                "lifespan": np.where(done, self.steps, 0),
-                "terminated": terminated.copy(),
-                "censored": truncated & ~terminated,
-            }
+            info["timegen"] = self._counts.records(done, self.steps, terminated, truncated)
             info["_timegen"] = done.copy()
         return obs, reward, terminated, truncated, info

@@ -24,17 +24,24 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from timegen.envs.compiled import count_steps, reset_all
 from timegen.horizon import (
     DEFAULT_MAX_LIFETIME,
     HorizonArg,
     check_horizon,
     check_max_lifetime,
+    is_truncated,
     per_env_horizons,
+    step_limits,
 )
 from timegen.perturbations import Perturbation
+from timegen.recording import LifetimeCounters
 from timegen.wrappers import apply_horizon
 
 SeedArg = int | Sequence[int | None] | None
+
+ANT_REWARD_KEY = "reward_forward"
+"""The ``info`` key whose sum is an Ant lifetime's recorded return (its forward progress)."""
 
 
 def make_ant(
@@ -94,7 +101,7 @@ def make_ant(
         horizon,
         max_lifetime,
         training_horizon,
-        reward_key="reward_forward",
+        reward_key=ANT_REWARD_KEY,
         perturbation=perturbation,
     )
 
@@ -280,8 +287,10 @@ class AntVectorEnv(VectorEnv):
     **Autoreset** is ``NEXT_STEP``: the step after an episode ends resets that environment,
     returns its reset observation, reward 0, and only the reset ``info`` keys
     (``x_position``, ``y_position``, ``distance_from_origin``). When episodes end,
-    ``info["timegen"]`` holds arrays ``lifespan``, ``terminated`` and ``censored``, valid
-    where the mask ``info["_timegen"]`` is True.
+    ``info["timegen"]`` holds each lifetime's record, the one the scalar id's recorder gives
+    (:mod:`timegen.lifetimes`; returns sum ``info["reward_forward"]``, split at
+    ``training_horizon`` or the env's horizon), in an object array valid where the mask
+    ``info["_timegen"]`` is True.
 
     ``nthread`` threads (including the caller's; 0: one per CPU) run the simulations.
     ``training_horizon`` is recorded for the scorer, as on the scalar id. Other keywords go
@@ -317,8 +326,9 @@ class AntVectorEnv(VectorEnv):
         self.max_lifetime = check_max_lifetime(max_lifetime)
         self.horizons = per_env_horizons(horizon, num_envs)
         self.training_horizon = check_horizon(training_horizon)
-        self.limits = np.array(
-            [self.max_lifetime if h is None else h for h in self.horizons], dtype=np.int64
+        self.limits = step_limits(self.horizons, self.max_lifetime)
+        self._counts = LifetimeCounters(
+            [self.training_horizon or h for h in self.horizons], int(self.limits.max())
         )
         self._init_ant(AntEnv(**ant_kwargs))
         self.single_observation_space = self._ant.observation_space
@@ -373,6 +383,7 @@ class AntVectorEnv(VectorEnv):
         ids = np.arange(self.num_envs)
         forces = self._reset_sims(ids)
         self._steps[:] = 0
+        reset_all(ids, *self._counts.resetting)
         self._autoreset[:] = False
         obs = self._observation(ids, forces)
         return obs, self._position_info(np.ones(self.num_envs, dtype=bool))
@@ -418,18 +429,16 @@ class AntVectorEnv(VectorEnv):
             terminated[step_ids] = terms.pop("terminated")
             info = self._masked(terms, step_ids)
             self._steps[step_ids] += 1
+            count_steps(step_ids, self._steps, info[ANT_REWARD_KEY], *self._counts.arguments)
         if reset_ids.size:
             obs[reset_ids] = self._observation(reset_ids, self._reset_sims(reset_ids))
             self._steps[reset_ids] = 0
-        truncated = stepping & (self._steps >= self.limits)
+            reset_all(reset_ids, *self._counts.resetting)
+        truncated = stepping & is_truncated(self._steps, self.limits)
         info.update(self._position_info(np.ones(n, dtype=bool)))
         done = terminated | truncated
         if done.any():
-            info["timegen"] = {
-                "lifespan": np.where(done, self._steps, 0),
-                "terminated": terminated.copy(),
-                "censored": truncated & ~terminated,
-            }
+            info["timegen"] = self._counts.records(done, self._steps, terminated, truncated)
             info["_timegen"] = done.copy()
         self._autoreset = done
         return obs, reward, terminated, truncated, info

@@ -287,7 +287,7 @@ def test_record_names_the_perturbation_and_samples_densely_around_it():
     record = info["timegen"]
     assert record["perturbation"] == "pole_mass:scale=2@2H"
     assert record["perturbed_at"] == at
-    steps = set(record["checkpoints"]["step"].tolist())
+    steps = set(record["checkpoint_steps"].tolist())
     assert {at - horizon, at + horizon} | {at + 5 * j for j in range(-10, 60)} <= steps
     plain = checkpoint_steps(10**6, horizon)
     assert set(plain.tolist()) < set(checkpoint_steps(10**6, horizon, perturbed_at=at).tolist())

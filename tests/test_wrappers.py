@@ -114,13 +114,13 @@ def test_recorder_splits_return_at_the_horizon():
     cumulative = np.cumsum(rewards)
     assert record["lifespan"] == 100 and record["censored"] and not record["terminated"]
     assert record["total_return"] == pytest.approx(cumulative[-1])
-    assert record["return_within_horizon"] == pytest.approx(cumulative[horizon - 1])
-    assert record["return_beyond_horizon"] == pytest.approx(cumulative[-1] - cumulative[29])
-    steps = record["checkpoints"]["step"]
+    assert record["return_within_h"] == pytest.approx(cumulative[horizon - 1])
+    assert record["return_beyond_h"] == pytest.approx(cumulative[-1] - cumulative[29])
+    steps = record["checkpoint_steps"]
     expected_steps = np.union1d(checkpoint_steps(100, horizon=horizon), [100])
     np.testing.assert_array_equal(steps, expected_steps)
     assert {30, 60} <= set(steps.tolist())
-    np.testing.assert_allclose(record["checkpoints"]["cumulative_return"], cumulative[steps - 1])
+    np.testing.assert_allclose(record["checkpoint_returns"], cumulative[steps - 1])
 
 
 def test_recorder_marks_failures_uncensored():
@@ -129,7 +129,7 @@ def test_recorder_marks_failures_uncensored():
     record = info["timegen"]
     assert terminated and record["terminated"] and not record["censored"]
     assert record["lifespan"] == steps < 100
-    assert record["return_within_horizon"] == steps and record["return_beyond_horizon"] == 0
+    assert record["return_within_h"] == steps and record["return_beyond_h"] == 0
 
 
 def test_recorder_state_is_per_episode():

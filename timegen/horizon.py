@@ -6,12 +6,20 @@
   that reaches ``max_lifetime`` is truncated and marked *censored*: its lifespan is at
   least ``max_lifetime``, not equal to it.
 - Termination comes only from the environment itself.
+
+Every place that truncates, censors or splits a return calls the functions here:
+:func:`step_limit` / :func:`step_limits` (when), :func:`is_truncated` (whether now),
+:func:`is_censored` and :func:`return_within` (what the ending means for the record). The
+compiled vector envs and the agents' kernels run :func:`is_truncated` through ``numba.njit``.
 """
 
 from __future__ import annotations
 
 import numbers
 from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
 
 DEFAULT_MAX_LIFETIME = 10_000_000
 """Safety cap on an uncapped lifetime, in environment steps."""
@@ -46,6 +54,41 @@ def check_max_lifetime(max_lifetime: object) -> int:
 def step_limit(horizon: int | None, max_lifetime: int) -> int:
     """Steps after which an episode is truncated: ``horizon``, or ``max_lifetime`` if uncapped."""
     return max_lifetime if horizon is None else horizon
+
+
+def step_limits(horizons: Sequence[int | None], max_lifetime: int) -> np.ndarray:
+    """:func:`step_limit` of each environment of a vector env, int64."""
+    return np.array([step_limit(h, max_lifetime) for h in horizons], dtype=np.int64)
+
+
+def is_truncated(steps: Any, limit: Any) -> Any:
+    """Whether an episode that has taken ``steps`` steps is truncated: ``steps >= limit``.
+
+    Ints or numpy arrays; plain Python that ``numba.njit`` compiles unchanged.
+    """
+    return steps >= limit
+
+
+def is_censored(terminated: Any, truncated: Any) -> Any:
+    """Whether a lifetime that ended so is *censored* (its true lifespan is at least the
+    steps taken): truncated and not terminated. Bools or bool arrays."""
+    if isinstance(terminated, np.ndarray) or isinstance(truncated, np.ndarray):
+        return np.logical_and(truncated, np.logical_not(terminated))
+    return bool(truncated) and not terminated
+
+
+NO_HORIZON = -1
+"""The horizon of a lifetime whose return is not split (no training horizon) where an int
+is needed (the counters of :mod:`timegen.recording`)."""
+
+
+def return_within(lifespan: int, total: float, at_horizon: float, horizon: int | None) -> float:
+    """Return over steps ``1..min(lifespan, H)``: the whole return ``total`` of a lifetime
+    shorter than H, the return ``at_horizon`` summed up to step H otherwise; the whole
+    return when there is no H (None or :data:`NO_HORIZON`)."""
+    if horizon is None or horizon == NO_HORIZON or lifespan < horizon:
+        return total
+    return at_horizon
 
 
 HorizonArg = int | None | Sequence[int | None]

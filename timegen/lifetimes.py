@@ -29,6 +29,12 @@ leaderboard) reads only this table. Columns:
 =====================  ======================================================================
 
 Tables written before the perturbation columns existed read back with ``""`` and ``-1``.
+
+A *record* is what a recorder measured of one lifetime, under the table's own column names
+(:data:`RECORD_COLUMNS`, checkpoints as arrays). Every producer builds its records with
+:func:`lifetime_record` (the scalar recorder, the vector envs, :func:`unit_reward_record`)
+and every row comes from one record and the lifetime's identity through
+:func:`row_from_record`.
 """
 
 from __future__ import annotations
@@ -42,6 +48,7 @@ import numpy as np
 import pandas as pd
 
 from timegen.files import atomic_path
+from timegen.horizon import is_censored, return_within
 from timegen.windows import checkpoint_steps
 
 COLUMNS: tuple[str, ...] = (
@@ -94,6 +101,33 @@ _DTYPES: dict[str, Any] = {
 DEFAULTS: dict[str, Any] = {"perturbation": "", "perturbed_at": -1}
 """Columns a row may omit (an unperturbed lifetime), with their value then."""
 
+IDENTITY_COLUMNS = ("agent", "env_id", "horizon", "run", "seed", "episode", "max_lifetime")
+"""The columns that say which lifetime a row is (given to :func:`row_from_record`)."""
+
+MEASURED_COLUMNS = (
+    "lifespan",
+    "terminated",
+    "censored",
+    "total_return",
+    "return_within_h",
+    "return_beyond_h",
+    "checkpoint_steps",
+    "checkpoint_returns",
+)
+"""The columns every record holds (:func:`lifetime_record`)."""
+
+RECORD_DEFAULTS: dict[str, Any] = {
+    "diverged": False,
+    "diverged_at": -1,
+    "error": "",
+    "perturbation": "",
+    "perturbed_at": -1,
+}
+"""The columns a record may hold, with their value when it does not."""
+
+RECORD_COLUMNS = MEASURED_COLUMNS + tuple(RECORD_DEFAULTS)
+"""Every column a record may hold: all but the identity."""
+
 
 def encode_series(values: Iterable[float]) -> str:
     """A list of numbers as the compact JSON string stored in the table."""
@@ -137,47 +171,106 @@ def write_table(frame: pd.DataFrame, path: str | Path) -> None:
         frame.to_csv(tmp, index=False)
 
 
+def lifetime_record(
+    lifespan: int,
+    terminated: bool,
+    truncated: bool,
+    total: float,
+    at_horizon: float,
+    horizon: int | None,
+    steps: np.ndarray,
+    returns: np.ndarray,
+    taken: int,
+) -> dict[str, Any]:
+    """The record of one lifetime that ended after ``lifespan`` steps, ``terminated`` or
+    ``truncated`` (:data:`MEASURED_COLUMNS`), from what its recorder counted.
+
+    ``total``: its return; ``at_horizon``: the return summed up to step H; ``horizon``: H
+    (None or :data:`~timegen.horizon.NO_HORIZON`: not split); ``steps`` and ``returns``: its
+    first ``taken`` samples ``C(t)`` and room for one more, arrays the record keeps (its
+    ``checkpoint_steps`` and ``checkpoint_returns``). The last step is sampled too
+    (``C(L)``, the total).
+    """
+    if taken == 0 or steps[taken - 1] != lifespan:
+        steps[taken], returns[taken] = lifespan, total
+        taken += 1
+    within = return_within(lifespan, total, at_horizon, horizon)
+    return {
+        "lifespan": lifespan,
+        "terminated": terminated,
+        "censored": is_censored(terminated, truncated),
+        "total_return": total,
+        "return_within_h": within,
+        "return_beyond_h": total - within,
+        "checkpoint_steps": steps[:taken],
+        "checkpoint_returns": returns[:taken],
+    }
+
+
 def unit_reward_record(lifespan: int, horizon: int, ending: str) -> dict[str, Any]:
     """The record of a lifetime whose reward is 1 per step (so ``C(t) = t``), from its
     lifespan alone; ``ending`` is ``terminated``, ``censored`` or ``diverged``.
 
     What an agent that runs whole lifetimes itself (:class:`timegen.agents.RunsLifetimes`)
-    returns on such a task, in the recorder's format (:mod:`timegen.wrappers`).
+    returns on such a task: the recorder's record (samples at
+    :func:`~timegen.windows.checkpoint_steps`) without stepping an env.
     """
-    steps = checkpoint_steps(lifespan, horizon)
-    if steps.size == 0 or steps[-1] != lifespan:
-        steps = np.append(steps, lifespan)
-    within = min(lifespan, horizon)
-    record: dict[str, Any] = {
-        "lifespan": int(lifespan),
-        "terminated": ending == "terminated",
-        "censored": ending == "censored",
-        "total_return": float(lifespan),
-        "return_within_horizon": float(within),
-        "return_beyond_horizon": float(lifespan - within),
-        "checkpoints": {"step": steps.astype(np.int64), "cumulative_return": steps.astype(float)},
-    }
+    if ending not in ("terminated", "censored", "diverged"):
+        raise ValueError(f"ending must be 'terminated', 'censored' or 'diverged'; got {ending!r}")
+    steps = np.append(checkpoint_steps(lifespan, horizon), 0)  # room for the last step
+    record = lifetime_record(
+        int(lifespan),
+        terminated=ending == "terminated",
+        truncated=ending == "censored",
+        total=float(lifespan),
+        at_horizon=float(min(lifespan, horizon)),
+        horizon=horizon,
+        steps=steps,
+        returns=steps.astype(np.float64),
+        taken=steps.size - 1,
+    )
     if ending == "diverged":
         record.update(diverged=True, diverged_at=int(lifespan))
     return record
 
 
 def row_from_record(record: Mapping[str, Any], **identity: Any) -> dict[str, Any]:
-    """A table row from a :class:`~timegen.wrappers.LifetimeRecorder` record."""
-    checkpoints = record["checkpoints"]
+    """The table row of one lifetime: its ``record`` (the :data:`RECORD_COLUMNS` it holds;
+    other keys, such as the recorder's ``reward_key``, are not columns) and its
+    ``identity`` (every one of :data:`IDENTITY_COLUMNS`).
+
+    A record that names its training ``horizon`` must agree with the identity's.
+    """
+    unknown = sorted(set(identity) - set(IDENTITY_COLUMNS))
+    missing = [c for c in IDENTITY_COLUMNS if c not in identity]
+    if unknown or missing:
+        raise TypeError(
+            f"row_from_record needs the identity columns {list(IDENTITY_COLUMNS)}; "
+            f"missing {missing}, not identity columns {unknown}"
+        )
+    lacking = [c for c in MEASURED_COLUMNS if c not in record]
+    if lacking:
+        raise ValueError(f"a lifetime record needs {list(MEASURED_COLUMNS)}; it lacks {lacking}")
+    recorded = record.get("horizon")
+    if recorded is not None and recorded != identity["horizon"]:
+        raise ValueError(
+            f"the record splits its return at horizon {recorded}, but the row says the agent "
+            f"was trained at horizon {identity['horizon']}"
+        )
+    values = {**RECORD_DEFAULTS, **{c: record[c] for c in RECORD_COLUMNS if c in record}}
     return {
-        "diverged": bool(record.get("diverged", False)),
-        "diverged_at": int(record.get("diverged_at", -1)),
-        "error": "",
-        "perturbation": str(record.get("perturbation") or ""),
-        "perturbed_at": int(record.get("perturbed_at", -1)),
         **identity,
-        "lifespan": int(record["lifespan"]),
-        "terminated": bool(record["terminated"]),
-        "censored": bool(record["censored"]),
-        "total_return": float(record["total_return"]),
-        "return_within_h": float(record["return_within_horizon"]),
-        "return_beyond_h": float(record["return_beyond_horizon"]),
-        "checkpoint_steps": encode_series(np.asarray(checkpoints["step"]).tolist()),
-        "checkpoint_returns": encode_series(np.asarray(checkpoints["cumulative_return"]).tolist()),
+        "lifespan": int(values["lifespan"]),
+        "terminated": bool(values["terminated"]),
+        "censored": bool(values["censored"]),
+        "diverged": bool(values["diverged"]),
+        "diverged_at": int(values["diverged_at"]),
+        "error": str(values["error"]),
+        "perturbation": str(values["perturbation"] or ""),
+        "perturbed_at": int(values["perturbed_at"]),
+        "total_return": float(values["total_return"]),
+        "return_within_h": float(values["return_within_h"]),
+        "return_beyond_h": float(values["return_beyond_h"]),
+        "checkpoint_steps": encode_series(np.asarray(values["checkpoint_steps"]).tolist()),
+        "checkpoint_returns": encode_series(np.asarray(values["checkpoint_returns"]).tolist()),
     }

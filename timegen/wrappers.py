@@ -16,14 +16,29 @@ from __future__ import annotations
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
-import numpy as np
 from gymnasium.wrappers import TimeLimit
 
-from timegen.horizon import DEFAULT_MAX_LIFETIME, check_horizon, check_max_lifetime
+from timegen.horizon import (
+    DEFAULT_MAX_LIFETIME,
+    check_horizon,
+    check_max_lifetime,
+    is_truncated,
+    step_limit,
+)
 from timegen.perturbations import Perturbation, as_perturbation
+from timegen.recording import LifetimeCounters, count_step
 from timegen.windows import checkpoint_steps
 
-"""Multiples k of the training horizon at which the cumulative return is always sampled."""
+__all__ = [
+    "ApplyPerturbation",
+    "LifetimeRecorder",
+    "TrainingHorizon",
+    "Uncapped",
+    "apply_horizon",
+    "checkpoint_steps",
+    "find_perturbation",
+    "remove_time_limits",
+]
 
 
 def remove_time_limits(env: gym.Env) -> gym.Env:
@@ -73,7 +88,7 @@ class _StepLimit(_TimegenWrapper):
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
         self._elapsed += 1
-        if self._elapsed >= self._limit:
+        if is_truncated(self._elapsed, self._limit):
             truncated = True
         return obs, reward, terminated, truncated, info
 
@@ -96,7 +111,7 @@ class TrainingHorizon(_StepLimit):
                 "TrainingHorizon needs horizon to be a positive int; "
                 "for an uncapped evaluation use timegen.wrappers.Uncapped"
             )
-        super().__init__(env, checked, horizon=checked)
+        super().__init__(env, step_limit(checked, DEFAULT_MAX_LIFETIME), horizon=checked)
         self.horizon = checked
 
 
@@ -105,7 +120,7 @@ class Uncapped(_StepLimit):
 
     def __init__(self, env: gym.Env, max_lifetime: int = DEFAULT_MAX_LIFETIME):
         checked = check_max_lifetime(max_lifetime)
-        super().__init__(env, checked, max_lifetime=checked)
+        super().__init__(env, step_limit(None, checked), max_lifetime=checked)
         self.max_lifetime = checked
 
 
@@ -116,12 +131,14 @@ _CHECKPOINT_CEILING = 10**15
 class LifetimeRecorder(_TimegenWrapper):
     """At episode end, put the lifetime's record in ``info["timegen"]``.
 
-    The record holds ``lifespan`` (steps taken), ``terminated`` (ended by the environment),
-    ``censored`` (ended by truncation, so the true lifespan is at least ``lifespan``),
-    ``total_return``, ``return_within_horizon`` (steps 1..H), ``return_beyond_horizon``
-    (steps after H), ``horizon``, ``reward_key`` and ``checkpoints``: int array ``step`` and
-    float array ``cumulative_return`` (return summed over steps 1..step) at
-    :func:`checkpoint_steps` and at the final step. Memory is O(log lifespan).
+    The record holds the lifetimes table's columns (:mod:`timegen.lifetimes`): ``lifespan``
+    (steps taken), ``terminated`` (ended by the environment), ``censored`` (ended by
+    truncation, so the true lifespan is at least ``lifespan``), ``total_return``,
+    ``return_within_h`` (steps 1..H), ``return_beyond_h`` (steps after H),
+    ``checkpoint_steps`` (int array) and ``checkpoint_returns`` (float array: the return
+    summed over steps 1..step) at :func:`checkpoint_steps` and at the final step,
+    ``perturbation`` and ``perturbed_at``; and ``horizon`` and ``reward_key``. Memory is
+    O(log lifespan). :func:`timegen.lifetimes.row_from_record` makes it a table row.
 
     ``horizon`` is the training horizon that splits the return; with None the whole return
     counts as within the horizon. With ``reward_key``, every recorded return sums
@@ -151,30 +168,21 @@ class LifetimeRecorder(_TimegenWrapper):
         perturber = find_perturbation(env)
         self.perturbation = "" if perturber is None else str(perturber.perturbation)
         self.perturbed_at = -1 if perturber is None else perturber.at
-        self._schedule = checkpoint_steps(
+        self._counts = LifetimeCounters(
+            [self.horizon],
             _CHECKPOINT_CEILING,
-            self.horizon,
             per_decade,
             None if perturber is None else perturber.at,
+            python=True,
         )
-        self._reset_counters()
-
-    def _reset_counters(self) -> None:
+        self._arguments = self._counts.arguments
         self._steps = 0
-        self._return = 0.0
-        self._return_at_horizon = 0.0
-        self._sample_returns: list[float] = []
-        self._next_sample = int(self._schedule[0])
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
         self._steps += 1
-        self._return += float(reward if self.reward_key is None else info[self.reward_key])
-        if self._steps == self.horizon:
-            self._return_at_horizon = self._return
-        if self._steps == self._next_sample:
-            self._sample_returns.append(self._return)
-            self._next_sample = int(self._schedule[len(self._sample_returns)])
+        gain = float(reward if self.reward_key is None else info[self.reward_key])
+        count_step(0, self._steps, gain, *self._arguments)
         if terminated or truncated:
             info = dict(info)
             info["timegen"] = self._record(bool(terminated), bool(truncated))
@@ -185,33 +193,17 @@ class LifetimeRecorder(_TimegenWrapper):
         return self._record(terminated=False, truncated=False)
 
     def _record(self, terminated: bool, truncated: bool) -> dict[str, Any]:
-        sampled = len(self._sample_returns)
-        steps = self._schedule[:sampled]
-        returns = np.asarray(self._sample_returns, dtype=np.float64)
-        if sampled == 0 or steps[-1] != self._steps:
-            steps = np.append(steps, self._steps)
-            returns = np.append(returns, self._return)
-        within = (
-            self._return
-            if self.horizon is None or self._steps < self.horizon
-            else self._return_at_horizon
-        )
         return {
-            "lifespan": self._steps,
-            "terminated": terminated,
-            "censored": truncated and not terminated,
-            "total_return": self._return,
-            "return_within_horizon": within,
-            "return_beyond_horizon": self._return - within,
-            "horizon": self.horizon,
-            "reward_key": self.reward_key,
+            **self._counts.record(0, self._steps, terminated, truncated),
             "perturbation": self.perturbation,
             "perturbed_at": self.perturbed_at,
-            "checkpoints": {"step": steps.astype(np.int64), "cumulative_return": returns},
+            "horizon": self.horizon,
+            "reward_key": self.reward_key,
         }
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
-        self._reset_counters()
+        self._counts.reset([0])
+        self._steps = 0
         return self.env.reset(**kwargs)
 
 

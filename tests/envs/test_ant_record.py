@@ -22,6 +22,4 @@ def test_ant_record_sums_forward_reward_not_reward():
     assert record["reward_key"] == "reward_forward"
     assert record["total_return"] == pytest.approx(np.sum(forward))
     assert record["total_return"] != pytest.approx(np.sum(rewards))  # survival bonus excluded
-    np.testing.assert_allclose(
-        record["checkpoints"]["cumulative_return"][-1], np.sum(forward), rtol=1e-12
-    )
+    np.testing.assert_allclose(record["checkpoint_returns"][-1], np.sum(forward), rtol=1e-12)

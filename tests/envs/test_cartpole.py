@@ -9,6 +9,7 @@ from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv as GymCart
 import timegen  # noqa: F401
 from tests.controllers import BALANCING_GAINS, WEAK_GAINS, lifespan_on_gymnasium
 from timegen.envs.cartpole import CartPoleVectorEnv
+from timegen.lifetimes import row_from_record
 
 
 def test_scalar_physics_equal_gymnasium_step_for_step():
@@ -53,7 +54,7 @@ def test_uncapped_balancing_reaches_max_lifetime_censored():
     record = info["timegen"]
     assert (terminated, truncated) == (False, True)
     assert record["lifespan"] == 20_000 and record["censored"]
-    assert record["return_within_horizon"] == 400 and record["return_beyond_horizon"] == 19_600
+    assert record["return_within_h"] == 400 and record["return_beyond_h"] == 19_600
 
 
 def test_uncapped_weak_controller_dies_after_500_as_on_gymnasium():
@@ -107,8 +108,9 @@ def test_vector_env_equals_gymnasium_vector_env_including_autoreset():
 
 
 def test_vector_env_with_one_env_equals_scalar_env():
-    vec = gym.make_vec("timegen/CartPole-v1", num_envs=1, horizon=None)
-    scalar = gym.make("timegen/CartPole-v1", horizon=None)
+    """Same steps, and the same lifetimes-table row from the two envs' records."""
+    vec = gym.make_vec("timegen/CartPole-v1", num_envs=1, horizon=None, training_horizon=400)
+    scalar = gym.make("timegen/CartPole-v1", horizon=None, training_horizon=400)
     a, _ = vec.reset(seed=1)
     b, _ = scalar.reset(seed=1)
     np.testing.assert_array_equal(a[0], b)
@@ -121,7 +123,13 @@ def test_vector_env_with_one_env_equals_scalar_env():
         if tb:
             break
     assert tb
-    assert info["timegen"]["lifespan"][0] == record["timegen"]["lifespan"]
+    assert info["_timegen"].tolist() == [True]
+    identity = {"agent": "weak", "env_id": "timegen/CartPole-v1", "horizon": 400, "run": 0,
+                "seed": 1, "episode": 0, "max_lifetime": 10_000_000}  # fmt: skip
+    ours = row_from_record(info["timegen"][0], **identity)
+    assert ours == row_from_record(record["timegen"], **identity)
+    assert ours["lifespan"] == lifespan_on_gymnasium(WEAK_GAINS, seed=1) > 400
+    assert (ours["return_within_h"], ours["return_beyond_h"]) == (400, ours["lifespan"] - 400)
 
 
 def test_vector_env_per_env_horizons_and_censoring():
@@ -132,8 +140,10 @@ def test_vector_env_per_env_horizons_and_censoring():
         obs, _, terminated, truncated, info = env.step((obs @ BALANCING_GAINS > 0).astype(np.int64))
         assert not terminated.any()
         for i in np.flatnonzero(truncated):
-            first_end.setdefault(int(i), (step, info["timegen"]["lifespan"][i]))
-            assert info["_timegen"][i] and info["timegen"]["censored"][i]
+            first_end.setdefault(int(i), (step, info["timegen"][i]["lifespan"]))
+            assert info["_timegen"][i] and info["timegen"][i]["censored"]
+        if truncated.any():
+            assert all(info["timegen"][i] is None for i in np.flatnonzero(~truncated))
     assert first_end == {0: (3, 3), 1: (5, 5), 2: (50, 50)}
 
 

@@ -12,8 +12,9 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 from gymnasium.wrappers import TimeLimit
 
 import timegen  # noqa: F401 (registers the ids)
-from timegen.tasks import get_task
 from timegen.envs.mujoco import AntVectorEnv
+from timegen.lifetimes import row_from_record
+from timegen.tasks import get_task
 
 MUJOCO_IDS = [
     "timegen/Ant-v5",
@@ -188,9 +189,28 @@ def test_vector_ant_uncapped_is_censored_at_max_lifetime_and_horizons_are_per_en
         _, _, terminated, truncated, info = vec.step(zero)
         assert not terminated.any()  # a motionless Ant stays healthy
         for i in np.flatnonzero(info.get("_timegen", [])):
-            ended.setdefault(i, (step, info["timegen"]["lifespan"][i], truncated[i]))
-            assert info["timegen"]["censored"][i]
+            ended.setdefault(i, (step, info["timegen"][i]["lifespan"], truncated[i]))
+            assert info["timegen"][i]["censored"]
     assert ended == {1: (4, 4, True), 0: (10, 10, True)}
+
+
+def test_vector_ant_records_what_the_scalar_id_records():
+    """Env i of the vector Ant, seeded s + i, gives the scalar id's lifetimes-table row."""
+    kwargs = {"horizon": None, "max_lifetime": 20, "training_horizon": 8}
+    vec = AntVectorEnv(num_envs=2, **kwargs)
+    vec.reset(seed=5)
+    scalar = gym.make("timegen/Ant-v5", **kwargs)
+    scalar.reset(seed=6)
+    actions = np.random.default_rng(2).uniform(-1, 1, (20, 2, 8))
+    for action in actions:
+        _, _, _, vec_truncated, info = vec.step(action)
+        _, _, _, truncated, record = scalar.step(action[1])
+    assert truncated and vec_truncated.all() and record["timegen"]["lifespan"] == 20
+    identity = {"agent": "random", "env_id": "timegen/Ant-v5", "horizon": 8, "run": 0,
+                "seed": 6, "episode": 0, "max_lifetime": 20}  # fmt: skip
+    ours = row_from_record(info["timegen"][1], **identity)
+    assert ours == row_from_record(record["timegen"], **identity)
+    assert ours["censored"] and ours["return_within_h"] != ours["total_return"]
 
 
 @pytest.mark.parametrize(
