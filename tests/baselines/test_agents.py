@@ -74,8 +74,13 @@ def _valid(action, agent) -> bool:
     return action.dtype == np.float32 and np.all(np.abs(action) <= 1) and np.isfinite(action).all()
 
 
+@pytest.mark.slow
 def test_runs_10000_cartpole_steps(agent_config):
-    """Random parameters, 10,000 steps of one lifetime (the env resets when the pole falls)."""
+    """Random parameters, 10,000 steps of one lifetime (the env resets when the pole falls).
+
+    A soak test: the numba path is held equal to the numpy one step by step on CartPole in
+    ``test_kernels.py`` and on Ant's shapes in :func:`test_numba_equals_numpy_on_ant_shapes`.
+    """
     kind, topology, neuron = agent_config
     agent = make_agent(kind, 4, 2, True, topology, neuron, backend="numba")
     agent.set_params(agent.init_population(np.random.default_rng(2), 2))
@@ -99,7 +104,9 @@ def _ant_env():
         return gym.make("Ant-v5")
 
 
+@pytest.mark.slow
 def test_runs_1000_ant_steps(agent_config):
+    """A soak test on the Ant env (see :func:`test_numba_equals_numpy_on_ant_shapes`)."""
     kind, topology, neuron = agent_config
     env = _ant_env()
     obs_dim, action_dim = env.observation_space.shape[0], env.action_space.shape[0]
@@ -114,6 +121,26 @@ def test_runs_1000_ant_steps(agent_config):
         if terminated or truncated:
             obs, _ = env.reset()
     env.close()
+
+
+def test_numba_equals_numpy_on_ant_shapes(agent_config):
+    """105 observations, 8 continuous actions: the same actions and weights from both
+    backends, every action valid, and every step counted."""
+    kind, topology, neuron = agent_config
+    ref = make_agent(kind, 105, 8, False, topology, neuron, backend="numpy")
+    fast = make_agent(kind, 105, 8, False, topology, neuron, backend="numba")
+    params = ref.init_population(np.random.default_rng(3), 2)
+    ref.set_params(params)
+    fast.set_params(params)
+    rng = np.random.default_rng(4)
+    for t in range(20):
+        obs = rng.normal(size=(2, 105))
+        a_ref, a_fast = ref.act(obs), fast.act(obs)
+        assert a_fast.shape == (2, 8) and _valid(a_fast, fast)
+        np.testing.assert_array_equal(a_ref, a_fast, err_msg=f"step {t}")
+    for name, w in fast.net.matrices().items():
+        np.testing.assert_array_equal(ref.net.mats[name], w, err_msg=name)
+    assert fast.steps == ref.steps == 20
 
 
 def test_ant_numpy_reference_runs():
