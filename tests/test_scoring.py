@@ -3,6 +3,7 @@
 import json
 import math
 import re
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -21,10 +22,13 @@ SMALL = TaskProtocol("timegen/CartPole-v1", (100, 200), episodes=3, max_lifetime
 
 
 def submission(tmp_path, entry, checkpoints='"100" = []\n"200" = []', kwargs=""):
+    """A submission of a scripted agent (its code copied next to the TOML, as ``agent/``)."""
+    shutil.copytree(SCRIPTED, tmp_path / "agent", dirs_exist_ok=True,
+                    ignore=shutil.ignore_patterns("__pycache__"))  # fmt: skip
     path = tmp_path / "sub.toml"
     path.write_text(
         f'name = "scripted"\nauthors = ["tests"]\nenv_id = "timegen/CartPole-v1"\n\n'
-        f'[agent]\nentry_point = "scripted_agents:{entry}"\npath = "{SCRIPTED}"\n{kwargs}\n'
+        f'[agent]\nentry_point = "scripted_agents:{entry}"\npath = "agent"\n{kwargs}\n'
         f"[checkpoints]\n{checkpoints}\n"
     )
     return load_submission(path)
@@ -219,3 +223,58 @@ def test_agent_output_goes_to_a_capped_log_not_to_timegen(tmp_path, capfd):
     text = log.read_bytes()
     assert DEFAULT_LOG_LIMIT <= len(text) < DEFAULT_LOG_LIMIT + 200
     assert text.startswith(b"x" * 1000) and b"dropped]" in text[-100:]
+
+
+def test_score_shows_an_overall_progress_bar_unless_told_not_to(tmp_path, capfd):
+    """Issue 16/17: a bar over lifetimes, with the steps they lived, by default."""
+    from timegen.cli import main
+
+    sub = submission(tmp_path, "random_agent", '"100" = []')
+    assert main(["score", str(sub.path), "--out", str(tmp_path / "a"), "--no-figures"]) == 0
+    err = capfd.readouterr().err
+    assert "scoring scripted" in err and "5/5" in err and "lifetime" in err
+    steps = int(read_table(tmp_path / "a" / "lifetimes.csv")["lifespan"].sum())
+    assert f"{steps:,} steps" in err
+    args = ["score", str(sub.path), "--out", str(tmp_path / "b"), "--no-figures"]
+    assert main([*args, "--no-progress"]) == 0
+    err = capfd.readouterr().err
+    assert "scoring scripted" not in err and "lifetime/s" not in err
+
+
+def test_one_agent_process_serves_every_checkpoint_and_a_bad_one_is_an_error_row(tmp_path):
+    """A process per submission, not per checkpoint: every run's log names the same process,
+    also after a checkpoint whose factory raised (that run only is an error)."""
+    (tmp_path / "good.txt").write_text("0.5 1 10 2\n")
+    (tmp_path / "bad.txt").write_text("not numbers\n")
+    sub = submission(tmp_path, "pid_gains", '"100" = ["good.txt"]\n"200" = ["bad.txt", "good.txt"]')
+    result = score_submission(sub, protocol=SMALL, out=tmp_path / "out")
+    assert result.error.startswith("scripted, horizon 200, run 0: could not build the agent")
+    assert "bad.txt" in result.error and len(result.summary["errors"]) == 1
+    runs = sorted(zip(result.table["horizon"], result.table["run"], strict=True))
+    assert runs == [(100, 0)] * 3 + [(200, 1)] * 3
+    assert result.table["censored"].all()
+    logs = sorted((tmp_path / "out" / "agent-logs").glob("*.log"))
+    assert [p.name for p in logs] == ["h100-run0.log", "h200-run0.log", "h200-run1.log"]
+    pids = {p.read_text().split()[1] for p in logs}
+    assert len(pids) == 1
+
+
+@pytest.mark.parametrize(
+    ("batched", "one_at_a_time"),
+    [("batchable_balancer", "balancer"), ("batchable_random", "random_agent")],
+)
+def test_a_batchable_third_party_agent_scores_the_same_lifetimes(tmp_path, batched, one_at_a_time):
+    fast = score_submission(submission(tmp_path, batched), protocol=SMALL)
+    plain = score_submission(submission(tmp_path, one_at_a_time), protocol=SMALL)
+    assert fast.error is None and fast.table.equals(plain.table)
+
+
+def test_a_failing_batch_keeps_every_lifetime_up_to_the_step(tmp_path):
+    kwargs = 'kwargs = { what = "raise", at = 2500 }'
+    sub = submission(tmp_path, "batchable_misbehaving", '"100" = []', kwargs=kwargs)
+    protocol = TaskProtocol("timegen/CartPole-v1", (100,), 3, max_lifetime=5000, seed=0)
+    result = score_submission(sub, protocol=protocol)
+    assert result.error.startswith("agent 'scripted', episode 0, step 2500: raised AgentCrashed")
+    assert "ValueError: the batch broke on purpose" in result.error
+    assert (result.table["lifespan"] == 2500).all() and len(result.table) == 3
+    assert result.table["error"].str.contains("step 2500").all()

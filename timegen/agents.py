@@ -9,6 +9,9 @@ runtime-checkable :class:`~typing.Protocol`, never against a class or an id):
 - :class:`Batchable`: ``batched(n)`` returns a :class:`BatchedAgent` acting for ``n``
   lifetimes at once (``obs`` shaped ``(n, ...)``), which the rollout steps in lock-step
   with ``n`` envs (:func:`timegen.rollout.run_batched`);
+- :class:`ReportsFailures` (a batched agent): ``failures[i]`` says why lifetime ``i`` failed
+  at its ``diverged_at`` step (an isolated agent that raised, hung or gave an invalid
+  action); the scorer records an error there, not a divergence;
 - :class:`RunsLifetimes`: ``run_lifetimes(...)`` runs whole unperturbed lifetimes itself
   (e.g. network, plasticity and physics in one compiled loop) and returns their records, or
   None for an env it cannot run. The results must equal the rollout's; only in-process
@@ -71,6 +74,15 @@ class Batchable(Protocol):
 
 
 @runtime_checkable
+class ReportsFailures(Protocol):
+    """A batched agent whose lifetimes can fail: ``failures[i]`` is why lifetime ``i`` ended
+    at step ``diverged_at[i]`` (None: it did not fail)."""
+
+    @property
+    def failures(self) -> Sequence[str | None]: ...
+
+
+@runtime_checkable
 class RunsLifetimes(Protocol):
     """An agent that runs whole unperturbed lifetimes of some envs itself."""
 
@@ -124,6 +136,7 @@ __all__ = [
     "AgentLoadError",
     "Batchable",
     "BatchedAgent",
+    "ReportsFailures",
     "RunsLifetimes",
     "agent_kinds",
     "load_agent",

@@ -6,7 +6,9 @@
 - an agent that runs whole lifetimes itself (:class:`~timegen.agents.RunsLifetimes`, e.g.
   a reference agent's compiled CartPole kernel), when it can run the env unperturbed;
 - a :class:`~timegen.agents.Batchable` agent: one scalar env per episode, the agent batched
-  over the episodes and stepped by the rollout training uses (:mod:`timegen.rollout`);
+  over the episodes and stepped by the rollout training uses (:mod:`timegen.rollout`); a
+  lifetime its batch reports as failed (:class:`~timegen.agents.ReportsFailures`, e.g. an
+  isolated third-party agent) is an error row, and :class:`AgentError` is raised at the end;
 - any other object with ``reset(seed)`` and ``act(obs)`` (a *Gymnasium-style agent*): a
   plain loop, one episode after another, every action validated.
 
@@ -25,11 +27,11 @@ import gymnasium as gym
 import numpy as np
 import pandas as pd
 
-from timegen.agents import Agent, Batchable, RunsLifetimes
+from timegen.agents import Agent, Batchable, ReportsFailures, RunsLifetimes
 from timegen.horizon import DEFAULT_MAX_LIFETIME, check_horizon, check_max_lifetime
 from timegen.lifetimes import make_table, row_from_record
 from timegen.perturbations import Perturbation, as_perturbation
-from timegen.rollout import run_batched
+from timegen.rollout import Outcome, run_batched
 from timegen.tasks import get_task
 
 
@@ -108,10 +110,11 @@ def evaluate(
     """Evaluate ``agent``, trained at ``horizon``, for ``episodes`` uncapped lifetimes.
 
     Returns the lifetimes table (:mod:`timegen.lifetimes`). Raises :class:`AgentError` when
-    a Gymnasium-style agent raises or returns an invalid action; its ``table`` keeps what
-    was measured. ``perturbation`` (a spec string, :mod:`timegen.perturbations`) changes the
-    world mid-life, a step given as a multiple of H resolving against ``horizon``; it
-    replaces the perturbation a suite id fixes.
+    a Gymnasium-style agent raises or returns an invalid action, or a batched one reports a
+    failed lifetime; its ``table`` keeps what was measured. ``perturbation`` (a spec
+    string, :mod:`timegen.perturbations`) changes the world mid-life, a step given as a
+    multiple of H resolving against ``horizon``; it replaces the perturbation a suite id
+    fixes.
     """
     horizon = check_horizon(horizon)
     if horizon is None:
@@ -151,18 +154,31 @@ def _batched(agent: Batchable, env_id: str, ids: list[dict[str, Any]], horizon: 
     try:
         outcomes = run_batched(batch, envs, [i["seed"] for i in ids],
                                on_step=None if bar is None else lambda: bar.update(1))  # fmt: skip
+        failures = batch.failures if isinstance(batch, ReportsFailures) else [None] * len(ids)
         rows = [
-            row_from_record(o.info["timegen"], **identity)
-            if o.ending in ("terminated", "truncated")
-            else _diverged_row(env, o.steps, identity)
-            for o, env, identity in zip(outcomes, envs, ids, strict=True)
+            _batched_row(o, env, identity, failure)
+            for o, env, identity, failure in zip(outcomes, envs, ids, failures, strict=True)
         ]
     finally:
         for env in envs:
             env.close()
         if bar is not None:
             bar.close()
-    return make_table(rows)
+    table = make_table(rows)
+    errors = [row["error"] for row in rows if row.get("error")]
+    if errors:
+        raise AgentError(errors[0], table)
+    return table
+
+
+def _batched_row(outcome: Outcome, env: gym.Env, identity: dict[str, Any],
+                 failure: str | None) -> dict[str, Any]:  # fmt: skip
+    if outcome.ending == "diverged" and failure is not None:
+        where = f"agent {identity['agent']!r}, episode {identity['episode']}, step {outcome.steps}"
+        return _error_row(env, identity, f"{where}: {failure}")
+    if outcome.ending in ("terminated", "truncated"):
+        return row_from_record(outcome.info["timegen"], **identity)
+    return _diverged_row(env, outcome.steps, identity)
 
 
 def _progress_bar(progress: bool, total: int, label: str) -> Any:

@@ -1,207 +1,287 @@
-"""Run third-party agent code in a subprocess with wall-clock limits.
+"""Run third-party agent code in its own process, at close to in-process speed.
 
-:class:`IsolatedAgent` looks like a Gymnasium-style agent (``reset(seed)``, ``act(obs)``)
-but the real agent lives in a child process, built there by its factory
-(``module:callable``). Every call waits at most ``step_timeout`` seconds for an answer and
-a lifetime may last at most ``lifetime_timeout`` seconds; past either, the child is killed
-and :class:`AgentTimeout` is raised. An exception inside the agent comes back as
-:class:`AgentCrashed` with the child's traceback. Only observations, actions and plain
-error text cross the pipe; timegen never unpickles a submission's files.
+The agent lives in an :class:`~timegen.agent_process.AgentProcess` (one child process,
+reused for every agent built in it: a submission's checkpoints and horizons) and talks to
+timegen over shared memory (:mod:`timegen.channel`: an observation out and an action back
+cost microseconds, not a pickled pipe message). :func:`build` calls a factory
+(``module:callable``) there and returns an :class:`IsolatedAgent`, a Gymnasium-style agent
+(``reset(seed)``, ``act(obs)``) whose actions come from the child; :func:`isolate` does the
+same with a process of its own. The env always stays in timegen's process, so an agent
+cannot fake its lifespan.
 
-The child's standard output and error never reach timegen's: they go to ``log`` (a file,
-at most ``log_limit`` bytes, then a line saying the rest was dropped) or are discarded.
+**Batched.** When the child's agent offers ``batched(n)`` (it is
+:class:`~timegen.agents.Batchable` there: ``batched(n)`` returns an object with
+``reset(seeds)`` and ``act(obs)`` for ``obs`` shaped ``(n, ...)``, giving ``n`` actions) and
+the action space is known, the proxy is a :class:`BatchableIsolatedAgent`: the scorer steps
+the lifetimes of a checkpoint in lock-step, one round trip for all of them. Its actions
+are in the env's units (``action_units = "env"``), each validated as
+:func:`timegen.evaluate.check_action` validates one; a lifetime whose agent raised, hung or
+gave an invalid action ends at that step with the reason in ``failures``
+(:class:`~timegen.agents.ReportsFailures`).
+
+**Limits.** Every call waits at most ``step_timeout`` seconds and a lifetime may last at
+most ``lifetime_timeout`` (a batch of ``n``: ``n`` times that); past either the child is
+killed and :class:`AgentTimeout` raised. An exception inside the agent comes back as
+:class:`AgentCrashed` with the child's traceback; a child that died is an
+:class:`AgentCrashed` with its exit code, and the next build starts a new one. Only
+observations, actions and plain text cross; timegen never unpickles what the child sends.
+
+The child's standard output and error never reach timegen's: each build names its log
+(a file, at most ``log_limit`` bytes, then a line saying the rest was dropped) or none.
 """
 
 from __future__ import annotations
 
-import importlib
-import multiprocessing
+import json
 import os
-import sys
-import threading
 import time
-import traceback
-from multiprocessing.connection import Connection
-from typing import Any
+from collections.abc import Sequence
+from typing import Any, Literal
+
+import gymnasium as gym
+import numpy as np
+
+from timegen import channel as wire
+from timegen.agent_process import (
+    DEFAULT_LOG_LIMIT,
+    AgentCrashed,
+    AgentProcess,
+    AgentTimeout,
+    close_shared_processes,
+    shared_process,
+)
+from timegen.channel import load_entry_point
+from timegen.evaluate import check_action
 
 DEFAULT_STEP_TIMEOUT = 10.0
 DEFAULT_LIFETIME_TIMEOUT = 3600.0
-DEFAULT_LOG_LIMIT = 1_000_000
-"""Bytes of an agent's output kept in its log; the rest is counted and dropped."""
 
 
-class AgentTimeout(RuntimeError):
-    """The agent did not answer in time (it was killed)."""
-
-
-class AgentCrashed(RuntimeError):
-    """The agent raised an exception, or its process died."""
-
-
-def load_entry_point(entry_point: str) -> Any:
-    """Import ``module:callable`` and return the callable; a clear error if it is malformed."""
-    module_name, sep, attr = entry_point.partition(":")
-    if not sep or not module_name or not attr:
-        raise ValueError(f"entry point must look like 'module:callable', got {entry_point!r}")
-    module = importlib.import_module(module_name)
-    try:
-        target = module
-        for part in attr.split("."):
-            target = getattr(target, part)
-    except AttributeError:
-        raise ValueError(f"{module_name!r} has no attribute {attr!r}") from None
-    if not callable(target):
-        raise ValueError(f"{entry_point!r} is not callable")
-    return target
-
-
-def _capture_output(log: str | None, limit: int) -> None:
-    """Child process: send file descriptors 1 and 2 into a pipe drained by a thread that
-    keeps the first ``limit`` bytes in ``log`` (None: keeps nothing)."""
-    read, write = os.pipe()
-    os.dup2(write, 1)
-    os.dup2(write, 2)
-    os.close(write)
-    # the streams live as long as the process (no context manager can hold them)
-    sys.stdout = open(1, "w", buffering=1, closefd=False)  # noqa: SIM115
-    sys.stderr = open(2, "w", buffering=1, closefd=False)  # noqa: SIM115
-
-    def drain() -> None:
-        kept, sink = 0, None
-        while chunk := os.read(read, 1 << 16):
-            if log is None or kept >= limit:
-                continue
-            if sink is None:  # the log exists only if the agent printed something
-                sink = open(log, "ab")  # noqa: SIM115 (open while the thread lives)
-            part = chunk[: limit - kept]
-            sink.write(part)
-            kept += len(part)
-            if kept >= limit:
-                sink.write(f"\n[timegen: output beyond {limit} bytes dropped]\n".encode())
-            sink.flush()
-
-    threading.Thread(target=drain, daemon=True).start()
-
-
-def _serve(conn: Connection, entry_point: str, kwargs: dict[str, Any], paths: list[str],
-           log: str | None = None, log_limit: int = DEFAULT_LOG_LIMIT) -> None:  # fmt: skip
-    """Child process: build the agent, then answer ``reset`` / ``act`` requests."""
-    _capture_output(log, log_limit)
-    sys.path[:0] = paths
-    try:
-        agent = load_entry_point(entry_point)(**kwargs)
-        conn.send(("ok", None))
-    except BaseException:  # reported to the parent
-        conn.send(("error", traceback.format_exc()))
-        return
-    while True:
-        try:
-            command, payload = conn.recv()
-        except EOFError:
-            return
-        try:
-            if command == "reset":
-                conn.send(("ok", agent.reset(payload)))
-            elif command == "act":
-                conn.send(("ok", agent.act(payload)))
-            else:
-                return
-        except BaseException:  # reported to the parent
-            conn.send(("error", traceback.format_exc()))
+def build(process: AgentProcess, entry_point: str, kwargs: dict[str, Any] | None = None, *,
+          name: str | None = None, step_timeout: float = DEFAULT_STEP_TIMEOUT,
+          lifetime_timeout: float = DEFAULT_LIFETIME_TIMEOUT,
+          action_space: gym.Space | None = None, log: str | os.PathLike[str] | None = None,
+          log_limit: int = DEFAULT_LOG_LIMIT) -> IsolatedAgent:  # fmt: skip
+    """The proxy of ``entry_point(**kwargs)`` built in ``process`` (it replaces the agent
+    built there before): a :class:`BatchableIsolatedAgent` when the agent offers
+    ``batched(n)`` and ``action_space`` is given. Raises :class:`AgentCrashed` when the
+    factory raises, :class:`AgentTimeout` when it hangs."""
+    name = name or entry_point
+    batchable = process.build(entry_point, kwargs, name=name, log=log, log_limit=log_limit)
+    options = {"name": name, "step_timeout": step_timeout, "lifetime_timeout": lifetime_timeout}
+    if batchable and action_space is not None:
+        return BatchableIsolatedAgent(process, action_space=action_space, **options)
+    return IsolatedAgent(process, **options)
 
 
 class IsolatedAgent:
-    """A Gymnasium-style agent whose code runs in a child process with time limits."""
+    """A Gymnasium-style agent whose code runs in an :class:`AgentProcess`, with time limits
+    (made by :func:`build`, or by :func:`isolate` with a process of its own).
 
-    def __init__(
-        self,
-        entry_point: str,
-        kwargs: dict[str, Any] | None = None,
-        name: str | None = None,
-        step_timeout: float = DEFAULT_STEP_TIMEOUT,
-        lifetime_timeout: float = DEFAULT_LIFETIME_TIMEOUT,
-        start_timeout: float = 120.0,
-        paths: list[str] | None = None,
-        log: str | os.PathLike[str] | None = None,
-        log_limit: int = DEFAULT_LOG_LIMIT,
-    ):
-        self.entry_point = entry_point
-        self.name = name or entry_point
+    It is valid until the next build in its process.
+    """
+
+    def __init__(self, process: AgentProcess, *, name: str = "agent",
+                 step_timeout: float = DEFAULT_STEP_TIMEOUT,
+                 lifetime_timeout: float = DEFAULT_LIFETIME_TIMEOUT) -> None:  # fmt: skip
+        self.process = process
+        self.name = name
         self.step_timeout = step_timeout
         self.lifetime_timeout = lifetime_timeout
-        context = multiprocessing.get_context("spawn")
-        self._conn, child = context.Pipe()
-        self._process = context.Process(
-            target=_serve,
-            args=(
-                child,
-                entry_point,
-                dict(kwargs or {}),
-                list(paths or []),
-                None if log is None else os.fspath(log),
-                int(log_limit),
-            ),
-            daemon=True,
-        )
-        self._process.start()
-        child.close()
-        self._lifetime_start = time.monotonic()
-        self._call("start", start_timeout)
+        self.owns_process = False
+        self._build = process.builds
+        self._start_lifetime()
 
-    def _call(self, what: str, timeout: float, message: tuple[str, Any] | None = None) -> Any:
-        if self._conn.closed:
-            raise AgentCrashed(f"agent {self.name!r} was stopped earlier; it cannot {what}")
-        if not self._process.is_alive() and not self._conn.poll():
-            raise AgentCrashed(
-                f"agent {self.name!r}: its process is not running (exit code "
-                f"{self._process.exitcode})"
-            )
-        if message is not None:
-            self._conn.send(message)
-        if not self._conn.poll(timeout):
-            self.close()
-            raise AgentTimeout(
-                f"agent {self.name!r} did not answer {what} within {timeout:g} s; it was stopped"
-            )
+    def _start_lifetime(self, lifetimes: int = 1) -> None:
+        self._lifetime_end = time.monotonic() + self.lifetime_timeout * lifetimes
+
+    def _call(self, kind: int, payload: Any, what: str) -> tuple[int, Any]:
+        if self._build != self.process.builds:
+            raise AgentCrashed(f"agent {self.name!r} was replaced by a later build in its process")
+        now = time.monotonic()
+        if now >= self._lifetime_end:
+            self.process.kill()
+            raise AgentTimeout(self._lifetime_message())
+        deadline = min(now + self.step_timeout, self._lifetime_end)
         try:
-            status, value = self._conn.recv()
-        except EOFError:
-            self.close()
-            raise AgentCrashed(
-                f"agent {self.name!r}: its process died during {what} "
-                f"(exit code {self._process.exitcode})"
-            ) from None
-        if status == "error":
-            last = value.strip().splitlines()[-1] if value.strip() else "unknown error"
-            raise AgentCrashed(f"{last} (in agent {self.name!r} during {what})\n{value}")
-        return value
+            return self.process.call(kind, payload, what, self.step_timeout, deadline, self.name)
+        except AgentTimeout:
+            if time.monotonic() >= self._lifetime_end:
+                raise AgentTimeout(self._lifetime_message()) from None
+            raise
+
+    def _lifetime_message(self) -> str:
+        return (f"agent {self.name!r} exceeded the lifetime limit of "
+                f"{self.lifetime_timeout:g} s per lifetime; it was stopped")  # fmt: skip
 
     def reset(self, seed: int | None = None) -> None:
         """Start a lifetime; restarts the lifetime clock."""
-        self._lifetime_start = time.monotonic()
-        self._call("reset", self.step_timeout, ("reset", seed))
+        self._start_lifetime()
+        self._call(wire.RESET, json.dumps(seed).encode(), "reset")
 
     def act(self, obs: Any) -> Any:
-        """The child agent's action for ``obs``, within the step and lifetime limits."""
-        left = self.lifetime_timeout - (time.monotonic() - self._lifetime_start)
-        if left <= 0:
-            self.close()
-            raise AgentTimeout(
-                f"agent {self.name!r} exceeded the lifetime limit of "
-                f"{self.lifetime_timeout:g} s; it was stopped"
-            )
-        return self._call("act", min(self.step_timeout, left), ("act", obs))
+        """The child agent's action for ``obs``, within the step and lifetime limits (an
+        :class:`InvalidAction` when it is not numbers)."""
+        array = obs if isinstance(obs, np.ndarray) else np.asarray(obs)
+        reply, value = self._call(wire.ACT, array, "act")
+        if reply == wire.INVALID:
+            return InvalidAction(bytes(value).decode("utf-8", "replace"))
+        return value.item() if value.ndim == 0 else value
 
     def close(self) -> None:
-        """Stop the child process."""
-        if self._process.is_alive():
-            self._process.kill()
-        self._process.join(timeout=5)
-        if not self._conn.closed:
-            self._conn.close()
+        """Stop the child process if this agent owns it (:func:`isolate`)."""
+        if self.owns_process:
+            self.process.close()
 
     def __enter__(self) -> IsolatedAgent:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+class InvalidAction:
+    """What an agent returned that is not numbers (its ``repr``, as the child wrote it)."""
+
+    def __init__(self, text: str):
+        self.text = text
+
+    def __repr__(self) -> str:
+        return self.text
+
+
+class BatchableIsolatedAgent(IsolatedAgent):
+    """An :class:`IsolatedAgent` whose child agent can act for ``n`` lifetimes at once."""
+
+    def __init__(self, process: AgentProcess, *, action_space: gym.Space, **options: Any):
+        super().__init__(process, **options)
+        self.action_space = action_space
+
+    def batched(self, n: int) -> IsolatedBatch:
+        """``n`` lifetimes in lock-step, one round trip per step for all of them."""
+        return IsolatedBatch(self, n)
+
+
+class IsolatedBatch:
+    """A :class:`~timegen.agents.BatchedAgent` (and :class:`~timegen.agents.ReportsFailures`)
+    over a child's ``batched(n)``: a lifetime that fails ends at its step, with its reason."""
+
+    action_units: Literal["env"] = "env"
+
+    def __init__(self, agent: BatchableIsolatedAgent, n: int):
+        self.agent, self.n = agent, int(n)
+        self.failures: list[str | None] = [None] * self.n
+        self._diverged = np.full(self.n, -1, dtype=np.int64)
+        self._step = 0
+        self._idle = np.zeros(self.n, dtype=np.int64)
+
+    @property
+    def diverged_at(self) -> np.ndarray:
+        """The step at which each lifetime failed (-1: it has not)."""
+        return self._diverged
+
+    def _fail(self, reason: str, which: Any = slice(None)) -> None:
+        fresh = np.zeros(self.n, dtype=bool)
+        fresh[which] = True
+        for i in np.flatnonzero(fresh & (self._diverged < 0)):
+            self._diverged[i] = self._step
+            self.failures[i] = reason
+
+    def reset(self, seeds: Sequence[int]) -> None:
+        """Start ``n`` lifetimes (the child builds its batch first)."""
+        self.failures = [None] * self.n
+        self._diverged[:] = -1
+        self._step = 0
+        self.agent._start_lifetime(self.n)  # n lifetimes at once: n times the time
+        try:
+            self.agent._call(wire.BATCHED, np.asarray(self.n, np.int64), "batched")
+            seeds = [int(s) for s in seeds]
+            self.agent._call(wire.RESET_BATCH, json.dumps(seeds).encode(), "reset")
+        except (AgentTimeout, AgentCrashed) as exc:
+            self._fail(f"raised {type(exc).__name__}: {exc}")
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """Actions for every lifetime (those of failed lifetimes are never taken)."""
+        try:
+            if (self._diverged >= 0).all():
+                return self._idle
+            try:
+                reply, value = self.agent._call(wire.ACT_BATCH, np.asarray(obs), "act")
+            except (AgentTimeout, AgentCrashed) as exc:
+                self._fail(f"raised {type(exc).__name__}: {exc}")
+                return self._idle
+            if reply == wire.INVALID:
+                text = bytes(value).decode("utf-8", "replace")
+                self._fail(f"invalid actions: expected {self.n} actions, got {text}")
+                return self._idle
+            if value.ndim == 0 or len(value) != self.n:
+                self._fail(f"invalid actions: expected {self.n} actions (one per lifetime), "
+                           f"got an array of shape {value.shape}")  # fmt: skip
+                return self._idle
+            space = self.agent.action_space
+            valid = valid_rows(value, space)
+            for i in range(self.n) if valid is None else np.flatnonzero(~valid):
+                action = value[i].item() if value.ndim == 1 else value[i]  # a plain repr
+                problem = check_action(action, space)
+                if problem is not None:
+                    self._fail(f"invalid action: {problem}", i)
+            return value
+        finally:
+            self._step += 1
+
+
+def isolate(
+    entry_point: str,
+    kwargs: dict[str, Any] | None = None,
+    *,
+    paths: Sequence[str | os.PathLike[str]] = (),
+    **options: Any,
+) -> IsolatedAgent:
+    """An agent built by ``entry_point(**kwargs)`` in a process of its own, which its
+    ``close()`` stops (``options``: those of :func:`build`)."""
+    process = AgentProcess(paths)
+    try:
+        agent = build(process, entry_point, kwargs, **options)
+    except BaseException:
+        process.close()
+        raise
+    agent.owns_process = True
+    return agent
+
+
+def valid_rows(actions: np.ndarray, space: gym.Space) -> np.ndarray | None:
+    """Which rows of ``actions`` :func:`~timegen.evaluate.check_action` accepts, computed
+    for all at once (Discrete and Box spaces; None for others: check each)."""
+    if isinstance(space, gym.spaces.Discrete):
+        if actions.ndim != 1 or actions.dtype.kind not in "iu":
+            return None
+        return (actions >= space.start) & (actions < space.start + space.n)
+    if isinstance(space, gym.spaces.Box):
+        if actions.shape[1:] != space.shape or actions.dtype.kind not in "iuf":
+            return None
+        axes = tuple(range(1, actions.ndim))
+        with np.errstate(invalid="ignore"):  # a non-finite value is refused below
+            cast = actions.astype(space.dtype)
+        inside = (cast >= space.low).all(axis=axes) & (cast <= space.high).all(axis=axes)
+        return np.isfinite(actions).all(axis=axes) & inside
+    return None
+
+
+__all__ = [
+    "DEFAULT_LIFETIME_TIMEOUT",
+    "DEFAULT_LOG_LIMIT",
+    "DEFAULT_STEP_TIMEOUT",
+    "AgentCrashed",
+    "AgentProcess",
+    "AgentTimeout",
+    "BatchableIsolatedAgent",
+    "InvalidAction",
+    "IsolatedAgent",
+    "IsolatedBatch",
+    "build",
+    "close_shared_processes",
+    "isolate",
+    "load_entry_point",
+    "shared_process",
+    "valid_rows",
+]

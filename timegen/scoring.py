@@ -14,21 +14,24 @@ metrics (:func:`perturbation_summary`), whose headline replaces the base task's.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
 import platform
+import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import pandas as pd
+from tqdm.auto import tqdm
 
 from timegen import metrics
 from timegen.agents import load_agent
 from timegen.evaluate import AgentError, evaluate
-from timegen.isolation import IsolatedAgent
+from timegen.isolation import AgentProcess, build, close_shared_processes, shared_process
 from timegen.lifetimes import make_table, read_table, write_table
 from timegen.protocol import TaskProtocol
 from timegen.submission import Submission, sha256_file
@@ -58,25 +61,44 @@ def reference_agent(submission: Submission, checkpoint: Path, horizon: int) -> A
 
 def _agent(submission: Submission, horizon: int, file: Path | None, step_timeout: float,
            log: Path | None = None) -> Any:  # fmt: skip
-    """The agent of one checkpoint: a reference agent, or isolated third-party code (its
-    output kept in ``log``, else dropped)."""
+    """The agent of one checkpoint: a reference agent, or third-party code built in the
+    submission's agent process (:func:`agent_process`; its output kept in ``log``, else
+    dropped)."""
     if submission.is_reference:
         return reference_agent(submission, file, horizon)
-    folder = submission.agent.get("path")
     kwargs = {
         "env_id": get_task(submission.env_id).trained_on,  # the task it was trained on
         "horizon": horizon,
         "checkpoint": None if file is None else str(file),
         **submission.agent.get("kwargs", {}),
     }
-    return IsolatedAgent(
+    return build(
+        agent_process(submission),
         submission.agent["entry_point"],
         kwargs,
         name=submission.name,
         step_timeout=step_timeout,
-        paths=[str(submission.path.parent / folder)] if folder else [],
+        action_space=_action_space(submission.env_id),
         log=log,
     )
+
+
+def agent_process(submission: Submission) -> AgentProcess:
+    """The process a third-party submission's agents run in: started once per submission
+    (in each executor worker) and reused for its checkpoints and horizons
+    (:func:`timegen.isolation.shared_process`)."""
+    folder = submission.agent.get("path")
+    paths = [str(submission.path.parent / folder)] if folder else []
+    return shared_process((str(submission.path), *paths), paths)
+
+
+@functools.cache
+def _action_space(env_id: str) -> gym.Space:
+    env = gym.make(env_id)
+    try:
+        return env.action_space
+    finally:
+        env.close()
 
 
 @dataclass(frozen=True)
@@ -89,7 +111,6 @@ class _Job:
     run: int
     file: Path | None
     step_timeout: float
-    progress: bool
     log: Path | None = None
     """Where a third-party agent's output goes (None: dropped)."""
 
@@ -115,14 +136,10 @@ def _evaluate_job(job: _Job) -> tuple[pd.DataFrame, str | None, bool]:
             max_lifetime=job.protocol.max_lifetime,
             name=job.submission.name,
             run=job.run,
-            progress=job.progress,
         )
         return table, None, True
     except AgentError as exc:
         return exc.table, str(exc), False
-    finally:
-        if isinstance(agent, IsolatedAgent):
-            agent.close()
 
 
 RUNS_FOLDER = "runs"
@@ -162,6 +179,8 @@ def score_submission(
 ) -> ScoreResult:
     """Evaluate every checkpoint of ``submission`` under ``protocol`` (default: v1's).
 
+    ``progress`` shows an overall bar on stderr (lifetimes scored, and the steps they lived).
+    A third-party agent runs isolated, in one process per submission (:func:`agent_process`).
     ``executor`` (``serial``, ``process`` or ``ray``, see :mod:`timegen.jobs`) runs the
     checkpoints' evaluations; the table is the same whichever runs them. Serially, scoring
     stops at the first misbehaving agent; in parallel, every evaluation already started
@@ -189,7 +208,6 @@ def score_submission(
             run,
             file,
             step_timeout,
-            progress,
             log=None if logs is None else logs / f"h{horizon}-run{run}.log",
         )
         for horizon in submission.horizons
@@ -204,20 +222,30 @@ def score_submission(
     reused = sum(r is not None for r in results)
     todo = [i for i, r in enumerate(results) if r is None]
 
+    bar = _Progress(len(jobs) * protocol.episodes, submission.name, progress)
+    for result in results:
+        if result is not None:
+            bar.add(result[0])
+
     def finished(index: int, result: tuple[pd.DataFrame, str | None, bool]) -> None:
         results[index] = result
         if saved[index] is not None and result[1] is None:  # a complete run: kept at once
             write_table(result[0], saved[index])
+        bar.add(result[0])
 
-    if executor == "serial":
-        for index in todo:
-            finished(index, _evaluate_job(jobs[index]))
-            if not results[index][2]:  # type: ignore[index]
-                break
-    else:
-        pending = [jobs[i] for i in todo]
-        for k, result in iter_jobs(executor, _evaluate_job, pending, workers, address):
-            finished(todo[k], result)
+    try:
+        if executor == "serial":
+            for index in todo:
+                finished(index, _evaluate_job(jobs[index]))
+                if not results[index][2]:  # type: ignore[index]
+                    break
+        else:
+            pending = [jobs[i] for i in todo]
+            for k, result in iter_jobs(executor, _evaluate_job, pending, workers, address):
+                finished(todo[k], result)
+    finally:
+        bar.close()
+        close_shared_processes()
     done = [r for r in results if r is not None]
     tables = [table for table, _, _ in done if len(table)]
     errors = [e for _, e, _ in done if e]
@@ -227,6 +255,24 @@ def score_submission(
     summary.update(submission=submission.name, authors=list(submission.authors), error=error,
                    errors=errors)  # fmt: skip
     return ScoreResult(table, summary, error, reused=reused, runs=len(jobs))
+
+
+class _Progress:
+    """The overall bar of a scoring (on stderr): lifetimes done of all, steps they lived."""
+
+    def __init__(self, total: int, name: str, show: bool):
+        self.steps = 0
+        self.bar = tqdm(total=total, desc=f"scoring {name}", unit="lifetime", file=sys.stderr,
+                        disable=not show, dynamic_ncols=True)  # fmt: skip
+
+    def add(self, table: pd.DataFrame) -> None:
+        """Count a run's lifetimes (read back or just scored)."""
+        self.steps += int(table["lifespan"].sum()) if len(table) else 0
+        self.bar.set_postfix_str(f"{self.steps:,} steps", refresh=False)
+        self.bar.update(len(table))
+
+    def close(self) -> None:
+        self.bar.close()
 
 
 def _finite(value: float) -> float | None:

@@ -1,4 +1,8 @@
-"""``timegen score SUBMISSION.toml --out DIR``: score one submission under the protocol."""
+"""``timegen score SUBMISSION.toml --out DIR``: score one submission under the protocol.
+
+An overall bar on stderr counts the lifetimes scored and the steps they lived
+(``--no-progress`` hides it).
+"""
 
 from __future__ import annotations
 
@@ -22,7 +26,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--step-timeout", type=float, default=10.0,
         help="seconds a third-party agent may take for one action (default 10)",
     )  # fmt: skip
-    parser.add_argument("--progress", action="store_true", help="show progress bars")
+    parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    parser.add_argument("--progress", action="store_true", help=argparse.SUPPRESS)  # the default
     add_executor_options(parser, "the checkpoints' evaluations")
 
 
@@ -90,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
         return 2
     result = score_submission(
         submission,
-        progress=args.progress,
+        progress=not args.no_progress,
         step_timeout=args.step_timeout,
         executor=args.executor,
         workers=args.workers,

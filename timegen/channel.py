@@ -1,0 +1,384 @@
+"""The shared-memory channel between timegen and an isolated agent's process, and that
+process's main loop.
+
+timegen (the *parent*) and the agent's process (the *child*) map the same memory (a
+``memfd``, else an unlinked temporary file): a control block, then one area each side
+writes its messages into. A message is a kind and a payload (a numeric array with its
+dtype and shape, or bytes) written in place; a sequence number stored after the payload
+says it is there. The receiver spins on that number for a few microseconds, then sleeps on
+a wake-up pipe (the sender writes a byte only when the receiver said it sleeps) while
+watching the peer's life pipe, so a dead peer is noticed at once. Spinning relies on x86's
+total store order; on other machines every message is announced through the pipe
+(``strict``). The parent reads numbers and UTF-8 text only; only the child unpickles (the
+parent's commands).
+
+Run as a script (``python -P channel.py CONFIG``) this file is the child: it imports
+neither timegen nor Gymnasium (it starts in a fraction of a second), builds agents with
+their factories (``module:callable``) and answers timegen's requests until told to quit
+or its parent dies. Its standard output and error go to the current run's log.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+import json
+import math
+import mmap
+import os
+import pickle
+import platform
+import select
+import sys
+import tempfile
+import threading
+import time
+import traceback
+from typing import Any
+
+import numpy as np
+
+# message kinds: requests (parent -> child) ...
+HELLO, BUILD, BATCHED, RESET, ACT, RESET_BATCH, ACT_BATCH, QUIT = 1, 2, 3, 4, 5, 6, 7, 8
+# ... and replies (child -> parent)
+OK, ERROR, INVALID = 11, 12, 13
+
+CONTROL = 64
+"""Bytes of the control block: the two sequence numbers and the two sleeping flags."""
+HEADER = 128
+"""Bytes of a message's header (kind, format, size, dtype, shape) before its payload."""
+MAX_DIMS = 8
+DEFAULT_CAPACITY = 1 << 20
+"""Payload bytes each side's area holds (a message larger than that is refused)."""
+SPIN = platform.machine().lower() in ("x86_64", "amd64")
+"""Whether receivers may spin on the sequence number (needs total store order)."""
+SPIN_SECONDS = 0.002
+"""How long a receiver spins before it sleeps. Long enough to span the env steps between
+two requests on a busy machine (a wake-up through the pipe costs up to a millisecond
+there, against a microsecond or two for a spinning receiver)."""
+YIELD_EVERY = 16
+"""A spinning receiver offers its core to other work every this many checks (the peer
+may be waiting for that core)."""
+DTYPES = (
+    *map(np.dtype, (np.bool_, np.int8, np.int16, np.int32, np.int64, np.uint8, np.uint16)),
+    *map(np.dtype, (np.uint32, np.uint64, np.float16, np.float32, np.float64)),
+)
+"""The array dtypes a message may carry (native byte order)."""
+_CODES = {dtype: code for code, dtype in enumerate(DTYPES)}
+_NONE, _ARRAY, _BYTES = 0, 1, 2
+_KIND, _FORMAT, _NBYTES, _DTYPE, _NDIM, _SHAPE = 0, 1, 2, 3, 4, 5  # header words
+
+
+class ChannelError(RuntimeError):
+    """The peer sent a malformed message, or a message does not fit the channel."""
+
+
+class ChannelTimeout(ChannelError):
+    """No message came before the deadline."""
+
+
+class PeerGone(ChannelError):
+    """The other process exited (its life pipe closed)."""
+
+
+def shared_memory(size: int) -> int:
+    """A file descriptor of ``size`` bytes of memory two processes can map."""
+    if hasattr(os, "memfd_create"):  # Linux
+        fd = os.memfd_create("timegen-agent-channel")
+    else:
+        fd, name = tempfile.mkstemp(prefix="timegen-agent-channel-")
+        os.unlink(name)
+    os.ftruncate(fd, size)
+    return fd
+
+
+def channel_size(capacity: int = DEFAULT_CAPACITY) -> int:
+    """Bytes of memory a channel with ``capacity`` payload bytes per side needs."""
+    return CONTROL + 2 * (HEADER + capacity)
+
+
+class Channel:
+    """One end of the channel (``side`` 0: timegen, 1: the agent's process).
+
+    ``wake_in`` is read to sleep, ``wake_out`` written to wake the peer; ``peer_life``
+    becomes readable (end of file) when the peer exits.
+    """
+
+    def __init__(self, memory: int, size: int, side: int, wake_in: int, wake_out: int,
+                 peer_life: int, strict: bool = not SPIN):  # fmt: skip
+        self._map = mmap.mmap(memory, size)
+        self._words = memoryview(self._map).cast("q")
+        self.capacity = (size - CONTROL) // 2 - HEADER
+        if self.capacity < 64:
+            raise ValueError(f"a channel needs more than {size} bytes")
+        self._out = CONTROL + side * (HEADER + self.capacity)
+        self._in = CONTROL + (1 - side) * (HEADER + self.capacity)
+        self._seq_out, self._seq_in = side, 1 - side
+        self._sleep_own, self._sleep_peer = 2 + side, 3 - side
+        self._wake_in, self._wake_out, self._peer_life = wake_in, wake_out, peer_life
+        self._strict = strict
+        self._sent = self._seen = 0
+        self._views: dict[tuple[int, np.dtype, tuple[int, ...]], np.ndarray] = {}
+
+    def _view(self, area: int, dtype: np.dtype, shape: tuple[int, ...]) -> np.ndarray:
+        key = (area, dtype, shape)
+        view = self._views.get(key)
+        if view is None:
+            if len(self._views) > 64:
+                self._views.clear()
+            view = np.ndarray(shape, dtype, buffer=self._map, offset=area + HEADER)
+            self._views[key] = view
+        return view
+
+    def send(self, kind: int, payload: np.ndarray | bytes | None = None) -> None:
+        """Write a message and tell the peer; raises :class:`ChannelError` when it does not
+        fit (an array: at most :data:`MAX_DIMS` dims of a :data:`DTYPES` dtype)."""
+        w, base = self._words, self._out // 8
+        if payload is None:
+            w[base + _FORMAT] = _NONE
+        elif isinstance(payload, bytes | bytearray):
+            if len(payload) > self.capacity:
+                raise ChannelError(f"a message of {len(payload)} bytes exceeds the channel's "
+                                   f"{self.capacity}")  # fmt: skip
+            self._map[self._out + HEADER : self._out + HEADER + len(payload)] = payload
+            w[base + _FORMAT], w[base + _NBYTES] = _BYTES, len(payload)
+        else:
+            code = _CODES.get(payload.dtype)
+            if code is None or payload.ndim > MAX_DIMS or payload.nbytes > self.capacity:
+                raise ChannelError(
+                    f"an array of dtype {payload.dtype}, shape {payload.shape} does not fit the "
+                    f"channel (dtypes {[str(d) for d in DTYPES]}, at most {MAX_DIMS} dims and "
+                    f"{self.capacity} bytes)"
+                )
+            self._view(self._out, payload.dtype, payload.shape)[...] = payload
+            w[base + _FORMAT], w[base + _NBYTES] = _ARRAY, payload.nbytes
+            w[base + _DTYPE], w[base + _NDIM] = code, payload.ndim
+            for k, n in enumerate(payload.shape):
+                w[base + _SHAPE + k] = n
+        w[base + _KIND] = kind
+        self._sent += 1
+        w[self._seq_out] = self._sent
+        if self._strict or w[self._sleep_peer]:
+            with contextlib.suppress(BlockingIOError, BrokenPipeError):  # pending / peer gone
+                os.write(self._wake_out, b"\0")
+
+    def receive(self, deadline: float | None = None) -> tuple[int, Any]:
+        """The next message: ``(kind, payload)``, the payload None, bytes or an array (a
+        copy). Raises :class:`ChannelTimeout` past ``deadline`` (``time.monotonic()``),
+        :class:`PeerGone` when the peer exited, :class:`ChannelError` when it is malformed."""
+        target = self._seen + 1
+        w = self._words
+        if self._strict or w[self._seq_in] != target:
+            self._wait(target, deadline)
+        self._seen = target
+        base = self._in // 8
+        kind, form, nbytes = w[base + _KIND], w[base + _FORMAT], w[base + _NBYTES]
+        if form == _NONE:
+            return kind, None
+        if not 0 <= nbytes <= self.capacity:
+            raise ChannelError(f"malformed message: {nbytes} bytes")
+        if form == _BYTES:
+            return kind, self._map[self._in + HEADER : self._in + HEADER + nbytes]
+        code, ndim = w[base + _DTYPE], w[base + _NDIM]
+        if form != _ARRAY or not (0 <= code < len(DTYPES) and 0 <= ndim <= MAX_DIMS):
+            raise ChannelError(f"malformed message: format {form}, dtype {code}, {ndim} dims")
+        shape = tuple(w[base + _SHAPE : base + _SHAPE + ndim])
+        dtype = DTYPES[code]
+        if min(shape, default=0) < 0 or math.prod(shape) * dtype.itemsize != nbytes:
+            raise ChannelError(f"malformed message: shape {shape} of {dtype} in {nbytes} bytes")
+        return kind, self._view(self._in, dtype, shape).copy()
+
+    def _wait(self, target: int, deadline: float | None) -> None:
+        w, seq = self._words, self._seq_in
+        if not self._strict:  # spin, letting other work run now and then, then sleep
+            end = time.perf_counter() + SPIN_SECONDS
+            rounds = 0
+            while w[seq] != target:
+                rounds += 1
+                if rounds % YIELD_EVERY == 0:
+                    os.sched_yield()
+                    if time.perf_counter() > end:
+                        break
+            else:
+                return
+        w[self._sleep_own] = 1
+        pause = 0.001  # a wake-up missed by the store-load race costs at most this
+        try:
+            while self._strict or w[seq] != target:
+                timeout = None if self._strict else pause
+                if deadline is not None:
+                    left = deadline - time.monotonic()
+                    if left <= 0:
+                        raise ChannelTimeout("no answer before the deadline")
+                    timeout = left if timeout is None else min(timeout, left)
+                ready, _, _ = select.select([self._wake_in, self._peer_life], [], [], timeout)
+                gone = self._peer_life in ready
+                if self._wake_in in ready:
+                    woken = os.read(self._wake_in, 1 if self._strict else 4096)
+                    gone = gone or not woken  # end of file: the peer's end closed
+                    if self._strict and woken and w[seq] == target:
+                        return
+                if gone and w[seq] != target:
+                    raise PeerGone("the other process exited")
+                pause = min(2 * pause, 0.05)
+        finally:
+            w[self._sleep_own] = 0
+
+    def close(self) -> None:
+        """Unmap the memory (the file descriptors belong to the caller)."""
+        self._views.clear()
+        self._words.release()
+        self._map.close()
+
+
+def load_entry_point(entry_point: str) -> Any:
+    """Import ``module:callable`` and return the callable; a clear error if it is malformed."""
+    module_name, sep, attr = entry_point.partition(":")
+    if not sep or not module_name or not attr:
+        raise ValueError(f"entry point must look like 'module:callable', got {entry_point!r}")
+    module = importlib.import_module(module_name)
+    try:
+        target = module
+        for part in attr.split("."):
+            target = getattr(target, part)
+    except AttributeError:
+        raise ValueError(f"{module_name!r} has no attribute {attr!r}") from None
+    if not callable(target):
+        raise ValueError(f"{entry_point!r} is not callable")
+    return target
+
+
+class _Output:
+    """Child: file descriptors 1 and 2 go into a pipe drained by a thread that keeps the
+    first ``limit`` bytes in the current run's log; :meth:`switch` starts the next run's."""
+
+    def __init__(self) -> None:
+        self._thread: threading.Thread | None = None
+        # the streams live as long as the process (no context manager can hold them)
+        sys.stdout = open(1, "w", buffering=1, closefd=False)  # noqa: SIM115
+        sys.stderr = open(2, "w", buffering=1, closefd=False)  # noqa: SIM115
+
+    def switch(self, log: str | None, limit: int) -> None:
+        """From now on the output goes to ``log`` (None: nowhere); what came before is
+        complete in the previous log when this returns."""
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(OSError, ValueError):  # an agent may have closed it
+                stream.flush()
+        read, write = os.pipe()
+        os.dup2(write, 1)
+        os.dup2(write, 2)
+        os.close(write)
+        previous = self._thread
+        self._thread = threading.Thread(target=_drain, args=(read, log, limit), daemon=True)
+        self._thread.start()
+        if previous is not None:  # its pipe has no writer left: it ends at end of file
+            previous.join(timeout=2.0)
+
+    def close(self) -> None:
+        """Flush and end the current log."""
+        self.switch(None, 0)
+
+
+def _drain(read: int, log: str | None, limit: int) -> None:
+    kept, sink = 0, None
+    try:
+        while chunk := os.read(read, 1 << 16):
+            if log is None or kept >= limit:
+                continue
+            if sink is None:  # the log exists only if the agent printed something
+                sink = open(log, "ab")  # noqa: SIM115 (open while the thread lives)
+            part = chunk[: limit - kept]
+            sink.write(part)
+            kept += len(part)
+            if kept >= limit:
+                sink.write(f"\n[timegen: output beyond {limit} bytes dropped]\n".encode())
+            sink.flush()
+    finally:
+        os.close(read)
+        if sink is not None:
+            sink.close()
+
+
+def _text(value: str, channel: Channel) -> bytes:
+    return value.encode("utf-8", "replace")[: channel.capacity]
+
+
+def _reply_action(channel: Channel, action: Any) -> None:
+    """Child: send an agent's action(s) as an array, or why it is not one (INVALID)."""
+    try:
+        array = np.asarray(action)
+    except Exception:  # a ragged list, an object that refuses conversion ...
+        array = None
+    if array is not None and array.dtype.kind in "biuf" and not array.dtype.isnative:
+        array = array.astype(array.dtype.newbyteorder("="))
+    if array is None or array.dtype not in _CODES:
+        channel.send(INVALID, _text(repr(action)[:200], channel))
+    elif array.nbytes > channel.capacity or array.ndim > MAX_DIMS:
+        channel.send(INVALID, _text(f"an array of shape {array.shape} (too large)", channel))
+    else:
+        channel.send(OK, array)
+
+
+def _die_with_parent(parent: int) -> None:
+    """Child, Linux: the kernel kills this process when timegen dies, even mid-``act``."""
+    if sys.platform.startswith("linux"):
+        import ctypes  # Linux only
+        import signal
+
+        with contextlib.suppress(OSError):  # no glibc: the life pipe still ends it later
+            ctypes.CDLL("libc.so.6").prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    if os.getppid() != parent:  # it died before prctl
+        os._exit(0)
+
+
+def serve(config: dict[str, Any]) -> None:
+    """Child: build agents and answer requests until QUIT or the parent's death."""
+    _die_with_parent(config["parent"])
+    fds = config["memory"], config["wake_in"], config["wake_out"], config["peer_life"]
+    for fd in (*fds, config["own_life"]):
+        os.set_inheritable(fd, False)  # an agent's own subprocesses get none of them
+    sys.path[:] = [*config["paths"], *config["sys_path"]]
+    output = _Output()
+    output.switch(None, 0)
+    channel = Channel(config["memory"], config["size"], 1, *fds[1:], strict=config["strict"])
+    os.close(config["memory"])
+    agent: Any = None
+    batch: Any = None
+    channel.send(HELLO)
+    while True:
+        try:
+            kind, payload = channel.receive()
+        except PeerGone:
+            return
+        try:
+            if kind == ACT:
+                _reply_action(channel, agent.act(payload))
+                continue
+            if kind == ACT_BATCH:
+                _reply_action(channel, batch.act(payload))
+                continue
+            if kind in (RESET, RESET_BATCH):
+                (agent if kind == RESET else batch).reset(json.loads(bytes(payload)))
+                channel.send(OK)
+            elif kind == BUILD:
+                spec = pickle.loads(payload)
+                agent = batch = None
+                output.switch(spec["log"], spec["log_limit"])
+                agent = load_entry_point(spec["entry_point"])(**spec["kwargs"])
+                batchable = callable(getattr(agent, "batched", None))
+                channel.send(OK, json.dumps({"batchable": batchable}).encode())
+            elif kind == BATCHED:
+                batch = agent.batched(int(payload))
+                channel.send(OK)
+            elif kind == QUIT:
+                output.close()
+                channel.send(OK)
+                return
+            else:
+                channel.send(ERROR, _text(f"unknown request {kind}", channel))
+        except BaseException:  # reported to timegen, which decides what it means
+            channel.send(ERROR, _text(traceback.format_exc(), channel))
+
+
+if __name__ == "__main__":
+    serve(json.loads(sys.argv[1]))
