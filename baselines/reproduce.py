@@ -440,10 +440,15 @@ def format_report(report: dict[str, Any]) -> str:
                 f"  5H {row['retention_5']:6.2f}  10H {row['retention_10']:6.2f}"
             )
     for fit in report.get("regression", []):
+        left_out = fit["cells_excluded"]
+        note = f"; {left_out} cell{'s' * (left_out != 1)} that did not reach H left out"
+        if math.isnan(fit["A"]):
+            lines.append(f"{fit['agent']:>14} no horizon regression: cells reached H at fewer "
+                         f"than two horizons{note}")  # fmt: skip
+            continue
         lines.append(
             f"{fit['agent']:>14} mean lifespan = {fit['A']:.2f}·H + {fit['B']:.0f}  "
-            f"(A 95% CI [{fit['A_low']:.2f}, {fit['A_high']:.2f}], R² {fit['r2']:.2f}; "
-            f"{fit['cells_excluded']} cells that did not reach H left out)"
+            f"(A 95% CI [{fit['A_low']:.2f}, {fit['A_high']:.2f}], R² {fit['r2']:.2f}{note})"
         )
     lines += ["", *plain_words(report)]
     lines.append(
