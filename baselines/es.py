@@ -24,6 +24,9 @@ seed rebuilds any slice of the population, and only seeds and fitnesses need to 
 arithmetic is float64 and in a fixed order, so the same seed gives the same numbers bit for
 bit whatever evaluates the fitness.
 
+One module on purpose (over 400 lines, half of them docstrings): the update, its noise and
+its state are read together, against the paper's equation.
+
 Naming: the ES *noise* (ε, and ``v_i = s_i σ ε`` of :meth:`Population.noise`) is not a
 *perturbation*, which in timegen means only a mid-life change of the world
 (``timegen.perturbations``).
