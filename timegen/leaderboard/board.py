@@ -206,7 +206,8 @@ class _Progress:
 
 
 def _runs(submission: Submission) -> int:
-    return sum(max(1, len(files)) for files in submission.checkpoints.values())
+    """Runs (checkpoints) a scoring of ``submission`` evaluates."""
+    return sum(submission.runs(h) for h in submission.horizons)
 
 
 def collect(
