@@ -27,10 +27,16 @@ from scipy import stats
 
 from timegen.lifetimes import decode_series
 from timegen.survival import kaplan_meier, km_median_lifespan  # also metrics.kaplan_meier
+from timegen.windows import (
+    RETENTION_KS,
+    collapse_windows,
+    perturbation_window,
+    recovery_windows,
+    window_width,
+)
 
 CONFIDENCE = 0.95
 N_RESAMPLES = 2000
-RETENTION_KS = (2, 5, 10)
 
 
 @dataclass(frozen=True)
@@ -255,9 +261,8 @@ def collapse_time(row: pd.Series | dict) -> float:
     afterwards, so its collapse is at most the block where it died.
     """
     horizon = int(row["horizon"])
-    width = max(1, horizon // 10)
-    starts = np.arange(horizon, 10 * horizon, width, dtype=np.float64)
-    ends = starts + width
+    width = window_width(horizon)
+    starts, ends = (w.astype(np.float64) for w in collapse_windows(horizon))
     if row["censored"]:
         keep = ends <= row["lifespan"]
         starts, ends = starts[keep], ends[keep]
@@ -386,7 +391,7 @@ def pre_perturbation_rate(row: pd.Series | dict) -> float:
     at, horizon = int(row["perturbed_at"]), int(row["horizon"])
     if at <= 0 or row["lifespan"] <= at:
         return math.nan
-    return _rate(row, at - min(horizon, at), at)
+    return _rate(row, at - perturbation_window(at, horizon), at)
 
 
 def recovery(row: pd.Series | dict) -> float:
@@ -402,7 +407,7 @@ def recovery(row: pd.Series | dict) -> float:
     if not before > 0:
         return math.nan
     at = int(row["perturbed_at"])
-    width = min(int(row["horizon"]), at)
+    width = perturbation_window(at, int(row["horizon"]))
     return _rate(row, at, at + width) / before
 
 
@@ -420,9 +425,8 @@ def recovery_time(row: pd.Series | dict, fraction: float = RECOVERY_FRACTION) ->
     if not before > 0:
         return math.nan
     at, horizon = int(row["perturbed_at"]), int(row["horizon"])
-    width = max(1, horizon // 10)
-    starts = at + np.arange(100, dtype=np.float64) * width
-    ends = starts + width
+    width = window_width(horizon)
+    starts, ends = (w.astype(np.float64) for w in recovery_windows(at, horizon))
     if row["censored"]:
         keep = ends <= row["lifespan"]
         starts, ends = starts[keep], ends[keep]

@@ -123,7 +123,7 @@ class LifetimeCounters:
                 truncated: np.ndarray) -> np.ndarray:  # fmt: skip
         """One record per lifetime where ``ended`` (None elsewhere), an object array: a
         vector env's ``info["timegen"]``. The arrays have one entry per lifetime."""
-        out = np.full(len(ended), None, dtype=object)
+        out = np.empty(len(ended), dtype=object)  # all None
         ids = np.flatnonzero(ended)
         ended_values = zip(
             ids.tolist(),
