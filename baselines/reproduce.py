@@ -351,6 +351,19 @@ def run_experiment(
     return write_outputs(exp, out, start)
 
 
+_FIT_COLUMNS = ("A", "A_low", "A_high", "B", "B_low", "B_high", "r2")
+
+
+def no_fit_rows(regression: pd.DataFrame, table: pd.DataFrame) -> pd.DataFrame:
+    """``regression`` with a row of NaN fits for each agent of ``table`` it lacks (none of its
+    cells reached H), so every agent is reported, and an empty fit keeps its columns."""
+    fitted = set(regression["agent"]) if "agent" in regression else set()
+    missing = sorted(set(table["agent"]) - fitted)
+    rows = [{"agent": a, "horizons": [], **dict.fromkeys(_FIT_COLUMNS, math.nan)} for a in missing]
+    columns = ["agent", "horizons", *_FIT_COLUMNS]
+    return pd.concat([regression, pd.DataFrame(rows, columns=columns)], ignore_index=True)
+
+
 def write_outputs(exp: Experiment, out: Path, start: float) -> dict[str, Any]:
     """Gather the cells into the lifetimes table, ``cells.csv``, results tables, verdicts,
     figures and report (whose wall time runs from ``start``, a ``time.perf_counter()``, to
@@ -378,7 +391,7 @@ def write_outputs(exp: Experiment, out: Path, start: float) -> dict[str, Any]:
         kind = "lifespan"
         by_h = with_reached_counts(metrics.lifespan_by_horizon(table), cells)
         reached, _, _ = verdicts.reached_only(table, cells)
-        regression = metrics.horizon_regression(reached)
+        regression = no_fit_rows(metrics.horizon_regression(reached), table)
         excluded = cells[~cells["reached_h"].astype(bool)].groupby("agent").size()
         regression["cells_excluded"] = [int(excluded.get(a, 0)) for a in regression["agent"]]
         regression.to_csv(out / "regression.csv", index=False)

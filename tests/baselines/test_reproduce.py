@@ -29,8 +29,11 @@ TINY = replace(
     episodes=2,
     max_lifetime=2_000,
     es=replace(CARTPOLE_QUICK.es, population=8),
+    stop_at=0.2,
+    patience=1,
 )
-"""Two kinds at two horizons, 3 generations of 8 candidates: seconds, not minutes."""
+"""Two kinds at two horizons, at most 3 generations of 8 candidates, "reaching H" at 0.2·H:
+seconds, not minutes, and cells that count in the regression."""
 TINY_ANT = replace(
     ANT_QUICK, horizons=(10, 20), max_lifetime=40, es=replace(ANT_QUICK.es, population=4)
 )
@@ -105,7 +108,7 @@ def test_cartpole_quick_runs_end_to_end_from_the_cli(tmp_path, capsys):
 def _check_ant_outputs(out, printed: str) -> None:
     assert "retention 2H" in printed
     table = read_table(out / "lifetimes.csv")
-    assert set(table["agent"]) == {"ann-abcd-ff", "snn-abcd-ff"}
+    assert set(table["agent"]) == {"ann-abcd-ff", "snn-abcd-ff", "random", "static"}  # yardsticks
     assert (out / "fig_ant.png").stat().st_size > 0
 
 
