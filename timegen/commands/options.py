@@ -88,7 +88,7 @@ def executor_problem(args: argparse.Namespace) -> str | None:
 # -- options derived from a config dataclass ------------------------------------------------
 
 _ROLE = re.compile(r":[\w:]+:`(~?)([^`]+)`")
-"""A Sphinx cross-reference, e.g. :class:`~timegen.baselines.es.ESHyperParams`."""
+"""A Sphinx cross-reference, e.g. :class:`~timegen.tasks.Task`."""
 
 
 def field_docs(cls: type) -> dict[str, str]:
