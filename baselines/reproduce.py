@@ -295,6 +295,8 @@ def run_cell(job: tuple[Cell, str]) -> dict[str, Any]:
 
 def training_note(timing: dict[str, Any]) -> str:
     """How a cell's training went, in a few words (the progress bar, the report)."""
+    if timing["generations"] is None:
+        return "shipped; its training is not recorded"
     if timing["reached_h"] is None:
         return f"trained {timing['generations']} generations"
     if timing["reached_h"]:

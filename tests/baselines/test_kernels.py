@@ -16,8 +16,13 @@ from timegen.baselines.kernels import (
 )
 
 
-def test_kernel_equals_reference_over_1000_steps(agent_config):
-    """Same actions every step and bit-identical weights after 1,000 CartPole steps."""
+@pytest.mark.parametrize(
+    "steps", [200, pytest.param(1000, marks=pytest.mark.slow, id="1000-slow")]
+)
+def test_kernel_equals_reference_over_many_steps(agent_config, steps):
+    """Same actions every step and bit-identical weights after ``steps`` CartPole steps (200
+    by default: every plastic update, spike and reset path runs many times; 1,000 behind
+    ``-m slow``)."""
     kind, topology, neuron = agent_config
     opts = cartpole_options(kind)  # SNNs: one input gain per observation component
     ref = make_agent(kind, 4, 2, True, topology, neuron, backend="numpy", **opts)
@@ -27,7 +32,7 @@ def test_kernel_equals_reference_over_1000_steps(agent_config):
     fast.set_params(params)
     envs = [CartPoleEnv() for _ in range(3)]
     obs = np.stack([e.reset(seed=10 + i)[0] for i, e in enumerate(envs)])
-    for t in range(1000):
+    for t in range(steps):
         a_ref, a_fast = ref.act(obs), fast.act(obs)
         np.testing.assert_array_equal(a_ref, a_fast, err_msg=f"step {t}")
         for i, env in enumerate(envs):
