@@ -24,6 +24,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from timegen.envs import ANT
 from timegen.envs.compiled import count_steps, reset_all
 from timegen.horizon import (
     DEFAULT_MAX_LIFETIME,
@@ -40,8 +41,9 @@ from timegen.wrappers import apply_horizon
 
 SeedArg = int | Sequence[int | None] | None
 
-ANT_REWARD_KEY = "reward_forward"
-"""The ``info`` key whose sum is an Ant lifetime's recorded return (its forward progress)."""
+ANT_REWARD_KEY = ANT.fitness_key
+"""The ``info`` key whose sum is an Ant lifetime's recorded return (its forward progress):
+the task table's fitness key, so training and scoring sum the same reward."""
 
 
 def make_ant(

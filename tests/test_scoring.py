@@ -278,3 +278,15 @@ def test_a_failing_batch_keeps_every_lifetime_up_to_the_step(tmp_path):
     assert "ValueError: the batch broke on purpose" in result.error
     assert (result.table["lifespan"] == 2500).all() and len(result.table) == 3
     assert result.table["error"].str.contains("step 2500").all()
+
+
+def test_the_summary_records_the_spec_the_lifetimes_ran_with_not_the_registered_default():
+    from timegen.scoring import scored_spec
+    from timegen.tasks import get_task
+
+    protocol = get_task("timegen/CartPole-v1").protocol
+    spec = scored_spec("timegen/CartPole-v1", protocol)
+    assert spec["id"] == "timegen/CartPole-v1"
+    assert spec["kwargs"]["horizon"] is None  # registered default: 500
+    assert spec["kwargs"]["max_lifetime"] == protocol.max_lifetime == 1_000_000
+    assert spec["kwargs"]["training_horizon"] == [100, 200, 400, 800, 1600, 3000]

@@ -300,6 +300,16 @@ def _json_ready(obj: Any) -> Any:
     return obj
 
 
+def scored_spec(env_id: str, protocol: TaskProtocol) -> dict[str, Any]:
+    """The registered spec of ``env_id`` with the keyword arguments the lifetimes were
+    actually run with (uncapped, the protocol's cap, split at each training horizon)."""
+    spec = json.loads(gym.spec(env_id).to_json())
+    spec["kwargs"].update(
+        horizon=None, max_lifetime=protocol.max_lifetime, training_horizon=list(protocol.horizons)
+    )
+    return spec
+
+
 def summarize(table: pd.DataFrame, env_id: str, protocol: TaskProtocol) -> dict[str, Any]:
     """Every metric of the task's kind, with 95% CIs, plus what produced them.
 
@@ -325,9 +335,7 @@ def summarize(table: pd.DataFrame, env_id: str, protocol: TaskProtocol) -> dict[
         },
         "timegen_version": __version__,
         "python": platform.python_version(),
-        "env_spec": json.loads(
-            gym.spec(env_id).to_json()  # the registered spec the lifetimes were run on
-        ),
+        "env_spec": scored_spec(env_id, protocol),
         "lifetimes": len(table),
         "horizons_scored": sorted(int(h) for h in table["horizon"].unique()),
     }
