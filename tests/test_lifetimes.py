@@ -139,3 +139,11 @@ def test_make_table_checks_columns_and_keeps_empty_tables_typed():
     empty = make_table([])
     assert list(empty.columns) == list(COLUMNS) and empty["lifespan"].dtype == np.int64
     assert set(IDENTITY_COLUMNS) < set(COLUMNS)
+
+
+def test_read_table_can_decode_the_series_columns(tmp_path):
+    row = row_from_record(unit_reward_record(7, 5, "terminated"), **IDENTITY)
+    write_table(make_table([row]), tmp_path / "t.csv")
+    assert isinstance(read_table(tmp_path / "t.csv")["checkpoint_steps"][0], str)
+    steps = read_table(tmp_path / "t.csv", decode=True)["checkpoint_steps"][0]
+    assert steps.dtype == np.float64 and steps[-1] == 7

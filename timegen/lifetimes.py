@@ -156,13 +156,30 @@ def make_table(rows: Iterable[Mapping[str, Any]]) -> pd.DataFrame:
     return frame.astype(_DTYPES)
 
 
-def read_table(path: str | Path) -> pd.DataFrame:
-    """Read a lifetimes table written by :func:`write_table`."""
+SERIES = ("checkpoint_steps", "checkpoint_returns")
+"""The columns that hold a JSON list (one per lifetime) in the table and its CSV."""
+
+
+def read_table(path: str | Path, decode: bool = False) -> pd.DataFrame:
+    """Read a lifetimes table written by :func:`write_table`.
+
+    The :data:`SERIES` columns stay JSON strings (the interchange format the metrics read);
+    with ``decode`` they are float arrays instead, for your own analysis.
+    """
     frame = pd.read_csv(path, dtype={"error": str, "perturbation": str}, keep_default_na=False)
     missing = [c for c in COLUMNS if c not in frame.columns and c not in DEFAULTS]
     if missing:
         raise ValueError(f"{path}: not a lifetimes table, missing column(s) {missing}")
-    return make_table(frame.to_dict("records"))
+    table = make_table(frame.to_dict("records"))
+    return decoded(table) if decode else table
+
+
+def decoded(table: pd.DataFrame) -> pd.DataFrame:
+    """A copy of ``table`` whose :data:`SERIES` columns hold float arrays, not JSON text."""
+    out = table.copy()
+    for column in SERIES:
+        out[column] = [decode_series(text) for text in out[column]]
+    return out
 
 
 def write_table(frame: pd.DataFrame, path: str | Path) -> None:
