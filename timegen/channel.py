@@ -53,12 +53,13 @@ DEFAULT_CAPACITY = 1 << 20
 SPIN = platform.machine().lower() in ("x86_64", "amd64")
 """Whether receivers may spin on the sequence number (needs total store order)."""
 SPIN_SECONDS = 0.002
-"""How long a receiver spins before it sleeps. Long enough to span the env steps between
+"""How long a receiver spins before it sleeps: long enough to span the env steps between
 two requests on a busy machine (a wake-up through the pipe costs up to a millisecond
 there, against a microsecond or two for a spinning receiver)."""
 YIELD_EVERY = 16
-"""A spinning receiver offers its core to other work every this many checks (the peer
-may be waiting for that core)."""
+"""A spinning receiver offers its core to other work every this many checks
+(``sched_yield``, a no-op on an idle core): the peer may be waiting for that very core, and
+a receiver that kept it would stall both (measured on 2 busy cores: 5 times slower)."""
 DTYPES = (
     *map(np.dtype, (np.bool_, np.int8, np.int16, np.int32, np.int64, np.uint8, np.uint16)),
     *map(np.dtype, (np.uint32, np.uint64, np.float16, np.float32, np.float64)),
