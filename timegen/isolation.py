@@ -172,7 +172,7 @@ class IsolatedBatch:
         self.agent, self.n = agent, int(n)
         self.failures: list[str | None] = [None] * self.n
         self._diverged = np.full(self.n, -1, dtype=np.int64)
-        self._step = 0
+        self._step = self._failed = 0
         self._idle = np.zeros(self.n, dtype=np.int64)
 
     @property
@@ -186,12 +186,13 @@ class IsolatedBatch:
         for i in np.flatnonzero(fresh & (self._diverged < 0)):
             self._diverged[i] = self._step
             self.failures[i] = reason
+            self._failed += 1
 
     def reset(self, seeds: Sequence[int]) -> None:
         """Start ``n`` lifetimes (the child builds its batch first)."""
         self.failures = [None] * self.n
         self._diverged[:] = -1
-        self._step = 0
+        self._step = self._failed = 0
         self.agent._start_lifetime(self.n)  # n lifetimes at once: n times the time
         try:
             self.agent._call(wire.BATCHED, np.asarray(self.n, np.int64), "batched")
@@ -203,31 +204,33 @@ class IsolatedBatch:
     def act(self, obs: np.ndarray) -> np.ndarray:
         """Actions for every lifetime (those of failed lifetimes are never taken)."""
         try:
-            if (self._diverged >= 0).all():
-                return self._idle
-            try:
-                reply, value = self.agent._call(wire.ACT_BATCH, np.asarray(obs), "act")
-            except (AgentTimeout, AgentCrashed) as exc:
-                self._fail(f"raised {type(exc).__name__}: {exc}")
-                return self._idle
-            if reply == wire.INVALID:
-                text = bytes(value).decode("utf-8", "replace")
-                self._fail(f"invalid actions: expected {self.n} actions, got {text}")
-                return self._idle
-            if value.ndim == 0 or len(value) != self.n:
-                self._fail(f"invalid actions: expected {self.n} actions (one per lifetime), "
-                           f"got an array of shape {value.shape}")  # fmt: skip
-                return self._idle
-            space = self.agent.action_space
-            valid = valid_rows(value, space)
+            return self._act(obs) if self._failed < self.n else self._idle
+        finally:
+            self._step += 1
+
+    def _act(self, obs: np.ndarray) -> np.ndarray:
+        try:
+            reply, value = self.agent._call(wire.ACT_BATCH, obs, "act")
+        except (AgentTimeout, AgentCrashed) as exc:
+            self._fail(f"raised {type(exc).__name__}: {exc}")
+            return self._idle
+        if reply == wire.INVALID:
+            text = bytes(value).decode("utf-8", "replace")
+            self._fail(f"invalid actions: expected {self.n} actions, got {text}")
+            return self._idle
+        if value.ndim == 0 or len(value) != self.n:
+            self._fail(f"invalid actions: expected {self.n} actions (one per lifetime), "
+                       f"got an array of shape {value.shape}")  # fmt: skip
+            return self._idle
+        space = self.agent.action_space
+        valid = valid_rows(value, space)
+        if valid is None or not valid.all():
             for i in range(self.n) if valid is None else np.flatnonzero(~valid):
                 action = value[i].item() if value.ndim == 1 else value[i]  # a plain repr
                 problem = check_action(action, space)
                 if problem is not None:
                     self._fail(f"invalid action: {problem}", i)
-            return value
-        finally:
-            self._step += 1
+        return value
 
 
 def isolate(
