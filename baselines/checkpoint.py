@@ -25,6 +25,7 @@ import hashlib
 import json
 import zipfile
 from dataclasses import dataclass, field
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
@@ -53,8 +54,6 @@ class CheckpointError(AgentLoadError):
 @functools.cache
 def _version() -> str:
     """The installed timegen's version (looked up once per process)."""
-    from importlib.metadata import PackageNotFoundError, version
-
     try:
         return version("timegen")
     except PackageNotFoundError:

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
+from gymnasium.utils import seeding
 from numba import njit, prange
 
 from timegen.baselines.networks import Layout
@@ -681,8 +682,6 @@ class CartPoleLifetimes:
 
 def cartpole_initial_states(seeds: Sequence[int]) -> np.ndarray:
     """Initial states ``(4, P)`` exactly as ``CartPoleEnv.reset(seed=s)`` draws them."""
-    from gymnasium.utils import seeding
-
     seeds = [int(s) for s in seeds]
     draw = {s: seeding.np_random(s)[0].uniform(-0.05, 0.05, size=(4,)) for s in set(seeds)}
     return np.ascontiguousarray(np.stack([draw[s] for s in seeds], axis=1), dtype=np.float64)
@@ -693,10 +692,6 @@ def cartpole_arguments(
 ) -> tuple:
     """Checked arguments of the CartPole kernels: ``(agent, params (P, M), seeds, cap)``;
     ``cap`` is :func:`timegen.horizon.step_limit`, the step at which a lifetime is truncated."""
-    from timegen.baselines.agents import AgentSpec, make_agent
-
-    if isinstance(agent, AgentSpec):
-        agent = make_agent(**agent.to_dict())
     if agent.obs_dim != 4 or agent.action_dim != 2 or not agent.discrete:
         raise ValueError("cartpole_lifetimes needs an agent with obs_dim=4, action_dim=2, discrete")
     params = np.atleast_2d(np.asarray(params, dtype=np.float64))

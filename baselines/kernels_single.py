@@ -548,10 +548,6 @@ def fastest_cartpole_lifetimes(
     seeds: int | Sequence[int] = 0,
 ) -> CartPoleLifetimes:
     """:func:`cartpole_lifetimes_single` for small populations, the throughput kernel else."""
-    from timegen.baselines.agents import AgentSpec, make_agent
-
-    if isinstance(agent, AgentSpec):
-        agent = make_agent(**agent.to_dict())
     n_pop = np.atleast_2d(np.asarray(params)).shape[0]
     limit = SINGLE_MAX_POPULATION[agent.family]
     if limit is None or n_pop <= limit:

@@ -248,7 +248,7 @@ def per_env_seeds(seed: SeedArg, num_envs: int) -> list[int | None]:
 def _batch_class() -> type:
     """``mujoco.batch.Batch`` (mujoco >= 4), with an error that says so on older versions."""
     try:
-        from mujoco.batch import Batch
+        from mujoco.batch import Batch  # deferred: only the vector Ant steps in batches
     except ImportError as err:
         raise ImportError(
             f"AntVectorEnv needs mujoco >= 4 (mujoco.batch); found mujoco {mujoco.__version__}:"

@@ -26,6 +26,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pandas as pd
+from tqdm.auto import tqdm
 
 from timegen.agents import Agent, Batchable, ReportsFailures, RunsLifetimes
 from timegen.horizon import DEFAULT_MAX_LIFETIME, check_horizon, check_max_lifetime
@@ -184,8 +185,6 @@ def _batched_row(outcome: Outcome, env: gym.Env, identity: dict[str, Any],
 def _progress_bar(progress: bool, total: int, label: str) -> Any:
     if not progress:
         return None
-    from tqdm.auto import tqdm
-
     return tqdm(total=total, desc=label, unit="step", leave=False)
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import signal
 import sys
 from typing import Any
 
@@ -35,8 +36,7 @@ def single_threaded() -> None:
 def die_with_parent() -> None:
     """On Linux, have the kernel stop this worker when its parent dies (no orphans)."""
     if sys.platform.startswith("linux"):
-        import ctypes  # Linux only
-        import signal
+        import ctypes  # Linux only: prctl exists there alone
 
         with contextlib.suppress(OSError):  # no glibc: no such guarantee
             ctypes.CDLL("libc.so.6").prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG

@@ -28,10 +28,11 @@ import gymnasium as gym
 import pandas as pd
 from tqdm.auto import tqdm
 
-from timegen import metrics
+from timegen import __version__, metrics
 from timegen.agents import load_agent
 from timegen.evaluate import AgentError, evaluate
 from timegen.isolation import AgentProcess, build, close_shared_processes, shared_process
+from timegen.jobs import iter_jobs
 from timegen.lifetimes import make_table, read_table, write_table
 from timegen.protocol import TaskProtocol
 from timegen.submission import Submission, sha256_file
@@ -151,7 +152,6 @@ LOGS_FOLDER = "agent-logs"
 def shared_key(submission: Submission) -> str:
     """What every run of ``submission`` depends on: the SHA-256 of the submission file, of a
     third-party agent's code and timegen's version (see :func:`run_key`)."""
-    from timegen import __version__
 
     files = [submission.path, *submission.code_files()]
     return json.dumps([[p.name, sha256_file(p)] for p in files] + [__version__])
@@ -192,7 +192,6 @@ def score_submission(
     run already there is read instead of evaluated (an interrupted scoring resumes, losing
     only the runs in flight), and a third-party agent's output goes to ``out/agent-logs/``.
     """
-    from timegen.jobs import iter_jobs
 
     protocol = protocol or task_protocol(submission.env_id)
     runs = None if out is None else out / RUNS_FOLDER
@@ -320,7 +319,6 @@ def summarize(table: pd.DataFrame, env_id: str, protocol: TaskProtocol) -> dict[
     perturbation-suite task adds ``perturbation`` and takes its headline from
     :func:`perturbation_summary`.
     """
-    from timegen import __version__
 
     task = get_task(env_id)
     summary: dict[str, Any] = {
@@ -441,7 +439,7 @@ def write_results(result: ScoreResult, out: Path, figures: bool = True) -> list[
     tmp.replace(summary_path)
     written = [out / "lifetimes.csv", summary_path]
     if figures and not result.table.empty:
-        from timegen import plots
+        from timegen import plots  # deferred: matplotlib, only when figures are drawn
 
         written += plots.submission_figures(result.table, result.summary["kind"], out)
     return written

@@ -156,7 +156,7 @@ def format_report(table: pd.DataFrame, task: Task, protocol: TaskProtocol) -> st
     """The lifetimes of ``table`` (one checkpoint's), one line each, and the task's headline
     with its 95% CIs."""
     from timegen import metrics  # deferred with scoring: scipy, so `timegen --help` stays fast
-    from timegen.scoring import summarize
+    from timegen.scoring import summarize  # deferred with metrics
 
     records = table.fillna({"error": ""}).to_dict("records")
     columns = _columns(task, table)

@@ -167,7 +167,7 @@ def test_block_size_and_seed_forms_do_not_change_results():
     agent = make_agent("snn-stdp", 4, 2, True, "rnn")
     params = agent.init_population(np.random.default_rng(12), 37)
     a = cartpole_lifetimes(agent, params, horizon=300, seeds=list(range(37)), block=32)
-    b = cartpole_lifetimes(agent.spec, params, horizon=300, seeds=list(range(37)), block=5)
+    b = cartpole_lifetimes(agent, params, horizon=300, seeds=list(range(37)), block=5)
     np.testing.assert_array_equal(a.lifespan, b.lifespan)
     one = cartpole_lifetimes(agent, params[3], horizon=300, seeds=[3])
     assert one.lifespan[0] == a.lifespan[3]

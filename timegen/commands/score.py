@@ -81,19 +81,19 @@ def format_summary(summary: dict[str, Any]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Validate, score, write the results, print the table."""
-    from timegen.scoring import LOGS_FOLDER, RUNS_FOLDER, score_submission, write_results
-    from timegen.submission import SubmissionError, load_submission
+    from timegen import scoring  # deferred: scipy, matplotlib; fast --help
+    from timegen import submission as files  # deferred with it
 
     problem = executor_problem(args)
     if problem:
         print(f"timegen score: error: {problem}", file=sys.stderr)
         return 2
     try:
-        submission = load_submission(args.submission)
-    except SubmissionError as exc:
+        submission = files.load_submission(args.submission)
+    except files.SubmissionError as exc:
         print(exc, file=sys.stderr)
         return 2
-    result = score_submission(
+    result = scoring.score_submission(
         submission,
         progress=not args.no_progress,
         step_timeout=args.step_timeout,
@@ -104,12 +104,13 @@ def run(args: argparse.Namespace) -> int:
     )
     if result.reused:
         print(f"resumed: {result.reused} of {result.runs} runs read from "
-              f"{args.out / RUNS_FOLDER}/ (scored before)")  # fmt: skip
-    written = write_results(result, args.out, figures=not args.no_figures)
+              f"{args.out / scoring.RUNS_FOLDER}/ (scored before)")  # fmt: skip
+    written = scoring.write_results(result, args.out, figures=not args.no_figures)
     print(format_summary(result.summary))
-    logs = sorted(p for p in (args.out / LOGS_FOLDER).glob("*.log") if p.stat().st_size)
+    logs = sorted(p for p in (args.out / scoring.LOGS_FOLDER).glob("*.log") if p.stat().st_size)
     if logs:
-        print(f"the agent printed output: kept in {args.out / LOGS_FOLDER}/ ({len(logs)} files)")
+        folder = args.out / scoring.LOGS_FOLDER
+        print(f"the agent printed output: kept in {folder}/ ({len(logs)} files)")
     print("wrote " + ", ".join(str(p) for p in written))
     if result.error:
         for error in result.summary.get("errors") or [result.error]:
