@@ -204,7 +204,13 @@ def test_reward_figure_has_one_panel_per_horizon_with_agents_coloured_alike():
         for ax in panels
     ]
     assert colours[0] == colours[1] == colours[2] and len(colours[0]) == 2
-    assert [t.get_text().strip() for t in panels[0].texts] == ["H=250", "T=500"]
+    fig.canvas.draw()
+    for ax in panels:  # narrow panels: "H=250" and "T=500" are close, yet apart
+        assert [t.get_text().strip() for t in ax.texts] == [
+            f"H={ax.get_title()[15:]}",
+            f"T={2 * int(ax.get_title()[15:])}",
+        ]
+        assert overlapping(ax.texts) == []
     plots.pyplot().close(fig)
 
 

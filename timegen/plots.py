@@ -295,7 +295,7 @@ def plot_reward_over_time(
     marks += [(t, f"T={t}", "-.") for t in sorted(set(_perturbation_steps(table).values()))]
     for x, _, dash in marks:
         ax.axvline(x, color=REFERENCE, ls=dash, lw=1)
-    _label_marks(ax, [(x, text) for x, text, _ in marks], log_x)
+    _label_marks(ax, [(x, text) for x, text, _ in marks])
     ax.plot([], [], color=REFERENCE, ls="--", lw=1, label="training horizon H")
     if len(marks) > len(horizons):
         ax.plot([], [], color=REFERENCE, ls="-.", lw=1, label="perturbation step T")
@@ -305,26 +305,20 @@ def plot_reward_over_time(
     legend(ax, where)
 
 
-def _label_marks(ax: Any, marks: Sequence[tuple[float, str]], log_x: bool) -> None:
-    """Label vertical lines at the top of the axes, a row lower where two would overlap."""
-    lo, hi = ax.get_xlim()
-    scale = np.log10 if log_x else (lambda v: v)
-    span = scale(hi) - scale(lo)
-    rows: list[float] = []  # x (axes fraction) of the last label in each row
+def _label_marks(ax: Any, marks: Sequence[tuple[float, str]]) -> None:
+    """Label vertical lines at the top of the axes, a row lower wherever a label would
+    overlap one already placed (measured as drawn, so it holds for narrow panels too)."""
+    renderer = ax.figure.canvas.get_renderer()
+    placed: list[Any] = []
     for x, text in sorted(marks):
-        at = (scale(x) - scale(lo)) / span
-        row = next((k for k, last in enumerate(rows) if at - last > 0.11), len(rows))
-        rows[row : row + 1] = [at]
-        ax.text(
-            x,
-            0.97 - 0.07 * row,
-            f" {text}",
-            transform=ax.get_xaxis_transform(),
-            fontsize=7,
-            va="top",
-            ha="left",
-            color=REFERENCE,
-        )
+        for row in range(len(marks)):
+            label = ax.text(x, 0.97 - 0.07 * row, f" {text}", transform=ax.get_xaxis_transform(),
+                            fontsize=7, va="top", ha="left", color=REFERENCE)  # fmt: skip
+            box = label.get_window_extent(renderer)
+            if not any(box.overlaps(other) for other in placed):
+                placed.append(box)
+                break
+            label.remove()
 
 
 def reward_figure(table: pd.DataFrame, title: str) -> Any:
