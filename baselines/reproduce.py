@@ -281,7 +281,12 @@ def run_cell(job: tuple[Cell, str]) -> dict[str, Any]:
         "run": cell.seed,
         **training,
         # a reward task has no best possible fitness, so "reached H" is not defined there
-        "reached_h": training["reached_at"] is not None if exp.stop_at else None,
+        # (nor for shipped checkpoints that predate recording it)
+        "reached_h": (
+            training["reached_at"] is not None
+            if exp.stop_at and training["generations"] is not None
+            else None
+        ),
         "max_generations": exp.generations,
         "train_seconds": trained - start,
         "eval_seconds": time.perf_counter() - trained,
@@ -383,7 +388,7 @@ def write_outputs(exp: Experiment, out: Path, start: float) -> dict[str, Any]:
         "experiment": exp.name,
         "settings": asdict(exp),
         "cells": len(cells),
-        "cells_reached_h": int(cells["reached_h"].fillna(False).astype(bool).sum()),
+        "cells_reached_h": int(cells["reached_h"].eq(True).sum()),
         "cells_unjudged": int(cells["reached_h"].isna().sum()),
         "cpu_seconds_train": float(cells["train_cpu_seconds"].sum()),
         "cpu_seconds_eval": float(cells["eval_cpu_seconds"].sum()),
@@ -394,7 +399,7 @@ def write_outputs(exp: Experiment, out: Path, start: float) -> dict[str, Any]:
         by_h = with_reached_counts(metrics.lifespan_by_horizon(table), cells)
         reached, _, _ = verdicts.reached_only(table, cells)
         regression = no_fit_rows(metrics.horizon_regression(reached), table)
-        excluded = cells[~cells["reached_h"].astype(bool)].groupby("agent").size()
+        excluded = cells[~cells["reached_h"].eq(True)].groupby("agent").size()
         regression["cells_excluded"] = [int(excluded.get(a, 0)) for a in regression["agent"]]
         regression.to_csv(out / "regression.csv", index=False)
         report["regression"] = regression.to_dict("records")
@@ -419,7 +424,7 @@ def write_outputs(exp: Experiment, out: Path, start: float) -> dict[str, Any]:
 def with_reached_counts(by_h: pd.DataFrame, cells: pd.DataFrame) -> pd.DataFrame:
     """``by_h`` with ``cells`` and ``cells_reached_h`` per (agent, horizon)."""
     counts = cells.groupby(["agent", "horizon"])["reached_h"].agg(
-        cells="size", cells_reached_h=lambda r: int(r.astype(bool).sum())
+        cells="size", cells_reached_h=lambda r: int(r.eq(True).sum())
     )
     return by_h.merge(counts.reset_index(), on=["agent", "horizon"], how="left")
 
@@ -498,10 +503,18 @@ def plain_words(report: dict[str, Any]) -> list[str]:
             f"Indefinite at every H (every lifetime reached the {cap:,}-step cap): "
             + (", ".join(indefinite) or "none")
         )
-        lines.append(
-            f"{report['cells_reached_h']} of {report['cells']} trained agents reached their "
-            "horizon in training; the regression and the verdicts use only those."
-        )
+        if report["cells_unjudged"] == report["cells"]:
+            lines.append(
+                "These checkpoints do not record whether their training reached H (they "
+                "predate training to the horizon), so no cell counts as having reached it and "
+                "every verdict below is inconclusive; 'timegen reproduce cartpole' trains them "
+                "to H."
+            )
+        else:
+            lines.append(
+                f"{report['cells_reached_h']} of {report['cells']} trained agents reached "
+                "their horizon in training; the regression and the verdicts use only those."
+            )
     lines.append("What this says about the paper's claims:")
     for v in report.get("verdicts", []):
         lines.append(f"  {v['agent']}: {v['verdict']} ({v['reason']})")

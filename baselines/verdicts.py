@@ -92,9 +92,9 @@ def reached_only(table: pd.DataFrame, cells: pd.DataFrame) -> tuple[pd.DataFrame
     """The lifetimes of cells that reached H, how many cells that is, and how many were
     excluded; ``cells`` has ``agent``, ``horizon``, ``run`` and ``reached_h``."""
     keys = ["agent", "horizon", "run"]
-    reached = cells.loc[cells["reached_h"].astype(bool), keys]
+    reached = cells.loc[cells["reached_h"].eq(True), keys]
     kept = table.merge(reached, on=keys, how="inner")
-    return kept, len(reached), int((~cells["reached_h"].astype(bool)).sum())
+    return kept, len(reached), int((~cells["reached_h"].eq(True)).sum())
 
 
 def _cells_of(cells: pd.DataFrame, agent: str) -> pd.DataFrame:

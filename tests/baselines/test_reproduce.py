@@ -161,3 +161,25 @@ def test_max_lifetime_option_caps_the_evaluation(tmp_path, monkeypatch):
     with pytest.raises(SystemExit) as exit_info:  # argparse: a usage error
         main(["reproduce", "cartpole", "--max-lifetime", "0", "--out", str(tmp_path)])
     assert exit_info.value.code == 2
+
+
+def test_the_report_says_in_plain_words_what_it_found():
+    from timegen.baselines.reproduce import plain_words
+
+    rows = [
+        {"agent": "snn-stdp-ff", "horizon": h, "median_lifespan_ratio": 10_000_000 / h,
+         "indefinite_fraction": 1.0} for h in (400, 800)
+    ] + [
+        {"agent": "ann-oja-ff", "horizon": h, "median_lifespan_ratio": r,
+         "indefinite_fraction": 0.0} for h, r in ((400, 3.0), (800, 0.5))
+    ]  # fmt: skip
+    verdict = {"agent": "snn-stdp-ff", "verdict": "reproduces", "reason": "every lifetime"}
+    report = {"by_horizon": rows, "settings": {"max_lifetime": 10_000_000}, "cells": 4,
+              "cells_reached_h": 3, "cells_unjudged": 0, "verdicts": [verdict]}  # fmt: skip
+    lines = plain_words(report)
+    assert lines[0].endswith("(median lifespan > H): snn-stdp-ff")  # ann-oja-ff fails at 800
+    assert lines[1].endswith("10,000,000-step cap): snn-stdp-ff")
+    assert lines[2].startswith("3 of 4 trained agents reached their horizon")
+    assert lines[-1] == "  snn-stdp-ff: reproduces (every lifetime)"
+    unjudged = plain_words({**report, "cells_unjudged": 4})
+    assert "do not record whether their training reached H" in unjudged[2]
