@@ -107,8 +107,12 @@ def scratch_folder(out: Path) -> Path:
 
 
 def swap_in(new: Path, out: Path) -> None:
-    """Replace ``out`` by the completely written ``new`` (without its per-run files)."""
+    """Replace ``out`` by the completely written ``new`` (without its per-run files, and
+    without an agent-logs folder the agent wrote nothing to)."""
     shutil.rmtree(new / "runs", ignore_errors=True)
+    logs = new / scoring.LOGS_FOLDER
+    if logs.is_dir() and not any(logs.iterdir()):
+        logs.rmdir()
     old = out.with_name(f".{out.name}.old")
     shutil.rmtree(old, ignore_errors=True)
     if out.exists():
