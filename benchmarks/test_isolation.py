@@ -14,11 +14,12 @@ within minutes); the report gives medians over the rounds of rates and of per-ro
 - ``isolated``: the same two built by their factories in an
   :class:`~timegen.agent_process.AgentProcess` (a round trip per step, or one round trip
   per step of all 5 lifetimes); the baseline of every ratio is in-process ``Linear``;
-- ceilings of the machine, same rounds: ``two at once``, two separate in-process scorers
-  running together, each one's rate over one running alone (what two busy processes get
-  here); and the channel's bare round trip (an agent that returns its observation), from
-  which the lock-step bound ``5 t / (5 t + round trip)``, ``t`` the in-process time of one
-  step: the best ratio a batched isolated agent could reach with nothing else to pay.
+- ceilings, same rounds: ``two at once``, two separate in-process scorers running
+  together, each one's rate over one running alone (what two busy processes get here); the
+  isolated batched path with its process replaced by an in-process answer (``no process``:
+  what the proxy, its checks of every action and the batched rollout cost by themselves:
+  the best the isolated batched path could do); and the channel's bare round trip (an
+  agent that returns its observation).
 """
 
 from __future__ import annotations
@@ -35,8 +36,9 @@ import numpy as np
 import pytest
 
 from tests.scripted.scripted_agents import BatchableLinear, Linear
+from timegen import channel as wire
 from timegen.evaluate import evaluate
-from timegen.isolation import AgentProcess, build
+from timegen.isolation import AgentProcess, BatchableIsolatedAgent, build
 
 ENV = "timegen/CartPole-v1"
 EPISODES = 5
@@ -83,6 +85,20 @@ def _round_trip_seconds(process: AgentProcess, trips: int = 20_000) -> float:
     return (time.perf_counter() - start) / trips
 
 
+class _Answering:
+    """Stands in for an agent process: answers a batch's requests here, at once, with the
+    linear controller (what is left of the isolated path without a process: the proxy, its
+    checks and the batched rollout)."""
+
+    builds = 0
+    gains = BatchableLinear().gains
+
+    def call(self, kind, payload, what, timeout, deadline=None, name="?"):
+        if kind == wire.ACT_BATCH:
+            return wire.OK, (payload.copy() @ self.gains > 0).astype(np.int64)
+        return wire.OK, None
+
+
 class _Scorers:
     """Two in-process scorers in their own processes, run alone or together on demand."""
 
@@ -117,7 +133,7 @@ def test_isolation_interleaved(rounds: int = ROUNDS):
     kwargs = {"env_id": ENV, "horizon": 100}
     scorers = _Scorers()
     rates: dict[str, list[float]] = {
-        k: [] for k in ("seq", "bat", "iso", "iso_bat", "alone", "together")
+        k: [] for k in ("seq", "bat", "no_process", "iso", "iso_bat", "alone", "together")
     }
     trips: list[float] = []
     with AgentProcess([SCRIPTED]) as process:
@@ -125,6 +141,8 @@ def test_isolation_interleaved(rounds: int = ROUNDS):
         for _ in range(rounds):
             rates["seq"].append(_rate(Linear()))
             rates["bat"].append(_rate(BatchableLinear()))
+            answering = BatchableIsolatedAgent(_Answering(), action_space=space, name="linear")
+            rates["no_process"].append(_rate(answering))
             agent = build(process, "scripted_agents:balancer", kwargs, name="linear")
             rates["iso"].append(_rate(agent))
             agent = build(
@@ -149,7 +167,6 @@ def _report_lines(rates: dict[str, list[float]], trips: list[float], rounds: int
     def ratio(key: str, base: np.ndarray = seq) -> float:
         return float(np.median(np.array(rates[key]) / base))
 
-    bound = np.median([5 / r / (5 / r + t) for r, t in zip(rates["seq"], trips, strict=True)])
     two = ratio("together", np.array(rates["alone"]))
     iso_bat = ratio("iso_bat")
     verdict = "OK" if iso_bat >= TARGET else "BELOW"
@@ -157,16 +174,18 @@ def _report_lines(rates: dict[str, list[float]], trips: list[float], rounds: int
     for key, label in [
         ("seq", "in-process Linear (baseline)"),
         ("bat", "in-process BatchableLinear"),
+        ("no_process", "isolated batched, no process (proxy+rollout)"),
         ("iso", "isolated Linear (a round trip per step)"),
         ("iso_bat", "isolated BatchableLinear (one per 5 steps)"),
     ]:
         lines.append(f"{label:44s} {np.median(rates[key]):9,.0f} steps/s  x{ratio(key):.2f}")
     lines += [
-        f"isolated batched vs in-process: x{iso_bat:.2f} (target x{TARGET}: {verdict}); vs "
+        f"isolated batched vs in-process: x{iso_bat:.3f} (target x{TARGET}: {verdict}); vs "
         f"in-process batched: x{ratio('iso_bat', np.array(rates['bat'])):.2f}",
         f"ceiling, two in-process scorers at once: each x{two:.2f} of one alone "
         f"({np.median(rates['alone']):,.0f} steps/s alone)",
-        f"ceiling, bare round trip {np.median(trips) * 1e6:.1f} us: lock-step bound x{bound:.2f};"
-        f" isolated batched reaches {iso_bat / bound:.0%} of it",
+        f"ceiling, the isolated batched path without its process: x{ratio('no_process'):.2f}; "
+        f"isolated batched reaches {ratio('iso_bat', np.array(rates['no_process'])):.0%} of it",
+        f"the channel's bare round trip (4 float32 out, 4 back): {np.median(trips) * 1e6:.1f} us",
     ]
     return lines

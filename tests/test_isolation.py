@@ -26,9 +26,9 @@ from timegen.isolation import (
     BatchableIsolatedAgent,
     InvalidAction,
     IsolatedAgent,
+    all_valid,
     build,
     isolate,
-    valid_rows,
 )
 
 SCRIPTED = Path(__file__).parent / "scripted"
@@ -257,8 +257,9 @@ def test_the_agent_process_dies_with_timegen(tmp_path):
         import numpy as np
         from timegen.isolation import AgentProcess, build
         process = AgentProcess([{str(SCRIPTED)!r}])
-        agent = build(process, "scripted_agents:misbehaving", {{"env_id": "x", "horizon": 1, "what": "hang", "at": 0}},
-                      name="hang", step_timeout=600)
+        kwargs = {{"env_id": "x", "horizon": 1, "what": "hang", "at": 0}}
+        agent = build(process, "scripted_agents:misbehaving", kwargs, name="hang",
+                      step_timeout=600)
         agent.reset(0)
         print(process.pid, flush=True)
         agent.act(np.zeros(4, np.float32))
@@ -364,6 +365,7 @@ def test_checking_a_batch_at_once_agrees_with_check_action(space):
     rng = np.random.default_rng(0)
     shape = (64, *space.shape)
     candidates = [
+        rng.integers(0, 2, shape),  # valid in every space here
         rng.integers(-4, 5, shape),
         rng.integers(-4, 5, shape).astype(np.uint8),
         rng.uniform(-3, 3, shape),
@@ -372,15 +374,16 @@ def test_checking_a_batch_at_once_agrees_with_check_action(space):
         np.where(rng.random(shape) < 0.1, -np.inf, 0.5),
         rng.random(shape) < 0.5,
     ]
-    checked = accepted = 0
+    decided = accepted = 0
     for actions in candidates:
-        expected = np.array([check_action(a, space) is None for a in actions])
-        fast = valid_rows(actions, space)
-        if fast is not None:
-            np.testing.assert_array_equal(fast, expected)
-            checked += 1
-            accepted += expected.sum()
-    assert checked >= 2 and 0 < accepted < 64 * checked  # both answers were exercised
+        for rows in (actions, actions[:1], actions[rng.random(len(actions)) < 0.2]):
+            expected = all(check_action(a, space) is None for a in rows)
+            fast = all_valid(rows, space)
+            if fast is not None:
+                assert fast == expected
+                decided += 1
+                accepted += expected
+    assert decided >= 6 and 0 < accepted < decided  # both answers were exercised
 
 
 def test_isolate_owns_its_process():

@@ -223,9 +223,8 @@ class IsolatedBatch:
                        f"got an array of shape {value.shape}")  # fmt: skip
             return self._idle
         space = self.agent.action_space
-        valid = valid_rows(value, space)
-        if valid is None or not valid.all():
-            for i in range(self.n) if valid is None else np.flatnonzero(~valid):
+        if not all_valid(value, space):  # find which (None: not decided at once)
+            for i in range(self.n):
                 action = value[i].item() if value.ndim == 1 else value[i]  # a plain repr
                 problem = check_action(action, space)
                 if problem is not None:
@@ -252,21 +251,20 @@ def isolate(
     return agent
 
 
-def valid_rows(actions: np.ndarray, space: gym.Space) -> np.ndarray | None:
-    """Which rows of ``actions`` :func:`~timegen.evaluate.check_action` accepts, computed
-    for all at once (Discrete and Box spaces; None for others: check each)."""
+def all_valid(actions: np.ndarray, space: gym.Space) -> bool | None:
+    """Whether :func:`~timegen.evaluate.check_action` accepts every row of ``actions``,
+    decided for all at once (Discrete and Box spaces; None for others: check each)."""
     if isinstance(space, gym.spaces.Discrete):
         if actions.ndim != 1 or actions.dtype.kind not in "iu":
             return None
-        return (actions >= space.start) & (actions < space.start + space.n)
+        return bool(actions.min() >= space.start and actions.max() < space.start + space.n)
     if isinstance(space, gym.spaces.Box):
         if actions.shape[1:] != space.shape or actions.dtype.kind not in "iuf":
             return None
-        axes = tuple(range(1, actions.ndim))
-        with np.errstate(invalid="ignore"):  # a non-finite value is refused below
-            cast = actions.astype(space.dtype)
-        inside = (cast >= space.low).all(axis=axes) & (cast <= space.high).all(axis=axes)
-        return np.isfinite(actions).all(axis=axes) & inside
+        if not np.isfinite(actions).all():
+            return False
+        cast = actions.astype(space.dtype)
+        return bool((cast >= space.low).all() and (cast <= space.high).all())
     return None
 
 
@@ -281,10 +279,10 @@ __all__ = [
     "InvalidAction",
     "IsolatedAgent",
     "IsolatedBatch",
+    "all_valid",
     "build",
     "close_shared_processes",
     "isolate",
     "load_entry_point",
     "shared_process",
-    "valid_rows",
 ]
