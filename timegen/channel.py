@@ -26,6 +26,7 @@ import json
 import math
 import mmap
 import os
+import signal
 import pickle
 import platform
 import select
@@ -323,8 +324,7 @@ def _reply_action(channel: Channel, action: Any) -> None:
 def _die_with_parent(parent: int) -> None:
     """Child, Linux: the kernel kills this process when timegen dies, even mid-``act``."""
     if sys.platform.startswith("linux"):
-        import ctypes  # Linux only
-        import signal
+        import ctypes  # Linux only: prctl exists there alone
 
         with contextlib.suppress(OSError):  # no glibc: the life pipe still ends it later
             ctypes.CDLL("libc.so.6").prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG

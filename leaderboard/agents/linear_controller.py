@@ -6,7 +6,10 @@ whatever the training horizon: a lifespan that does not grow with H, the opposit
 generalisation to time. It is the template for a third-party submission
 (``submissions/example-linear-controller.toml``): timegen calls
 ``make_agent(env_id=..., horizon=..., checkpoint=..., **kwargs)`` in an isolated
-subprocess and uses the returned object's ``reset(seed)`` and ``act(obs)``.
+subprocess and uses the returned object's ``reset(seed)`` and ``act(obs)``. Because it
+also offers ``batched(n)`` (an object acting for ``n`` lifetimes at once: ``reset(seeds)``,
+``act(obs (n, 4)) -> (n,)``), timegen steps all episodes of a checkpoint in lock-step, one
+round trip to this process per step.
 """
 
 from __future__ import annotations
@@ -30,6 +33,24 @@ class LinearController:
     def act(self, obs: np.ndarray) -> int:
         """The action for one observation."""
         return int(np.dot(self.gains, obs) > 0)
+
+    def batched(self, n: int) -> LinearControllers:
+        """The same controller for ``n`` lifetimes at once (timegen's fast path)."""
+        return LinearControllers(self.gains, n)
+
+
+class LinearControllers:
+    """:class:`LinearController` acting for ``n`` lifetimes at once."""
+
+    def __init__(self, gains: np.ndarray, n: int):
+        self.gains, self.n = gains, n
+
+    def reset(self, seeds: Sequence[int]) -> None:
+        """Start ``n`` lifetimes (no state)."""
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """``(n,)`` actions for ``(n, 4)`` observations."""
+        return (np.asarray(obs) @ self.gains > 0).astype(np.int64)
 
 
 def make_agent(
