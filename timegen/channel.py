@@ -26,10 +26,10 @@ import json
 import math
 import mmap
 import os
-import signal
 import pickle
 import platform
 import select
+import signal
 import sys
 import tempfile
 import threading
