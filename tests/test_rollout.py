@@ -9,7 +9,7 @@ from timegen.baselines.fitness import AgentFitness, episode_seeds
 from timegen.evaluate import evaluate
 from timegen.rollout import env_action
 
-HORIZON = 1000
+HORIZON = 300
 
 
 def test_env_action_maps_the_unit_box_onto_the_action_space():

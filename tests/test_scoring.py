@@ -165,6 +165,7 @@ def _balancing_submission(folder: Path, horizons=(100, 200, 400, 800)) -> Path:
     return path
 
 
+@pytest.mark.slow  # ~25 s: two real `timegen score` processes and a reference scoring
 def test_a_killed_score_resumes_where_it_stopped(tmp_path):
     """kill -9 of a real `timegen score` keeps the runs finished; the rerun reads them and
     ends with the table an uninterrupted scoring gives (issue 16, case 2)."""

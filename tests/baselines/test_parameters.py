@@ -141,8 +141,12 @@ def test_silent_outputs_are_not_action_zero():
 
 @pytest.mark.parametrize("kind", sorted(AGENTS))
 @pytest.mark.parametrize("topology", ["ff", "rnn"])
-def test_fresh_agents_stay_finite(kind, topology):
-    """θ₀ and 16 σ = 0.1 perturbations of it run 10,000 steps with finite weights.
+@pytest.mark.parametrize(
+    "length", [2_000, pytest.param(10_000, marks=pytest.mark.slow, id="10000-slow")]
+)
+def test_fresh_agents_stay_finite(kind, topology, length):
+    """θ₀ and 16 σ = 0.1 perturbations of it run ``length`` steps with finite weights
+    (2,000 by default, 10,000 behind ``-m slow``).
 
     The observations sweep CartPole's ranges (a pole that falls would end the lifetime
     within ~10 steps, so they are fed directly), keeping every rule active.
@@ -153,7 +157,7 @@ def test_fresh_agents_stay_finite(kind, topology):
     theta = agent.init_params(rng)
     agent.set_params(theta + 0.1 * rng.standard_normal((16, theta.size)))
     agent.reset(0)
-    steps = np.arange(10_000)[:, None, None]
+    steps = np.arange(length)[:, None, None]
     phase = rng.uniform(0, 2 * np.pi, (1, 16, 4))
     obs = (np.array(CARTPOLE_SCALE) * np.sin(0.01 * steps * np.arange(1, 5) + phase)).astype(
         np.float32
