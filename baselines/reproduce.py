@@ -442,9 +442,10 @@ def ant_verdicts(table: pd.DataFrame) -> list[verdicts.Verdict]:
 def format_report(report: dict[str, Any]) -> str:
     """The results as a short text table, then what they say, in plain words."""
     lines = []
+    unjudged = report.get("cells_unjudged", 0) == report.get("cells") and report.get("cells")
     for row in report["by_horizon"]:
         mark = ""
-        if row.get("cells") and row.get("cells_reached_h") != row["cells"]:
+        if not unjudged and row.get("cells") and row.get("cells_reached_h") != row["cells"]:
             mark = f"  (reached H: {row['cells_reached_h']} of {row['cells']} cells)"
         if "mean_lifespan" in row:
             lines.append(
@@ -462,6 +463,10 @@ def format_report(report: dict[str, Any]) -> str:
     for fit in report.get("regression", []):
         left_out = fit["cells_excluded"]
         note = f"; {left_out} cell{'s' * (left_out != 1)} that did not reach H left out"
+        if math.isnan(fit["A"]) and unjudged:
+            lines.append(f"{fit['agent']:>14} no horizon regression: whether training reached H "
+                         "is not recorded")  # fmt: skip
+            continue
         if math.isnan(fit["A"]):
             lines.append(f"{fit['agent']:>14} no horizon regression: cells reached H at fewer "
                          f"than two horizons{note}")  # fmt: skip
