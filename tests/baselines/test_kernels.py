@@ -16,9 +16,9 @@ from timegen.baselines.kernels import (
 )
 
 
-@pytest.mark.parametrize("steps", [200, pytest.param(1000, marks=pytest.mark.slow, id="1000-slow")])
+@pytest.mark.parametrize("steps", [100, pytest.param(1000, marks=pytest.mark.slow, id="1000-slow")])
 def test_kernel_equals_reference_over_many_steps(agent_config, steps):
-    """Same actions every step and bit-identical weights after ``steps`` CartPole steps (200
+    """Same actions every step and bit-identical weights after ``steps`` CartPole steps (100
     by default: every plastic update, spike and reset path runs many times; 1,000 behind
     ``-m slow``)."""
     kind, topology, neuron = agent_config

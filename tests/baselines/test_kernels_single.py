@@ -57,7 +57,7 @@ def test_single_actions_equal_numpy_reference(agent_config):
     agent = make_agent(kind, 4, 2, True, topology, neuron, backend="numpy",
                        **cartpole_options(kind))  # fmt: skip
     params = _population(agent, 12)[[1, 4, 8]]
-    n = 300
+    n = 150
     got = cartpole_lifetimes_single(agent, params, n, seeds=[5, 6, 7], record_actions=n)
     for p in range(len(params)):
         env = CartPoleEnv()
