@@ -13,7 +13,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from timegen.baselines import reproduce
+from timegen.baselines import report, reproduce
 from timegen.commands.options import add_executor_options, executor_problem, positive_int
 
 HELP = "reproduce the paper's experiments"
@@ -76,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
         experiment = replace(experiment, max_lifetime=args.max_lifetime)
     suffix = "-shipped" if args.shipped else "-quick" if args.quick else ""
     out = args.out or Path(f"reproduce-{args.experiment}{suffix}")
-    report = reproduce.run_experiment(
+    outcome = reproduce.run_experiment(
         experiment,
         out,
         args.executor,
@@ -86,6 +86,6 @@ def run(args: argparse.Namespace) -> int:
         say=_say,
         start=start,
     )
-    print(reproduce.format_report(report))
+    print(report.format_report(outcome))
     print(f"results in {out}/: lifetimes.csv, results_by_horizon.csv, report.json, figures")
     return 0

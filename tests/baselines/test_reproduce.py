@@ -7,6 +7,7 @@ from dataclasses import replace
 import pandas as pd
 import pytest
 
+import timegen.baselines.report as report_module
 import timegen.baselines.reproduce as reproduce
 from timegen import plots
 from timegen.baselines.reproduce import (
@@ -154,7 +155,7 @@ def test_max_lifetime_option_caps_the_evaluation(tmp_path, monkeypatch):
         return {"stop": True}
 
     monkeypatch.setattr(reproduce, "run_experiment", fake_run)
-    monkeypatch.setattr(reproduce, "format_report", lambda report: "")
+    monkeypatch.setattr(report_module, "format_report", lambda outcome: "")
     args = ["reproduce", "cartpole", "--max-lifetime", "1234", "--out", str(tmp_path)]
     assert main(args) == 0
     assert seen["max_lifetime"] == 1234
@@ -164,8 +165,6 @@ def test_max_lifetime_option_caps_the_evaluation(tmp_path, monkeypatch):
 
 
 def test_the_report_says_in_plain_words_what_it_found():
-    from timegen.baselines.reproduce import plain_words
-
     rows = [
         {"agent": "snn-stdp-ff", "horizon": h, "median_lifespan_ratio": 10_000_000 / h,
          "indefinite_fraction": 1.0} for h in (400, 800)
@@ -176,10 +175,10 @@ def test_the_report_says_in_plain_words_what_it_found():
     verdict = {"agent": "snn-stdp-ff", "verdict": "reproduces", "reason": "every lifetime"}
     report = {"by_horizon": rows, "settings": {"max_lifetime": 10_000_000}, "cells": 4,
               "cells_reached_h": 3, "cells_unjudged": 0, "verdicts": [verdict]}  # fmt: skip
-    lines = plain_words(report)
+    lines = report_module.plain_words(report)
     assert lines[0].endswith("(median lifespan > H): snn-stdp-ff")  # ann-oja-ff fails at 800
     assert lines[1].endswith("10,000,000-step cap): snn-stdp-ff")
     assert lines[2].startswith("3 of 4 trained agents reached their horizon")
     assert lines[-1] == "  snn-stdp-ff: reproduces (every lifetime)"
-    unjudged = plain_words({**report, "cells_unjudged": 4})
+    unjudged = report_module.plain_words({**report, "cells_unjudged": 4})
     assert "do not record whether their training reached H" in unjudged[2]

@@ -1,0 +1,96 @@
+"""Shipping a finished reproduction run: its checkpoints into the package, its agents onto
+the leaderboard, each with how it was trained and whether it reached H."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+from typing import Any
+
+from timegen.baselines.reproduce import Experiment
+from timegen.files import write_atomic
+
+
+def describe_training(exp: Experiment, cells: list[dict[str, Any]], command: str) -> str:
+    """How a reference entry's agents were trained and whether they reached H (one line for
+    its submission's ``description``)."""
+    es = exp.es
+    mirrored = ", mirrored sampling" if es.antithetic else ""
+    recipe = (f"OpenAI-ES, population {es.population}, σ {es.sigma}, {es.optimizer} lr "
+              f"{es.lr}{mirrored}, {es.shaping} fitness")  # fmt: skip
+    if exp.stop_at:
+        until = (f"until the population's mean fitness reached {exp.stop_at:g}·H for "
+                 f"{exp.patience} generations (at most {exp.generations})")  # fmt: skip
+        reached = sum(bool(c.get("reached_h")) for c in cells)
+        outcome = f"; {reached} of {len(cells)} agents reached H"
+    else:
+        until, outcome = f"for {exp.generations} generations", ""
+    seeds = ", ".join(map(str, exp.seeds))
+    return f"Trained with {recipe}, {until}, seeds {seeds}, by `{command}`{outcome}."
+
+
+def ship(exp: Experiment, out: Path, checkpoints: Path, submissions: Path,
+         command: str) -> list[Path]:  # fmt: skip
+    """Copy a finished full run's checkpoints into the package and enter them as submissions.
+
+    Writes ``checkpoints/<prefix><cell>.npz`` (prefix ``ant-`` for the Ant), records in
+    ``checkpoints/MANIFEST.json`` the command, the experiment settings and every file's
+    cell with how its training went (generations, ``reached_at``, ``reached_h``), and writes
+    one ``submissions/<prefix><agent>.toml`` per (kind, topology) listing its checkpoints per
+    training horizon, its description saying how it was trained and whether it reached H.
+    """
+    prefix = "" if exp.name == "cartpole" else f"{exp.name}-"
+    exp_settings = json.loads((out / "experiment.json").read_text())
+    checkpoints.mkdir(parents=True, exist_ok=True)
+    submissions.mkdir(parents=True, exist_ok=True)
+    manifest_path = checkpoints / "MANIFEST.json"
+    manifest = json.loads(manifest_path.read_text()) if manifest_path.exists() else {"files": {}}
+    manifest.setdefault("experiments", {})[exp.name] = {"command": command,
+                                                        "experiment": exp_settings}  # fmt: skip
+    training: dict[str, dict[str, Any]] = {}
+    for cell in exp.cells():
+        name = f"{prefix}{cell.name}.npz"
+        shutil.copyfile(out / "checkpoints" / f"{cell.name}.npz", checkpoints / name)
+        timing = json.loads((out / "cells" / f"{cell.name}.json").read_text())
+        training[cell.name] = timing
+        manifest["files"][name] = {
+            "experiment": exp.name, "kind": cell.kind, "topology": cell.topology,
+            "horizon": cell.horizon, "seed": cell.seed,
+            **{k: timing.get(k) for k in ("generations", "reached_at", "reached_h",
+                                          "final_mean_fitness")},
+        }  # fmt: skip
+    manifest.pop("command", None)  # the first format kept one command for every file
+    manifest.pop("experiment", None)
+    write_atomic(manifest_path, json.dumps(manifest, indent=2, default=str) + "\n")
+    written = []
+    relative = Path("..", "..", *checkpoints.parts[-2:])
+    for kind in exp.kinds:
+        for topology in exp.topologies:
+            agent = f"{kind}-{topology}"
+            mine = [training[c.name] for c in exp.cells() if c.agent == agent]
+            lines = [
+                f'name = "{prefix}{agent}"',
+                'authors = ["timegen reference agents"]',
+                f'env_id = "{exp.env_id}"',
+                f"description = {json.dumps(describe_training(exp, mine, command))}",
+                "",
+                "[agent]",
+                f'kind = "{kind}"',
+                f'topology = "{topology}"',
+                "",
+                "[checkpoints]",
+            ]
+            for horizon in exp.horizons:
+                files = ", ".join(
+                    f'"{relative / f"{prefix}{agent}-h{horizon}-s{seed}.npz"}"'
+                    for seed in exp.seeds
+                )
+                lines.append(f'"{horizon}" = [{files}]')
+            path = submissions / f"{prefix}{agent}.toml"
+            write_atomic(path, "\n".join(lines) + "\n")
+            written.append(path)
+    return written
+
+
+__all__ = ["describe_training", "ship"]
