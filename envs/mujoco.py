@@ -5,7 +5,9 @@ The scalar entry points build Gymnasium's own environment classes directly (not 
 :func:`timegen.wrappers.apply_horizon`; dynamics, rewards and termination are Gymnasium's.
 
 :class:`AntVectorEnv` steps a population of Ants in one ``mujoco.batch.Batch`` call on a
-thread pool and reproduces Gymnasium's Ant-v5 bit for bit (see its docstring).
+thread pool and reproduces Gymnasium's Ant-v5 bit for bit (see its docstring). It stays
+beside the scalar factories, past the ~400-line guide, because both must apply the same
+model setup, reward key and lifetime counting, and a test holds them equal.
 """
 
 from __future__ import annotations

@@ -1,5 +1,10 @@
 """Generalisation-to-time metrics: pure functions of the lifetimes table.
 
+Every metric the README defines is here with its formula (lifespan, reward and
+perturbation metrics, in that order), past the ~400-line guide so that one module is the
+single place a reader looks a metric up; the survival estimator lives in
+:mod:`timegen.survival` and the windows in :mod:`timegen.windows`.
+
 Every function reads the table described in :mod:`timegen.lifetimes` (one row per
 lifetime, with ``agent``, ``horizon``, ``lifespan``, ``censored``, ``terminated``,
 ``diverged`` and the cumulative-return checkpoints) and returns plain numbers or a small
