@@ -18,14 +18,13 @@ paths give the same numbers, then times them. Ratios print at the end of the run
 from __future__ import annotations
 
 import math
-import warnings
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
-from scipy import stats
 
+from tests.reference_metrics import per_resample_interval
 from timegen import metrics
 from timegen.lifetimes import read_table
 
@@ -46,19 +45,8 @@ def _old_interval(statistic, *samples, paired=True, seed=0, n_resamples=metrics.
     value = float(statistic(*samples))
     if min(len(s) for s in samples) < 2:
         return metrics.Estimate(value, math.nan, math.nan)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        result = stats.bootstrap(
-            samples,
-            statistic,
-            paired=paired,
-            vectorized=False,
-            n_resamples=n_resamples,
-            confidence_level=metrics.CONFIDENCE,
-            method="percentile",
-            rng=np.random.default_rng(seed),
-        )
-    low, high = result.confidence_interval
+    low, high = per_resample_interval(statistic, *samples, paired=paired, seed=seed,
+                                      n_resamples=n_resamples)  # fmt: skip
     return metrics.Estimate(value, float(low), float(high))
 
 

@@ -1,13 +1,12 @@
 """Metrics on hand-built lifetimes tables with known answers."""
 
 import math
-import warnings
 
 import numpy as np
 import pandas as pd
 import pytest
-from scipy import stats
 
+from tests.reference_metrics import per_resample_interval
 from tests.tables import lifetime_row
 from timegen import metrics
 from timegen.lifetimes import COLUMNS, make_table, read_table, write_table
@@ -162,23 +161,6 @@ def _km_median_of_curve(lifespans, censored):
     return float(times[below[0]]) if below.size else math.inf
 
 
-def _scipy_interval(statistic, *samples, paired=True, seed=0):
-    """scipy.stats.bootstrap calling the statistic once per resample (the old path)."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        result = stats.bootstrap(
-            samples,
-            statistic,
-            paired=paired,
-            vectorized=False,
-            n_resamples=metrics.N_RESAMPLES,
-            confidence_level=metrics.CONFIDENCE,
-            method="percentile",
-            rng=np.random.default_rng(seed),
-        )
-    return tuple(float(v) for v in result.confidence_interval)
-
-
 # Small fixed samples with ties, censoring at a shared max_lifetime and an uncensored one.
 LIFESPANS = np.array([12.0, 40, 40, 95, 1000, 1000, 7, 40])
 CENSORED = np.array([False, False, False, False, True, True, False, True])
@@ -229,7 +211,7 @@ def test_vectorised_km_median_equals_the_curve_on_every_resample():
 )
 def test_interval_equals_scipy_calling_the_statistic_per_resample(statistic, samples):
     est = metrics.interval(statistic, *samples, seed=7)
-    assert (est.low, est.high) == _scipy_interval(statistic, *samples, seed=7)
+    assert (est.low, est.high) == per_resample_interval(statistic, *samples, seed=7)
     assert est.value == pytest.approx(float(statistic(*samples)))
 
 
@@ -250,8 +232,8 @@ def test_regression_intervals_equal_scipy_refitting_each_resample():
     def intercept(*s):
         return metrics.fit_line(x, [np.mean(v) for v in s])[1]
 
-    a_low, a_high = _scipy_interval(slope, *map(np.array, samples), paired=False)
-    b_low, b_high = _scipy_interval(intercept, *map(np.array, samples), paired=False)
+    a_low, a_high = per_resample_interval(slope, *map(np.array, samples), paired=False)
+    b_low, b_high = per_resample_interval(intercept, *map(np.array, samples), paired=False)
     assert (fit["A_low"], fit["A_high"]) == pytest.approx((a_low, a_high), rel=1e-12)
     assert (fit["B_low"], fit["B_high"]) == pytest.approx((b_low, b_high), rel=1e-12)
     assert fit["A_low"] < fit["A"] < fit["A_high"]
