@@ -49,6 +49,7 @@ from timegen.files import write_atomic
 from timegen.jobs import iter_jobs
 from timegen.lifetimes import make_table, read_table, write_table
 from timegen.protocol import EVAL_SEED
+from timegen.provenance import source_commit
 
 
 @dataclass(frozen=True)
@@ -140,11 +141,11 @@ ANT = Experiment(
     topologies=("ff",),
     horizons=(250, 500, 1000),
     seeds=(0,),
-    generations=100,
+    generations=60,  # what fits ~45 min on 2 cores (an SNN step costs ~1 ms: 60·32·1000 steps)
     episodes=2,
     max_lifetime=10_000,  # 10·H for the longest horizon
     es=replace(RECIPE, population=32, sigma=0.05),
-    stop_at=0.0,  # a reward task has no best possible fitness: always 100 generations
+    stop_at=0.0,  # a reward task has no best possible fitness: always 60 generations
 )
 ANT_QUICK = replace(
     ANT,
@@ -322,11 +323,13 @@ def run_experiment(
     progress: bool = True,
     say: Callable[[str], None] = _quiet,
     start: float | None = None,
+    command: str = "",
 ) -> dict[str, Any]:
     """Run every unfinished cell, then write tables and figures; returns the report dict.
 
     ``say(line)`` announces the phases that show no progress. ``start``: the
-    ``time.perf_counter()`` the report's wall time counts from (default: now).
+    ``time.perf_counter()`` the report's wall time counts from (default: now). ``command``:
+    the command line recorded in ``report.json`` beside the source commit.
     """
     start = time.perf_counter() if start is None else start
     out.mkdir(parents=True, exist_ok=True)
@@ -334,6 +337,7 @@ def run_experiment(
     (out / "experiment.json").write_text(json.dumps(asdict(exp), indent=2) + "\n")
     cells = exp.cells()
     todo = [c for c in cells if not (out / "cells" / f"{c.name}.csv").exists()]
+    todo.sort(key=lambda c: -c.horizon)  # longest first, so no long cell runs alone at the end
     if todo:
         done = len(cells) - len(todo)
         say(
@@ -355,7 +359,7 @@ def run_experiment(
         for _ in iter_jobs(executor, run_yardstick, yardsticks, workers, address):
             pass
     say("summarising: the lifetimes table, bootstrap confidence intervals and figures...")
-    return write_outputs(exp, out, start)
+    return write_outputs(exp, out, start, command)
 
 
 _FIT_COLUMNS = ("A", "A_low", "A_high", "B", "B_low", "B_high", "r2")
@@ -371,10 +375,11 @@ def no_fit_rows(regression: pd.DataFrame, table: pd.DataFrame) -> pd.DataFrame:
     return pd.concat([regression, pd.DataFrame(rows, columns=columns)], ignore_index=True)
 
 
-def write_outputs(exp: Experiment, out: Path, start: float) -> dict[str, Any]:
-    """Gather the cells into the lifetimes table, ``cells.csv``, results tables, verdicts,
-    figures and report (whose wall time runs from ``start``, a ``time.perf_counter()``, to
-    the figures written)."""
+def write_outputs(exp: Experiment, out: Path, start: float, command: str = "") -> dict[str, Any]:
+    """Gather the cells into the lifetimes table, ``cells.csv``, results tables, verdicts
+    (``verdicts.csv`` and, as Markdown, ``verdicts.md``), figures and report (whose wall
+    time runs from ``start``, a ``time.perf_counter()``, to the figures written; it records
+    ``command`` and the source commit)."""
     names = [c.name for c in exp.cells()]
     if not exp.stop_at and not exp.shipped:
         names += [f"{y}-h{h}" for y in BASELINE_AGENTS for h in exp.horizons]
@@ -386,6 +391,8 @@ def write_outputs(exp: Experiment, out: Path, start: float) -> dict[str, Any]:
     cells.to_csv(out / "cells.csv", index=False)
     report: dict[str, Any] = {
         "experiment": exp.name,
+        "command": command,
+        "commit": source_commit(),
         "settings": asdict(exp),
         "cells": len(cells),
         "cells_reached_h": int(cells["reached_h"].eq(True).sum()),
@@ -412,6 +419,7 @@ def write_outputs(exp: Experiment, out: Path, start: float) -> dict[str, Any]:
         found = ant_verdicts(table)
     by_h.to_csv(out / "results_by_horizon.csv", index=False)
     verdicts.verdict_table(found).to_csv(out / "verdicts.csv", index=False)
+    write_atomic(out / "verdicts.md", verdicts.markdown_document(found))
     report["by_horizon"] = by_h.to_dict("records")
     report["verdicts"] = [v.to_dict() for v in found]
     for filename, groups in RULE_PANELS[exp.name].items():

@@ -61,17 +61,31 @@ KEPT = 0.5
 
 REPRODUCES, FAILS, INCONCLUSIVE = "reproduces", "does not reproduce", "inconclusive"
 
+CLAIMS: dict[int, str] = {
+    1: "plastic ANNs' lifespan grows roughly linearly with H (ABCD ff A = 14.78, ABCD rnn "
+    "1.29, Oja ff 1.44, Oja rnn 1.04)",
+    2: "plastic SNNs (rate Oja, STDP; ff and rnn) balance CartPole indefinitely (to 10⁷ "
+    "steps) for every H >= 400",
+    3: "on the Ant, the plastic ANN's reward collapses after H while the plastic SNN keeps "
+    "accumulating",
+}
+"""The paper's three claims, in its words and numbers (one row each of the summary)."""
+
 
 @dataclass(frozen=True)
 class Verdict:
     """One row of the verdict table."""
 
+    number: int
+    """Which of the paper's claims (1-3, :data:`CLAIMS`)."""
     claim: str
     """The claim in the paper's words and numbers."""
     agent: str
     """The configuration judged (``ann-abcd-ff``...) or the comparison (``ANN vs SNN``)."""
     measured: str
     """What timegen measured, with its 95 % CI."""
+    estimate: str
+    """The headline number of ``measured`` with its CI (the per-claim summary's column)."""
     verdict: str
     """``reproduces``, ``does not reproduce`` or ``inconclusive``."""
     reason: str
@@ -116,9 +130,8 @@ def judge_ann_slopes(table: pd.DataFrame, cells: pd.DataFrame) -> list[Verdict]:
         horizons = sorted(kept["horizon"].unique())
         if len(horizons) < 2:
             reason = f"cells reached H at {len(horizons)} horizon(s); the regression needs two"
-            verdicts.append(
-                Verdict(claim, agent, "-", INCONCLUSIVE, reason, n_cells, excluded, len(kept))
-            )
+            verdicts.append(Verdict(1, claim, agent, "-", "-", INCONCLUSIVE, reason, n_cells,
+                                    excluded, len(kept)))  # fmt: skip
             continue
         (row,) = metrics.horizon_regression(kept).to_dict("records")
         a = (row["A"], row["A_low"], row["A_high"])
@@ -143,8 +156,8 @@ def judge_ann_slopes(table: pd.DataFrame, cells: pd.DataFrame) -> list[Verdict]:
             )
         else:
             verdict, reason = FAILS, "the CI of A reaches 0: no growth with H is shown"
-        verdicts.append(Verdict(claim, agent, measured, verdict, reason, n_cells, excluded,
-                                len(kept)))  # fmt: skip
+        verdicts.append(Verdict(1, claim, agent, measured, f"A = {_ci(a)}", verdict, reason,
+                                n_cells, excluded, len(kept)))  # fmt: skip
     return verdicts
 
 
@@ -161,10 +174,15 @@ def judge_snn_indefinite(table: pd.DataFrame, cells: pd.DataFrame) -> list[Verdi
         missing = [h for h in horizons if h not in set(kept["horizon"])]
         censored = kept["censored"].to_numpy(bool)
         fraction = metrics.interval(metrics.indefinite_fraction, censored) if len(kept) else None
-        measured = "-" if fraction is None else (
-            f"indefinite fraction {_ci((fraction.value, fraction.low, fraction.high))} "
-            f"({int(censored.sum())} of {len(kept)} lifetimes)"
+        estimate = "-" if fraction is None else (
+            f"indefinite fraction {_ci((fraction.value, fraction.low, fraction.high))}"
         )  # fmt: skip
+        if fraction is not None:
+            ratio = metrics.interval(np.median, (kept["lifespan"] / kept["horizon"]).to_numpy())
+            measured = (f"{estimate} ({int(censored.sum())} of {len(kept)} lifetimes); median "
+                        f"lifespan {_ci((ratio.value, ratio.low, ratio.high), 1)} × H")  # fmt: skip
+        else:
+            measured = "-"
         cap = int(kept["max_lifetime"].min()) if len(kept) else 0
         failed = sorted(kept.loc[~kept["censored"], "horizon"].unique())
         if failed:
@@ -184,8 +202,8 @@ def judge_snn_indefinite(table: pd.DataFrame, cells: pd.DataFrame) -> list[Verdi
             verdict, reason = INCONCLUSIVE, f"the evaluation cap {cap:,} is below 10⁷ steps"
         else:
             verdict, reason = REPRODUCES, "every lifetime reached 10⁷ steps at every H >= 400"
-        verdicts.append(Verdict(claim, agent, measured, verdict, reason, n_cells, excluded,
-                                len(kept)))  # fmt: skip
+        verdicts.append(Verdict(2, claim, agent, measured, estimate, verdict, reason, n_cells,
+                                excluded, len(kept)))  # fmt: skip
     return verdicts
 
 
@@ -208,7 +226,7 @@ def judge_ant(table: pd.DataFrame, random_rate: float, ann: str = "ann-abcd-ff",
     claim = ("on the Ant, the plastic ANN's reward collapses after H while the plastic SNN "
              "keeps accumulating")  # fmt: skip
     judged: dict[str, str] = {}
-    parts, walked, counts = [], True, 0
+    parts, estimates, walked, counts = [], [], True, 0
     for agent in (ann, snn):
         rows = table[table["agent"] == agent]
         counts += len(rows)
@@ -217,13 +235,16 @@ def judge_ant(table: pd.DataFrame, random_rate: float, ann: str = "ann-abcd-ff",
         if finite.size == 0:
             judged[agent] = "undefined"
             parts.append(f"{agent}: retention undefined")
+            estimates.append(f"{agent}: retention undefined")
             continue
         r = metrics.interval(np.mean, finite)
         w = metrics.interval(np.mean, rate)
         walked &= w.low > random_rate
         judged[agent] = "collapsed" if r.high < KEPT else "kept" if r.low > KEPT else "unclear"
-        parts.append(f"{agent}: retention_10 {_ci((r.value, r.low, r.high))}, forward reward "
-                     f"per step within H {_ci((w.value, w.low, w.high), 3)}")  # fmt: skip
+        retention = f"{agent}: retention_10 {_ci((r.value, r.low, r.high))}"
+        estimates.append(retention)
+        parts.append(f"{retention}, forward reward per step within H "
+                     f"{_ci((w.value, w.low, w.high), 3)}")  # fmt: skip
     measured = "; ".join(parts) + f"; random baseline <= {random_rate:.3f} per step"
     if not walked:
         verdict, reason = INCONCLUSIVE, "an agent's in-horizon rate is not above random"
@@ -234,7 +255,36 @@ def judge_ant(table: pd.DataFrame, random_rate: float, ann: str = "ann-abcd-ff",
     else:
         verdict, reason = INCONCLUSIVE, f"ANN {judged[ann]}, SNN {judged[snn]} after H"
     n_cells = table[table["agent"].isin([ann, snn])][["agent", "horizon", "run"]].drop_duplicates()
-    return [Verdict(claim, f"{ann} vs {snn}", measured, verdict, reason, len(n_cells), 0, counts)]
+    return [Verdict(3, claim, f"{ann} vs {snn}", measured, "; ".join(estimates), verdict, reason,
+                    len(n_cells), 0, counts)]  # fmt: skip
+
+
+def by_claim(verdicts: list[Verdict]) -> list[Verdict]:
+    """One verdict per claim from its configurations' rows: a claim about every
+    configuration *reproduces* when each of them does, *does not reproduce* when one does
+    not, and is *inconclusive* otherwise; ``estimate`` lists each configuration's."""
+    summary = []
+    for number in sorted({v.number for v in verdicts}):
+        rows = [v for v in verdicts if v.number == number]
+        outcomes = [v.verdict for v in rows]
+        if all(o == REPRODUCES for o in outcomes):
+            verdict = REPRODUCES
+        elif FAILS in outcomes:
+            verdict = FAILS
+        else:
+            verdict = INCONCLUSIVE
+        counts = [f"{o}: {outcomes.count(o)}" for o in (REPRODUCES, FAILS, INCONCLUSIVE)
+                  if o in outcomes]  # fmt: skip
+        reason = f"of {len(rows)} configuration(s): " + ", ".join(counts)
+        estimate = "; ".join(f"`{v.agent}` {v.estimate}" for v in rows) if len(rows) > 1 else (
+            rows[0].estimate
+        )  # fmt: skip
+        summary.append(Verdict(
+            number, CLAIMS[number], ", ".join(v.agent for v in rows), estimate, estimate,
+            verdict, reason, sum(v.cells for v in rows), sum(v.excluded for v in rows),
+            sum(v.lifetimes for v in rows),
+        ))  # fmt: skip
+    return summary
 
 
 def verdict_table(verdicts: list[Verdict]) -> pd.DataFrame:
@@ -243,25 +293,45 @@ def verdict_table(verdicts: list[Verdict]) -> pd.DataFrame:
 
 
 def markdown_table(verdicts: list[Verdict]) -> str:
-    """The verdicts as a Markdown table for REPRODUCTION.md."""
-    header = "| claim (paper) | configuration | measured (95 % CI) | verdict | why | cells (excluded) | lifetimes |"  # noqa: E501
+    """The verdicts, one row per configuration, as a Markdown table for REPRODUCTION.md."""
+    header = "| claim | configuration | measured (95 % CI) | verdict | why | cells (excluded) | lifetimes |"  # noqa: E501
     lines = [header, "|" + "---|" * 7]
     for v in verdicts:
-        lines.append(f"| {v.claim} | `{v.agent}` | {v.measured} | **{v.verdict}** | {v.reason} "
+        lines.append(f"| {v.number} | `{v.agent}` | {v.measured} | **{v.verdict}** | {v.reason} "
                      f"| {v.cells} ({v.excluded}) | {v.lifetimes} |")  # fmt: skip
     return "\n".join(lines)
 
 
+def markdown_claims(verdicts: list[Verdict]) -> str:
+    """One row per claim (:func:`by_claim`) as a Markdown table for REPRODUCTION.md."""
+    header = "| claim (the paper's words and numbers) | measured (95 % CI) | verdict | why | cells (excluded) | lifetimes |"  # noqa: E501
+    lines = [header, "|" + "---|" * 6]
+    for v in by_claim(verdicts):
+        lines.append(f"| {v.number}. {v.claim} | {v.estimate} | **{v.verdict}** | {v.reason} "
+                     f"| {v.cells} ({v.excluded}) | {v.lifetimes} |")  # fmt: skip
+    return "\n".join(lines)
+
+
+def markdown_document(verdicts: list[Verdict]) -> str:
+    """``verdicts.md``: the per-claim table, then the per-configuration one."""
+    return (f"## One row per claim\n\n{markdown_claims(verdicts)}\n\n"
+            f"## One row per configuration\n\n{markdown_table(verdicts)}\n")  # fmt: skip
+
+
 __all__ = [
+    "CLAIMS",
     "FAILS",
     "INCONCLUSIVE",
     "PAPER_SLOPES",
     "REPRODUCES",
     "SNN_AGENTS",
     "Verdict",
+    "by_claim",
     "judge_ann_slopes",
     "judge_ant",
     "judge_snn_indefinite",
+    "markdown_claims",
+    "markdown_document",
     "markdown_table",
     "reached_only",
     "verdict_table",

@@ -85,6 +85,7 @@ def run(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
         say=_say,
         start=start,
+        command=args.command_line,
     )
     print(report.format_report(outcome))
     print(f"results in {out}/: lifetimes.csv, results_by_horizon.csv, report.json, figures")

@@ -1,6 +1,7 @@
 """The paper reproduction: a tiny grid end to end from the CLI (the quick grids themselves
 behind ``-m slow``), resumable, same numbers on any executor, phase lines, wall time."""
 
+import json
 import time
 from dataclasses import replace
 
@@ -21,6 +22,7 @@ from timegen.baselines.reproduce import (
 )
 from timegen.cli import main
 from timegen.lifetimes import read_table
+from timegen.provenance import source_commit
 
 TINY = replace(
     CARTPOLE_QUICK,
@@ -60,7 +62,8 @@ def _check_cartpole_outputs(out, experiment, printed: str) -> None:
     assert len(table) == len(experiment.cells()) * experiment.episodes
     assert set(table["agent"]) == {f"{k}-ff" for k in experiment.kinds}
     assert (table["censored"] == (table["lifespan"] == experiment.max_lifetime)).all()
-    for name in ("results_by_horizon.csv", "regression.csv", "report.json", "fig_ann_ff.png"):
+    for name in ("results_by_horizon.csv", "regression.csv", "report.json", "fig_ann_ff.png",
+                 "verdicts.csv", "verdicts.md"):  # fmt: skip
         assert (out / name).stat().st_size > 0
     regression = pd.read_csv(out / "regression.csv")
     assert set(regression["agent"]) == set(table["agent"])
@@ -79,6 +82,12 @@ def test_a_tiny_grid_runs_end_to_end_from_the_cli_and_says_each_phase(
     summary = next(i for i, line in enumerate(lines) if line.startswith("summarising"))
     assert cells < summary and "bootstrap" in lines[summary]
     assert "wall time" in captured.out
+    recorded = json.loads((tmp_path / "report.json").read_text())
+    command = f"timegen reproduce cartpole --out {tmp_path} --no-progress --quick --executor serial"
+    assert recorded["command"] == command
+    assert recorded["commit"] == source_commit()
+    claims = (tmp_path / "verdicts.md").read_text()
+    assert "| 1. plastic ANNs" in claims and "| 2. plastic SNNs" in claims
 
 
 def test_the_wall_time_covers_the_tables_and_figures(tmp_path, monkeypatch):

@@ -144,3 +144,41 @@ def test_the_markdown_table_has_one_row_per_verdict():
     found = verdicts.judge_snn_indefinite(table, cells_of(table))
     lines = verdicts.markdown_table(found).splitlines()
     assert len(lines) == 2 + len(verdicts.SNN_AGENTS)
+
+
+def test_an_snn_living_five_horizons_reports_its_median_lifespan_as_a_multiple_of_h():
+    rows = [row("snn-oja-ff", h, run, e, 5 * h, False) for h in HORIZONS for run in range(3)
+            for e in range(5)]  # fmt: skip
+    table = make_table(rows)
+    v = judge_snn(table, "snn-oja-ff")
+    assert v.verdict == verdicts.FAILS
+    assert "median lifespan 5.0 [5.0, 5.0] × H" in v.measured
+
+
+def verdict(number: int, outcome: str, agent: str = "a") -> verdicts.Verdict:
+    return verdicts.Verdict(number, "claim", agent, "m", f"{agent} estimate", outcome, "r", 3, 1,
+                            15)  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("outcomes", "expected"),
+    [((verdicts.REPRODUCES, verdicts.REPRODUCES), verdicts.REPRODUCES),
+     ((verdicts.REPRODUCES, verdicts.FAILS), verdicts.FAILS),
+     ((verdicts.REPRODUCES, verdicts.INCONCLUSIVE), verdicts.INCONCLUSIVE),
+     ((verdicts.INCONCLUSIVE, verdicts.FAILS), verdicts.FAILS)],
+)  # fmt: skip
+def test_a_claim_about_every_configuration_holds_only_when_each_does(outcomes, expected):
+    rows = [verdict(1, o, f"agent{i}") for i, o in enumerate(outcomes)]
+    (summary,) = verdicts.by_claim(rows)
+    assert summary.verdict == expected
+    assert (summary.cells, summary.excluded, summary.lifetimes) == (6, 2, 30)
+    assert summary.claim == verdicts.CLAIMS[1]
+    assert summary.estimate == "`agent0` agent0 estimate; `agent1` agent1 estimate"
+
+
+def test_the_claims_table_has_one_row_per_claim_in_order():
+    rows = [verdict(2, verdicts.FAILS), verdict(1, verdicts.REPRODUCES), verdict(2, verdicts.FAILS)]
+    lines = verdicts.markdown_claims(rows).splitlines()
+    assert len(lines) == 4
+    assert lines[2].startswith("| 1. plastic ANNs") and "**reproduces**" in lines[2]
+    assert lines[3].startswith("| 2. plastic SNNs") and "does not reproduce: 2" in lines[3]
