@@ -15,9 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from timegen.baselines.agent_training import TrainConfig, initial_mean
 from timegen.baselines.es import OpenES
 from timegen.baselines.executors import SerialExecutor
-from timegen.baselines.training import TrainConfig, initial_mean, split_fitness
+from timegen.baselines.training import split_fitness
 
 
 @dataclass(frozen=True)

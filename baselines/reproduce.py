@@ -6,7 +6,7 @@ horizon (Figures 2-3, A = 14.78 for feedforward ABCD); and ABCD ANN / rate-ABCD 
 Ant at horizons 250, 500, 1000 (Figures 6-7, cumulative reward over time).
 
 A *cell* is one (agent kind, topology, horizon, training seed): train with ES
-(:func:`timegen.baselines.training.train_agent`, in-process) until the population's mean
+(:func:`timegen.baselines.agent_training.train_agent`, in-process) until the population's mean
 fitness reaches ``stop_at``·H in ``patience`` consecutive generations or ``generations`` have
 run, then evaluate the trained mean parameters θ for ``episodes`` uncapped lifetimes. Every
 cell records whether it reached H and after how many generations (``cells.csv``); cells that
@@ -34,16 +34,17 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
 from timegen import metrics, plots
 from timegen.baselines import verdicts
+from timegen.baselines.agent_training import TrainConfig, train_agent
 from timegen.baselines.checkpoint import load_checkpoint
 from timegen.baselines.es import ESHyperParams
-from timegen.baselines.training import RECIPE, TrainConfig, train_agent
+from timegen.baselines.training import RECIPE
+from timegen.baselines.yardsticks import BASELINE_AGENTS, run_yardstick
 from timegen.evaluate import evaluate
 from timegen.files import write_atomic
 from timegen.jobs import iter_jobs
@@ -155,9 +156,6 @@ ANT_QUICK = replace(
     max_lifetime=200,
     es=replace(ANT.es, population=8),
 )
-BASELINE_AGENTS = ("random", "static")
-"""Reward-task yardsticks evaluated beside the agents: uniform random actions, and the
-zero action (:class:`YardstickAgent`)."""
 EXPERIMENTS = {
     ("cartpole", False): CARTPOLE,
     ("cartpole", True): CARTPOLE_QUICK,
@@ -194,38 +192,6 @@ def shipped_training(cell: Cell) -> dict[str, Any]:
         "reached_at": entry.get("reached_at"),
         "final_mean_fitness": entry.get("final_mean_fitness", math.nan),
     }
-
-
-class YardstickAgent:
-    """A reward task's yardstick: ``random`` (uniform random actions, seeded per lifetime)
-    or ``static`` (the zero action, the middle of the box)."""
-
-    def __init__(self, name: str, action_space: gym.spaces.Box):
-        if name not in BASELINE_AGENTS:
-            raise ValueError(f"yardstick must be one of {BASELINE_AGENTS}, got {name!r}")
-        self.name, self.space = name, action_space
-
-    def reset(self, seed: int | None = None) -> None:
-        """Start a lifetime; ``random`` draws its actions from ``seed``."""
-        self.space.seed(seed)
-
-    def act(self, obs: Any) -> np.ndarray:
-        """A random action, or the centre of the action box."""
-        if self.name == "random":
-            return self.space.sample()
-        return ((self.space.low + self.space.high) / 2).astype(self.space.dtype)
-
-
-def run_yardstick(job: tuple[Experiment, str, int, str]) -> dict[str, Any]:
-    """Evaluate one yardstick at one horizon (a picklable job); ``cells/<name>-h<H>.csv``."""
-    exp, name, horizon, out = job
-    env = gym.make(exp.env_id, horizon=horizon)
-    agent = YardstickAgent(name, env.action_space)
-    env.close()
-    table = evaluate(agent, exp.env_id, horizon, episodes=exp.episodes, seed=EVAL_SEED,
-                     max_lifetime=exp.max_lifetime, name=name)  # fmt: skip
-    write_table(table, Path(out) / "cells" / f"{name}-h{horizon}.csv")
-    return {"cell": f"{name}-h{horizon}"}
 
 
 def run_cell(job: tuple[Cell, str]) -> dict[str, Any]:

@@ -13,7 +13,7 @@ after every generation and reads back to resume.
   report it), and ``tied``: 1 when every candidate scored the same fitness (ES has no
   gradient there), else 0. Appended to after the state (a torn row is rebuilt on resume);
 - the ``on_checkpoint`` files (``agent_mean.npz`` and ``agent_best.npz`` for agent runs,
-  :func:`~timegen.baselines.training.save_agent_checkpoints`), at most every
+  :func:`~timegen.baselines.agent_training.save_agent_checkpoints`), at most every
   ``extras_interval`` seconds and always with the last generation.
 
 ``log.csv`` and the ``on_checkpoint`` files are derived from ``es_state.npz``; resuming

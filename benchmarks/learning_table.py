@@ -25,8 +25,8 @@ import os
 from pathlib import Path
 
 from timegen.baselines import AGENTS
+from timegen.baselines.agent_training import TrainConfig
 from timegen.baselines.learning import first_generation
-from timegen.baselines.training import TrainConfig
 
 COLUMNS = ("kind", "topology", "seed", "horizon", "target", "first", "generations", "last_mean",
            "best_mean", "diverged", "seconds")  # fmt: skip

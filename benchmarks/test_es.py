@@ -38,10 +38,11 @@ import numba
 import numpy as np
 import pytest
 
+from timegen.baselines.agent_training import save_agent_checkpoints
 from timegen.baselines.es import ESHyperParams, OpenES, Population
 from timegen.baselines.executors import make_executor
 from timegen.baselines.fitness import AgentFitness
-from timegen.baselines.training import run_es, save_agent_checkpoints
+from timegen.baselines.training import run_es
 
 HORIZON, POPULATION, GENERATIONS, TRAINED = 400, 64, 60, 60
 HYPER = ESHyperParams(population=POPULATION, sigma=0.05, lr=0.01, antithetic=True,

@@ -52,7 +52,7 @@ def test_a_controller_that_balances_forever_is_censored_everywhere(tmp_path):
 
 
 def test_undefined_values_stay_null_and_print_as_a_dash():
-    from timegen.scoring import _json_ready
+    from timegen.summary import json_ready as _json_ready
 
     assert _json_ready({"a": math.nan, "b": -math.inf, "c": np.float64(2.0)}) == {
         "a": None, "b": "-inf", "c": 2.0,
@@ -282,7 +282,7 @@ def test_a_failing_batch_keeps_every_lifetime_up_to_the_step(tmp_path):
 
 
 def test_the_summary_records_the_spec_the_lifetimes_ran_with_not_the_registered_default():
-    from timegen.scoring import scored_spec
+    from timegen.summary import scored_spec
     from timegen.tasks import get_task
 
     protocol = get_task("timegen/CartPole-v1").protocol

@@ -4,7 +4,7 @@ For the researcher who just trained something: it reads the checkpoint (its kind
 was trained on and its training horizon H, :func:`timegen.baselines.checkpoint.load_checkpoint`),
 evaluates it with the horizon removed (:func:`timegen.evaluate.evaluate`, as scoring does)
 and prints each lifetime and the task's headline with 95% CIs (the same numbers
-``timegen score`` computes, :func:`timegen.scoring.summarize`): for lifespan tasks the
+``timegen score`` computes, :func:`timegen.summary.summarize`): for lifespan tasks the
 indefinite fraction and the Kaplan–Meier median of L/H, for reward tasks the retention at
 10·H (a perturbation-suite ``--env`` gives the suite's headline). The defaults are the
 task's protocol (episodes, ``max_lifetime``, seeds), so the lifetimes are those a
@@ -156,7 +156,7 @@ def format_report(table: pd.DataFrame, task: Task, protocol: TaskProtocol) -> st
     """The lifetimes of ``table`` (one checkpoint's), one line each, and the task's headline
     with its 95% CIs."""
     from timegen import metrics  # deferred with scoring: scipy, so `timegen --help` stays fast
-    from timegen.scoring import summarize  # deferred with metrics
+    from timegen.summary import summarize  # deferred with metrics
 
     records = table.fillna({"error": ""}).to_dict("records")
     columns = _columns(task, table)

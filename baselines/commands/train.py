@@ -10,7 +10,7 @@ candidate) to ``--out`` (see :mod:`timegen.baselines.run_directory`). Every argu
 checked before any work starts.
 
 The options of the run and of the ES are the fields of
-:class:`~timegen.baselines.training.TrainConfig` and
+:class:`~timegen.baselines.agent_training.TrainConfig` and
 :class:`~timegen.baselines.es.ESHyperParams`
 (:func:`~timegen.commands.options.add_dataclass_options`): their names, types, defaults
 (``TrainConfig``'s, and for the ES its ``es`` default, ``RECIPE``) and help (the fields'
@@ -24,9 +24,10 @@ import sys
 from dataclasses import fields
 from pathlib import Path
 
-from timegen.baselines import AGENTS, training
+from timegen.baselines import AGENTS, agent_training
+from timegen.baselines.agent_training import TrainConfig
 from timegen.baselines.es import ESHyperParams
-from timegen.baselines.training import RunDirectoryError, TrainConfig
+from timegen.baselines.training import RunDirectoryError
 from timegen.commands.options import (
     add_dataclass_options,
     add_executor_options,
@@ -51,7 +52,7 @@ EPILOG = (
 )
 
 RUN_OPTIONS = ("agent", "topology", "neuron", "hidden", "env", "horizon", "episodes")
-"""The :class:`~timegen.baselines.training.TrainConfig` fields under "what to train"; its
+"""The :class:`~timegen.baselines.agent_training.TrainConfig` fields under "what to train"; its
 other fields (``generations``, ``seed``) come under "evolution strategy", before every
 ``ESHyperParams`` field."""
 REQUIRED = ("agent", "env", "horizon")
@@ -134,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
             es=ESHyperParams(**dataclass_values(ESHyperParams, args)),
         )
         fitness = config.fitness()
-        result = training.train_agent(
+        result = agent_training.train_agent(
             config,
             args.out,
             executor=args.executor,

@@ -10,8 +10,8 @@ from __future__ import annotations
 import pytest
 
 from timegen.baselines import AGENTS
+from timegen.baselines.agent_training import TrainConfig
 from timegen.baselines.learning import first_generation
-from timegen.baselines.training import TrainConfig
 
 FAST_BUDGET = {"ann-oja": 60, "snn-stdp": 100}
 """Generations allowed to reach mean fitness 195 at H = 200, seed 0 (measured: 16 and 45)."""

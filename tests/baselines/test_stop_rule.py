@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from timegen.baselines.agent_training import TrainConfig
 from timegen.baselines.es import ESHyperParams
 from timegen.baselines.fitness import Sphere
-from timegen.baselines.training import StopRule, TrainConfig, run_es
+from timegen.baselines.training import StopRule, run_es
 
 
 def test_the_rule_needs_patience_consecutive_generations_at_the_target():

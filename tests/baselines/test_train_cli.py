@@ -19,10 +19,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import timegen.baselines.training as training
+import timegen.baselines.agent_training as agent_training
 from timegen.baselines import AGENTS, load_checkpoint
+from timegen.baselines.agent_training import TrainConfig
 from timegen.baselines.es import ESHyperParams
-from timegen.baselines.training import HISTORY, RECIPE, TrainConfig, load_npz
+from timegen.baselines.training import HISTORY, RECIPE, load_npz
 from timegen.cli import main
 
 REPO = Path(__file__).resolve().parents[1]
@@ -96,7 +97,7 @@ def _config_of(monkeypatch, tmp_path, *extra: str) -> TrainConfig:
     def capture(config, *args, **kwargs):
         raise _Captured(config)
 
-    monkeypatch.setattr(training, "train_agent", capture)
+    monkeypatch.setattr(agent_training, "train_agent", capture)
     with pytest.raises(_Captured) as captured:
         main(_train(tmp_path, *extra))
     return captured.value.args[0]

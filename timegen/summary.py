@@ -1,0 +1,181 @@
+"""A scored lifetimes table turned into every metric of its task with 95 % CIs: the
+``summary.json`` of ``timegen score`` and ``timegen evaluate``.
+
+:func:`summarize` gives the task kind's metrics per horizon, the headline and what produced
+them (protocol, versions, the env spec the lifetimes ran with); a perturbation-suite task
+adds :func:`perturbation_summary`, whose headline replaces the base task's. Values are
+JSON-ready (:func:`json_ready`): an infinite value is written ``"inf"``, an undefined one
+``null``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+from typing import Any
+
+import gymnasium as gym
+import pandas as pd
+
+from timegen import __version__, metrics
+from timegen.protocol import TaskProtocol
+from timegen.tasks import get_task
+
+
+def _finite(value: float) -> float | None:
+    return value if isinstance(value, float | int) and math.isfinite(value) else None
+
+
+INFINITY = "inf"
+"""How summary.json writes an infinite value (a KM median that never falls to ½, no
+collapse): JSON has no infinity, and ``null`` means "undefined"; ``float("inf")`` reads it."""
+
+
+def json_ready(obj: Any) -> Any:
+    """JSON-ready values: ±inf as ``"inf"``/``"-inf"``, NaN (undefined) as None, numpy
+    scalars as Python."""
+    if isinstance(obj, dict):
+        return {k: json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_ready(v) for v in obj]
+    if hasattr(obj, "item"):
+        obj = obj.item()
+    if isinstance(obj, float) and math.isinf(obj):
+        return INFINITY if obj > 0 else f"-{INFINITY}"
+    if isinstance(obj, float):
+        return _finite(obj)
+    return obj
+
+
+def scored_spec(env_id: str, protocol: TaskProtocol) -> dict[str, Any]:
+    """The registered spec of ``env_id`` with the keyword arguments the lifetimes were
+    actually run with (uncapped, the protocol's cap, split at each training horizon)."""
+    spec = json.loads(gym.spec(env_id).to_json())
+    spec["kwargs"].update(
+        horizon=None, max_lifetime=protocol.max_lifetime, training_horizon=list(protocol.horizons)
+    )
+    return spec
+
+
+def summarize(table: pd.DataFrame, env_id: str, protocol: TaskProtocol) -> dict[str, Any]:
+    """Every metric of the task's kind, with 95% CIs, plus what produced them.
+
+    Lifespan tasks: per horizon (:func:`metrics.lifespan_by_horizon`), the horizon
+    regression, and the headline pooled over all lifetimes: indefinite fraction and the
+    Kaplan–Meier median of the lifespan ratio L/H. Reward tasks: per horizon
+    (:func:`metrics.reward_by_horizon`) and the headline, mean retention at k = 10. A
+    perturbation-suite task adds ``perturbation`` and takes its headline from
+    :func:`perturbation_summary`.
+    """
+
+    task = get_task(env_id)
+    summary: dict[str, Any] = {
+        "env_id": env_id,
+        "kind": task.kind,
+        "protocol": protocol.version,
+        "protocol_settings": {
+            "horizons": list(protocol.horizons),
+            "episodes": protocol.episodes,
+            "max_lifetime": protocol.max_lifetime,
+            "seed": protocol.seed,
+        },
+        "timegen_version": __version__,
+        "python": platform.python_version(),
+        "env_spec": scored_spec(env_id, protocol),
+        "lifetimes": len(table),
+        "horizons_scored": sorted(int(h) for h in table["horizon"].unique()),
+    }
+    if table.empty:
+        summary["headline"] = {}
+        return json_ready(summary)
+    summary["failure_fraction"] = metrics.failure_fraction(table)
+    summary["diverged_fraction"] = float(table["diverged"].mean())
+    if task.kind == "lifespan":
+        ratio = metrics.lifespan_ratio(table).to_numpy(float)
+        censored = table["censored"].to_numpy(bool)
+        summary["by_horizon"] = metrics.lifespan_by_horizon(table).to_dict("records")
+        regression = metrics.horizon_regression(table).to_dict("records")
+        summary["horizon_regression"] = regression[0] if regression else {}
+        summary["headline"] = {
+            "indefinite_fraction": metrics.interval(
+                metrics.indefinite_fraction, censored
+            ).as_dict(),
+            "km_median_lifespan_ratio": metrics.interval(
+                metrics.km_median_lifespan, ratio, censored
+            ).as_dict(),
+        }
+    else:
+        summary["by_horizon"] = metrics.reward_by_horizon(table).to_dict("records")
+        retention = [metrics.retention(r, 10) for r in table.to_dict("records")]
+        finite = [r for r in retention if math.isfinite(r)]
+        summary["headline"] = {
+            "retention_10": (
+                metrics.interval(_mean, pd.Series(finite).to_numpy()).as_dict()
+                if finite
+                else {"value": None, "low": None, "high": None}
+            )
+        }
+    if task.perturbation is not None or (table["perturbed_at"] >= 0).any():
+        summary["perturbation"] = perturbation_summary(table, task.kind)
+        summary["headline"] = summary["perturbation"]["headline"]
+    return json_ready(summary)
+
+
+def perturbation_summary(table: pd.DataFrame, kind: str) -> dict[str, Any]:
+    """The perturbation metrics of a perturbed evaluation, with 95% CIs.
+
+    ``spec`` (the perturbation's spec strings), ``by_horizon`` and the headline pooled over
+    every perturbed lifetime. Lifespan tasks (:func:`metrics.post_perturbation_by_horizon`):
+    indefinite fraction, then the Kaplan–Meier median of ``max(L - T, 0) / H``. Reward tasks
+    (:func:`metrics.recovery_by_horizon`): mean recovery (reward rate in ``[T, T + W]`` over
+    ``[T - W, T]``), then the median time to recover to 80% over H (``inf``, written null:
+    more than half never recovered within 10·H).
+    """
+    perturbed = table[table["perturbed_at"] >= 0]
+    out: dict[str, Any] = {
+        "spec": sorted(perturbed["perturbation"].unique().tolist()),
+        "reached_fraction": float(metrics.reached_perturbation(perturbed).mean())
+        if len(perturbed)
+        else None,
+    }
+    if perturbed.empty:
+        return {**out, "by_horizon": [], "headline": {}}
+    if kind == "lifespan":
+        out["by_horizon"] = metrics.post_perturbation_by_horizon(perturbed).to_dict("records")
+        ratio = metrics.post_perturbation_ratio(perturbed).to_numpy(float)
+        censored = perturbed["censored"].to_numpy(bool)
+        out["headline"] = {
+            "indefinite_fraction": metrics.interval(
+                metrics.indefinite_fraction, censored
+            ).as_dict(),
+            "km_median_post_ratio": metrics.interval(
+                metrics.km_median_lifespan, ratio, censored
+            ).as_dict(),
+        }
+        return out
+    out["by_horizon"] = metrics.recovery_by_horizon(perturbed).to_dict("records")
+    records = perturbed.to_dict("records")
+    recovery = [metrics.recovery(r) for r in records]
+    finite = [r for r in recovery if math.isfinite(r)]
+    times = [metrics.recovery_time(r) / int(r["horizon"]) for r in records]
+    defined = [t for t in times if not math.isnan(t)]
+    empty = {"value": None, "low": None, "high": None}
+    out["headline"] = {
+        "recovery": metrics.interval(_mean, pd.Series(finite).to_numpy()).as_dict()
+        if finite
+        else empty,
+        "recovery_time_ratio": metrics.interval(
+            metrics.median_with_inf, pd.Series(defined, dtype=float).to_numpy()
+        ).as_dict()
+        if defined
+        else empty,
+    }
+    return out
+
+
+def _mean(values: Any) -> float:
+    return float(sum(values) / len(values))
+
+
+__all__ = ["INFINITY", "json_ready", "perturbation_summary", "scored_spec", "summarize"]
