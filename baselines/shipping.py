@@ -11,6 +11,14 @@ from typing import Any
 from timegen.baselines.reproduce import Experiment
 from timegen.files import write_atomic
 
+SUITE_ENTRIES: dict[str, tuple[str, tuple[str, ...]]] = {
+    "cartpole": ("ann-abcd-ff", ("LongPole", "HeavyPole", "WeakPush", "SensorNoise", "SensorBias")),
+    "ant": ("snn-abcd-ff", ("LegDisabled", "LegShortened")),
+}
+"""The reference agent each experiment also enters in the perturbation suite, and the suite
+tasks (``timegen/<Base>-<Perturbation>-v<n>``): one agent per base task keeps the board's
+build to minutes (each suite entry scores every checkpoint of its agent again)."""
+
 
 def describe_training(exp: Experiment, cells: list[dict[str, Any]], command: str) -> str:
     """How a reference entry's agents were trained and whether they reached H (one line for
@@ -38,7 +46,8 @@ def ship(exp: Experiment, out: Path, checkpoints: Path, submissions: Path,
     ``checkpoints/MANIFEST.json`` the command, the experiment settings and every file's
     cell with how its training went (generations, ``reached_at``, ``reached_h``), and writes
     one ``submissions/<prefix><agent>.toml`` per (kind, topology) listing its checkpoints per
-    training horizon, its description saying how it was trained and whether it reached H.
+    training horizon, its description saying how it was trained and whether it reached H,
+    plus the perturbation-suite entries of :data:`SUITE_ENTRIES`.
     """
     prefix = "" if exp.name == "cartpole" else f"{exp.name}-"
     exp_settings = json.loads((out / "experiment.json").read_text())
@@ -65,32 +74,52 @@ def ship(exp: Experiment, out: Path, checkpoints: Path, submissions: Path,
     write_atomic(manifest_path, json.dumps(manifest, indent=2, default=str) + "\n")
     written = []
     relative = Path("..", "..", *checkpoints.parts[-2:])
+    suite_agent, perturbations = SUITE_ENTRIES.get(exp.name, ("", ()))
     for kind in exp.kinds:
         for topology in exp.topologies:
             agent = f"{kind}-{topology}"
             mine = [training[c.name] for c in exp.cells() if c.agent == agent]
-            lines = [
-                f'name = "{prefix}{agent}"',
-                'authors = ["timegen reference agents"]',
-                f'env_id = "{exp.env_id}"',
-                f"description = {json.dumps(describe_training(exp, mine, command))}",
-                "",
-                "[agent]",
-                f'kind = "{kind}"',
-                f'topology = "{topology}"',
-                "",
-                "[checkpoints]",
-            ]
-            for horizon in exp.horizons:
-                files = ", ".join(
-                    f'"{relative / f"{prefix}{agent}-h{horizon}-s{seed}.npz"}"'
-                    for seed in exp.seeds
-                )
-                lines.append(f'"{horizon}" = [{files}]')
-            path = submissions / f"{prefix}{agent}.toml"
-            write_atomic(path, "\n".join(lines) + "\n")
-            written.append(path)
+            description = describe_training(exp, mine, command)
+            files = {
+                horizon: [
+                    relative / f"{prefix}{agent}-h{horizon}-s{seed}.npz" for seed in exp.seeds
+                ]
+                for horizon in exp.horizons
+            }
+            entries = [(f"{prefix}{agent}", exp.env_id, description)]
+            if agent == suite_agent:
+                stem, version = exp.env_id.rsplit("-", 1)
+                entries += [
+                    (f"{prefix}{agent}-{p.lower()}", f"{stem}-{p}-{version}",
+                     f"Perturbation suite ({p} at 2H), trained on the unperturbed task. "
+                     f"{description}")
+                    for p in perturbations
+                ]  # fmt: skip
+            for name, env_id, text in entries:
+                path = submissions / f"{name}.toml"
+                write_atomic(path, submission_toml(name, env_id, text, kind, topology, files))
+                written.append(path)
     return written
 
 
-__all__ = ["describe_training", "ship"]
+def submission_toml(name: str, env_id: str, description: str, kind: str, topology: str,
+                    files: dict[int, list[Path]]) -> str:  # fmt: skip
+    """A reference entry's submission file: its agent kind and checkpoints per horizon."""
+    lines = [
+        f'name = "{name}"',
+        'authors = ["timegen reference agents"]',
+        f'env_id = "{env_id}"',
+        f"description = {json.dumps(description)}",
+        "",
+        "[agent]",
+        f'kind = "{kind}"',
+        f'topology = "{topology}"',
+        "",
+        "[checkpoints]",
+    ]
+    for horizon, paths in files.items():
+        lines.append(f'"{horizon}" = [{", ".join(json.dumps(str(p)) for p in paths)}]')
+    return "\n".join(lines) + "\n"
+
+
+__all__ = ["SUITE_ENTRIES", "describe_training", "ship", "submission_toml"]

@@ -1,0 +1,51 @@
+"""Shipping a finished run: checkpoints copied byte for byte, the manifest recording each
+file's training, and valid leaderboard entries whose descriptions say how they were trained
+and whether they reached H (including the perturbation-suite entries)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+from tests.baselines.test_reproduce import TINY
+from timegen.baselines.reproduce import run_experiment
+from timegen.baselines.shipping import SUITE_ENTRIES, ship
+from timegen.submission import load_submission
+
+COMMAND = "timegen reproduce cartpole --out runs/x"
+GRID = replace(TINY, horizons=(100, 200))
+"""The tiny grid at horizons of the CartPole protocol (so its entries are valid)."""
+
+
+def test_a_shipped_run_gives_valid_entries_that_say_how_they_were_trained(tmp_path, monkeypatch):
+    monkeypatch.setattr("timegen.plots.panels", lambda *args, **kwargs: None)
+    out = tmp_path / "run"
+    run_experiment(GRID, out, executor="serial", progress=False)
+    checkpoints = tmp_path / "board" / "baselines" / "checkpoints"
+    submissions = tmp_path / "board" / "leaderboard" / "submissions"
+    written = ship(GRID, out, checkpoints, submissions, COMMAND)
+
+    suite_agent, perturbations = SUITE_ENTRIES["cartpole"]
+    names = sorted(p.stem for p in written)
+    expected = [f"{k}-ff" for k in GRID.kinds]
+    expected += [f"{suite_agent}-{p.lower()}" for p in perturbations]
+    assert names == sorted(expected)
+    cells = {c.name: json.loads((out / "cells" / f"{c.name}.json").read_text())
+             for c in GRID.cells()}  # fmt: skip
+    manifest = json.loads((checkpoints / "MANIFEST.json").read_text())
+    assert manifest["experiments"]["cartpole"]["command"] == COMMAND
+    for cell in GRID.cells():
+        shipped = checkpoints / f"{cell.name}.npz"
+        assert shipped.read_bytes() == (out / "checkpoints" / f"{cell.name}.npz").read_bytes()
+        entry = manifest["files"][f"{cell.name}.npz"]
+        assert entry["reached_h"] == cells[cell.name]["reached_h"]
+        assert entry["reached_at"] == cells[cell.name]["reached_at"]
+    for path in written:
+        submission = load_submission(path, root=tmp_path / "board")
+        reached = sum(c["reached_h"] for name, c in cells.items()
+                      if name.startswith(f"{submission.agent['kind']}-ff-"))  # fmt: skip
+        assert f"by `{COMMAND}`; {reached} of 2 agents reached H." in submission.description
+        assert sorted(submission.checkpoints) == sorted(GRID.horizons)
+    heavy = load_submission(submissions / f"{suite_agent}-heavypole.toml", root=tmp_path / "board")
+    assert heavy.env_id == "timegen/CartPole-HeavyPole-v1"
+    assert heavy.description.startswith("Perturbation suite (HeavyPole at 2H)")
