@@ -18,7 +18,9 @@ from timegen.scoring import score_submission, write_results
 from timegen.submission import load_submission
 
 SCRIPTED = Path(__file__).parent / "scripted"
-SMALL = TaskProtocol("timegen/CartPole-v1", (100, 200), episodes=3, max_lifetime=3000, seed=50)
+SMALL = TaskProtocol("timegen/CartPole-v1", (100, 200), episodes=3, max_lifetime=1000, seed=50)
+"""Two horizons, 3 lifetimes each, capped at 5·H of the longer one: enough to tell a balancer
+from a failing agent, few enough steps for agents stepped one message at a time."""
 
 
 def submission(tmp_path, entry, checkpoints='"100" = []\n"200" = []', kwargs=""):
@@ -39,7 +41,7 @@ def test_a_controller_that_balances_forever_is_censored_everywhere(tmp_path):
     table = result.table
     assert result.error is None
     assert len(table) == 6 and set(table["horizon"]) == {100, 200}
-    assert table["censored"].all() and (table["lifespan"] == 3000).all()
+    assert table["censored"].all() and (table["lifespan"] == 1000).all()
     assert result.summary["headline"]["indefinite_fraction"]["value"] == 1.0
     assert result.summary["headline"]["km_median_lifespan_ratio"]["value"] == "inf"  # not null
     assert table["seed"].tolist() == [50, 51, 52] * 2
