@@ -195,6 +195,20 @@ def test_reward_over_time_labels_every_horizon_apart_in_black(perturbed):
     plots.pyplot().close(fig)
 
 
+def test_agents_that_all_fall_before_h_still_show_every_horizon_inside_the_axes():
+    table = make_table([row("ant-ann", h, e, 40 + e, cap=10**4) for h in (250, 500, 1000)
+                        for e in range(2)])  # fmt: skip
+    fig, ax = axes()
+    plots.plot_reward_over_time(table, ax)
+    fig.canvas.draw()
+    low, high = ax.get_xlim()
+    assert low <= 250 and high >= 1000  # the lines of H, not only the 41 steps lived
+    assert sorted(t.get_text().strip() for t in ax.texts) == ["H=1000", "H=250", "H=500"]
+    inside = ax.get_window_extent()
+    assert all(inside.x0 <= t.get_window_extent().x0 <= inside.x1 for t in ax.texts)
+    plots.pyplot().close(fig)
+
+
 def test_reward_figure_has_one_panel_per_horizon_with_agents_coloured_alike():
     fig = plots.reward_figure(reward_table(perturbed=True), "Ant")
     panels = fig.axes

@@ -266,8 +266,8 @@ def plot_reward_over_time(
     ``agents`` fixes the colour of each agent (e.g. across panels); with one agent the
     colours tell the horizons apart.
     """
-    end = int(table["lifespan"].max())
     horizons = sorted(int(h) for h in table["horizon"].unique())
+    end = max(int(table["lifespan"].max()), horizons[-1])  # H shown even if all fell before it
     log_x = spans_decades([1, end])
     start = max(1, horizons[0] // 10) if log_x else 0  # C(t) before H/10 says little
     grid = np.geomspace(start, end, 400) if log_x else np.linspace(1, end, 400)
@@ -307,10 +307,12 @@ def plot_reward_over_time(
 
 def _label_marks(ax: Any, marks: Sequence[tuple[float, str]]) -> None:
     """Label vertical lines at the top of the axes, a row lower wherever a label would
-    overlap one already placed (measured as drawn, so it holds for narrow panels too)."""
+    overlap one already placed (measured as drawn, so it holds for narrow panels too); a
+    line outside the x range gets no label."""
     renderer = ax.figure.canvas.get_renderer()
     placed: list[Any] = []
-    for x, text in sorted(marks):
+    low, high = sorted(ax.get_xlim())
+    for x, text in sorted(m for m in marks if low <= m[0] <= high):
         for row in range(len(marks)):
             label = ax.text(x, 0.97 - 0.07 * row, f" {text}", transform=ax.get_xaxis_transform(),
                             fontsize=7, va="top", ha="left", color=REFERENCE)  # fmt: skip
