@@ -194,9 +194,11 @@ def shipped_training(cell: Cell) -> dict[str, Any]:
     }
 
 
-def run_cell(job: tuple[Cell, str]) -> dict[str, Any]:
-    """Train one cell (resuming an interrupted run) and evaluate it; returns its timings."""
-    cell, out_text = job
+def run_cell(job: tuple[Cell, str, str]) -> dict[str, Any]:
+    """Train one cell (resuming an interrupted run) and evaluate it; returns its timings and
+    the source commit it ran at (the job's third item: a grid resumed later may span
+    commits)."""
+    cell, out_text, commit = job
     out = Path(out_text)
     exp = cell.experiment
     run_dir = out / "runs" / cell.name
@@ -259,6 +261,7 @@ def run_cell(job: tuple[Cell, str]) -> dict[str, Any]:
         "eval_seconds": time.perf_counter() - trained,
         "train_cpu_seconds": cpu_trained - cpu_start,
         "eval_cpu_seconds": time.process_time() - cpu_trained,
+        "commit": commit,
     }
     write_atomic(out / "cells" / f"{cell.name}.json", json.dumps(timing))
     write_table(table, out / "cells" / f"{cell.name}.csv")  # last: it marks the cell done
@@ -298,6 +301,7 @@ def run_experiment(
     the command line recorded in ``report.json`` beside the source commit.
     """
     start = time.perf_counter() if start is None else start
+    commit = source_commit()  # the code this invocation runs (a file edited later is not it)
     out.mkdir(parents=True, exist_ok=True)
     (out / "cells").mkdir(exist_ok=True)
     (out / "experiment.json").write_text(json.dumps(asdict(exp), indent=2) + "\n")
@@ -310,7 +314,7 @@ def run_experiment(
             f"running {len(todo)} of {len(cells)} cells ({executor} executor); the first run "
             f"after installing compiles the kernels first (~40 s at {done}/{len(cells)})..."
         )
-    jobs = [(cell, str(out)) for cell in todo]
+    jobs = [(cell, str(out), commit) for cell in todo]
     bar = tqdm(total=len(cells), initial=len(cells) - len(todo), unit="cell", disable=not progress)
     with bar:
         for _, timing in iter_jobs(executor, run_cell, jobs, workers, address):
@@ -325,7 +329,7 @@ def run_experiment(
         for _ in iter_jobs(executor, run_yardstick, yardsticks, workers, address):
             pass
     say("summarising: the lifetimes table, bootstrap confidence intervals and figures...")
-    return write_outputs(exp, out, start, command)
+    return write_outputs(exp, out, start, command, commit)
 
 
 _FIT_COLUMNS = ("A", "A_low", "A_high", "B", "B_low", "B_high", "r2")
@@ -341,11 +345,13 @@ def no_fit_rows(regression: pd.DataFrame, table: pd.DataFrame) -> pd.DataFrame:
     return pd.concat([regression, pd.DataFrame(rows, columns=columns)], ignore_index=True)
 
 
-def write_outputs(exp: Experiment, out: Path, start: float, command: str = "") -> dict[str, Any]:
+def write_outputs(exp: Experiment, out: Path, start: float, command: str = "",
+                  commit: str | None = None) -> dict[str, Any]:  # fmt: skip
     """Gather the cells into the lifetimes table, ``cells.csv``, results tables, verdicts
     (``verdicts.csv`` and, as Markdown, ``verdicts.md``), figures and report (whose wall
     time runs from ``start``, a ``time.perf_counter()``, to the figures written; it records
-    ``command`` and the source commit)."""
+    ``command`` and ``commit``, the source commit of the code that wrote them, default
+    now's)."""
     names = [c.name for c in exp.cells()]
     if not exp.stop_at and not exp.shipped:
         names += [f"{y}-h{h}" for y in BASELINE_AGENTS for h in exp.horizons]
@@ -358,7 +364,7 @@ def write_outputs(exp: Experiment, out: Path, start: float, command: str = "") -
     report: dict[str, Any] = {
         "experiment": exp.name,
         "command": command,
-        "commit": source_commit(),
+        "commit": commit or source_commit(),
         "settings": asdict(exp),
         "cells": len(cells),
         "cells_reached_h": int(cells["reached_h"].eq(True).sum()),

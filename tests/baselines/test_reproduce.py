@@ -86,6 +86,7 @@ def test_a_tiny_grid_runs_end_to_end_from_the_cli_and_says_each_phase(
     command = f"timegen reproduce cartpole --out {tmp_path} --no-progress --quick --executor serial"
     assert recorded["command"] == command
     assert recorded["commit"] == source_commit()
+    assert (pd.read_csv(tmp_path / "cells.csv")["commit"] == recorded["commit"]).all()
     claims = (tmp_path / "verdicts.md").read_text()
     assert "| 1. plastic ANNs" in claims and "| 2. plastic SNNs" in claims
 
