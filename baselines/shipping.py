@@ -34,8 +34,8 @@ def describe_training(exp: Experiment, cells: list[dict[str, Any]], command: str
         outcome = f"; {reached} of {len(cells)} agents reached H"
     else:
         until, outcome = f"for {exp.generations} generations", ""
-    seeds = ", ".join(map(str, exp.seeds))
-    return f"Trained with {recipe}, {until}, seeds {seeds}, by `{command}`{outcome}."
+    seeds = f"seed{'s' * (len(exp.seeds) > 1)} {', '.join(map(str, exp.seeds))}"
+    return f"Trained with {recipe}, {until}, {seeds}, by `{command}`{outcome}."
 
 
 def ship(exp: Experiment, out: Path, checkpoints: Path, submissions: Path,
@@ -109,7 +109,7 @@ def submission_toml(name: str, env_id: str, description: str, kind: str, topolog
         f'name = "{name}"',
         'authors = ["timegen reference agents"]',
         f'env_id = "{env_id}"',
-        f"description = {json.dumps(description)}",
+        f"description = {json.dumps(description, ensure_ascii=False)}",
         "",
         "[agent]",
         f'kind = "{kind}"',
