@@ -8,6 +8,9 @@ from pathlib import Path
 
 SOURCE = Path(__file__).resolve().parent.parent
 """The folder holding the ``timegen`` package (a git checkout when installed editable)."""
+CODE = ("timegen", "envs", "baselines", "pyproject.toml")
+"""The paths of :data:`SOURCE` that are the installed code (results and docs beside them,
+such as a leaderboard being rebuilt, do not make the code modified)."""
 
 
 def _git(*args: str) -> str | None:
@@ -20,12 +23,12 @@ def _git(*args: str) -> str | None:
 
 
 def source_commit() -> str:
-    """The commit the running code was checked out at, ``+modified`` when tracked files
-    differ from it, or ``unknown`` (an installed wheel, no git)."""
+    """The commit the running code was checked out at, ``+modified`` when a tracked file of
+    :data:`CODE` differs from it, or ``unknown`` (an installed wheel, no git)."""
     commit = _git("rev-parse", "HEAD")
     if not commit:
         return "unknown"
-    modified = _git("status", "--porcelain", "--untracked-files=no")
+    modified = _git("status", "--porcelain", "--untracked-files=no", "--", *CODE)
     return commit + ("+modified" if modified else "")
 
 
