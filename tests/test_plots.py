@@ -202,7 +202,10 @@ def test_agents_that_all_fall_before_h_still_show_every_horizon_inside_the_axes(
     plots.plot_reward_over_time(table, ax)
     fig.canvas.draw()
     low, high = ax.get_xlim()
-    assert low <= 250 and high >= 1000  # the lines of H, not only the 41 steps lived
+    assert low <= 250 and high >= 2000  # H and 2·H, not only the 41 steps lived
+    curves = [line for line in ax.get_lines() if "ant-ann" in line.get_label()]
+    assert curves and all(max(line.get_xdata()) <= 41 for line in curves)  # ends when it fell
+    assert all(not t.get_text() for t in ax.xaxis.get_minorticklabels())  # no colliding labels
     assert sorted(t.get_text().strip() for t in ax.texts) == ["H=1000", "H=250", "H=500"]
     inside = ax.get_window_extent()
     assert all(inside.x0 <= t.get_window_extent().x0 <= inside.x1 for t in ax.texts)

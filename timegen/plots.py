@@ -260,14 +260,16 @@ def plot_reward_over_time(
     where: str = "right",
     agents: Sequence[str] | None = None,
 ) -> None:
-    """Mean cumulative reward C(t) per (agent, horizon); each training horizon H as a black
-    dashed line, a perturbation step T as a black dash-dotted one, labelled at the top.
+    """Mean cumulative reward C(t) per (agent, horizon), each curve ending with its longest
+    lifetime, on an axis reaching 2·H at least; each training horizon H as a black dashed
+    line, a perturbation step T as a black dash-dotted one, labelled at the top.
 
     ``agents`` fixes the colour of each agent (e.g. across panels); with one agent the
     colours tell the horizons apart.
     """
     horizons = sorted(int(h) for h in table["horizon"].unique())
-    end = max(int(table["lifespan"].max()), horizons[-1])  # H shown even if all fell before it
+    # to 2·H at least: H and what follows it are shown even when every lifetime fell before H
+    end = max(int(table["lifespan"].max()), 2 * horizons[-1])
     log_x = spans_decades([1, end])
     start = max(1, horizons[0] // 10) if log_x else 0  # C(t) before H/10 says little
     grid = np.geomspace(start, end, 400) if log_x else np.linspace(1, end, 400)
@@ -275,7 +277,9 @@ def plot_reward_over_time(
     curves = metrics.reward_curves(table, steps)
     agents = list(agents or sorted(table["agent"].unique()))
     series = list(curves.groupby(["agent", "horizon"], sort=True))
+    lived = table.groupby(["agent", "horizon"])["lifespan"].max()
     for (agent, horizon), rows in series:
+        rows = rows[rows["step"] <= lived[(agent, horizon)]]  # C(t) ends with the last lifetime
         i = agents.index(agent) if len(agents) > 1 else horizons.index(horizon)
         look = style(i)
         dash = LINESTYLES[horizons.index(horizon) % 4] if len(agents) > 1 else "-"
@@ -290,6 +294,8 @@ def plot_reward_over_time(
             label=str(agent) if len(horizons) == 1 else f"{agent} H={horizon}",
         )
     ax.set_xscale("log" if log_x else "linear")
+    if log_x:  # labels at the decades only: under two decades the minor ones collide
+        ax.xaxis.set_minor_formatter(pyplot().NullFormatter())
     ax.set_xlim(start, end)
     marks = [(h, f"H={h}", "--") for h in horizons]
     marks += [(t, f"T={t}", "-.") for t in sorted(set(_perturbation_steps(table).values()))]
