@@ -18,6 +18,7 @@ from timegen.baselines import checkpoint, make_agent
 from timegen.cli import main
 from timegen.leaderboard import Entry, build, rank, read_results
 from timegen.leaderboard import board as board_module
+from timegen.lifetimes import read_table
 from timegen.protocol import VERSION, TaskProtocol
 from timegen.submission import Submission, load_submission
 
@@ -352,3 +353,13 @@ def test_every_leaderboard_action_describes_itself(action, says, capsys):
     assert exit_info.value.code == 0
     head = capsys.readouterr().out.split("options:")[0]
     assert says in " ".join(head.split())  # the description, above the options
+
+
+def test_a_board_built_on_a_process_pool_equals_the_serial_one(board, tmp_path):
+    root, _ = board
+    pooled = make_board(tmp_path / "pooled")
+    report = build(pooled, protocols=TINY, executor="process", workers=2)
+    assert report.ok, report.problems
+    for name in [*REFERENCES, THIRD_PARTY]:
+        serial = read_table(root / "results" / name / "lifetimes.csv")
+        assert read_table(pooled / "results" / name / "lifetimes.csv").equals(serial)

@@ -293,3 +293,11 @@ def test_the_summary_records_the_spec_the_lifetimes_ran_with_not_the_registered_
     assert spec["kwargs"]["horizon"] is None  # registered default: 500
     assert spec["kwargs"]["max_lifetime"] == protocol.max_lifetime == 1_000_000
     assert spec["kwargs"]["training_horizon"] == [100, 200, 400, 800, 1600, 3000]
+
+
+def test_on_run_hears_of_every_run_as_it_completes_and_when_read_back(tmp_path):
+    sub = submission(tmp_path, "balancer")
+    for _ in range(2):  # scored, then read back from out/runs
+        seen: list[int] = []
+        score_submission(sub, protocol=SMALL, out=tmp_path / "out", on_run=seen.append)
+        assert [len(t) for t in seen] == [SMALL.episodes] * 2  # a run per horizon

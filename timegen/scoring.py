@@ -19,6 +19,7 @@ import functools
 import hashlib
 import json
 import sys
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -177,6 +178,7 @@ def score_submission(
     workers: int | None = None,
     address: str | None = None,
     out: Path | None = None,
+    on_run: Callable[[pd.DataFrame], None] | None = None,
 ) -> ScoreResult:
     """Evaluate every checkpoint of ``submission`` under ``protocol`` (default: v1's).
 
@@ -192,6 +194,7 @@ def score_submission(
     folder), every run that completes is written at once to ``out/runs/<run_key>.csv`` and a
     run already there is read instead of evaluated (an interrupted scoring resumes, losing
     only the runs in flight), and a third-party agent's output goes to ``out/agent-logs/``.
+    ``on_run(table)`` is called with each run's lifetimes as it completes (or is read back).
     """
 
     protocol = protocol or task_protocol(submission.env_id)
@@ -223,15 +226,21 @@ def score_submission(
     todo = [i for i, r in enumerate(results) if r is None]
 
     bar = _Progress(len(jobs) * protocol.episodes, submission.name, progress)
+
+    def counted(table: pd.DataFrame) -> None:
+        bar.add(table)
+        if on_run is not None:
+            on_run(table)
+
     for result in results:
         if result is not None:
-            bar.add(result[0])
+            counted(result[0])
 
     def finished(index: int, result: tuple[pd.DataFrame, str | None, bool]) -> None:
         results[index] = result
         if saved[index] is not None and result[1] is None:  # a complete run: kept at once
             write_table(result[0], saved[index])
-        bar.add(result[0])
+        counted(result[0])
 
     try:
         if executor == "serial":

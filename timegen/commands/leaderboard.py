@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 from timegen import leaderboard
+from timegen.commands.options import add_executor_options, executor_problem
 
 HELP = "validate submissions and build the leaderboard"
 """One line for ``timegen --help``."""
@@ -66,6 +67,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=10.0,
         help="seconds a third-party agent may take for one action (default 10)",
     )
+    add_executor_options(build, "each submission's checkpoints")
     reqs = sub.add_parser(
         "requirements",
         help="print the extra pip requirements of submissions",
@@ -95,12 +97,19 @@ def _build(args: argparse.Namespace) -> int:
     if not (args.root / "submissions").is_dir():
         print(f"error: {args.root / 'submissions'} is not a folder", file=sys.stderr)
         return 2
+    problem = executor_problem(args)
+    if problem:
+        print(f"error: {problem}", file=sys.stderr)
+        return 2
     report = leaderboard.build(
         args.root,
         figures=not args.no_figures,
         step_timeout=args.step_timeout,
         log=_say,
         progress=not args.no_progress,
+        executor=args.executor,
+        workers=args.workers,
+        address=args.address,
     )
     wall = time.perf_counter() - start
     print(

@@ -27,6 +27,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+import pandas as pd
 from tqdm import tqdm
 
 import timegen
@@ -127,8 +128,13 @@ def score_entry(
     out: Path,
     figures: bool = True,
     step_timeout: float = 10.0,
+    executor: str = "serial",
+    workers: int | None = None,
+    on_run: Callable[[pd.DataFrame], None] | None = None,
+    address: str | None = None,
 ) -> Entry:
-    """Score one submission into ``out``; never raises.
+    """Score one submission into ``out`` (its runs on ``executor``, ``on_run`` told of each
+    as it completes, see :func:`timegen.scoring.score_submission`); never raises.
 
     The new result replaces what was in ``out`` only once it is completely written. A
     scoring that raises, or one that records an error while ``out`` holds a complete earlier
@@ -140,8 +146,9 @@ def score_entry(
     kept = " (the previous result is kept)" if previous else ""
     try:
         result = scoring.score_submission(
-            submission, protocol=protocol, step_timeout=step_timeout, out=new
-        )
+            submission, protocol=protocol, step_timeout=step_timeout, out=new,
+            executor=executor, workers=workers, address=address, on_run=on_run,
+        )  # fmt: skip
     except Exception as exc:  # a submission must not bring the board down
         message = f"scoring raised {type(exc).__name__}: {exc}{kept}"
         return Entry(submission, "failed", previous or {}, message, previous=bool(previous))
@@ -221,8 +228,12 @@ def collect(
     figures: bool,
     step_timeout: float,
     progress: _Progress,
+    executor: str = "serial",
+    workers: int | None = None,
+    address: str | None = None,
 ) -> list[Entry]:
-    """An entry per submission: the cached result when fresh, else a new score."""
+    """An entry per submission: the cached result when fresh, else a new score (the bar
+    moves with each run scored)."""
     entries: dict[str, Entry] = {}
     stale = []
     for sub in submissions:
@@ -240,8 +251,16 @@ def collect(
         progress.say(f"scoring {sub.name} ({sub.env_id}, {_runs(sub)} runs) ...")
         progress.bar.set_postfix_str(sub.name)
         out = root / "results" / sub.name
-        entry = score_entry(sub, protocols[sub.env_id], out, figures, step_timeout)
-        progress.bar.update(_runs(sub))
+        scored = 0
+
+        def one_run(table: pd.DataFrame) -> None:
+            nonlocal scored
+            scored += 1
+            progress.bar.update(1)
+
+        entry = score_entry(sub, protocols[sub.env_id], out, figures, step_timeout, executor,
+                            workers, one_run, address)  # fmt: skip
+        progress.bar.update(_runs(sub) - scored)  # the runs a stopped scoring did not reach
         progress.say(f"{entry.status:7} {sub.name}" + (f": {entry.error}" if entry.error else ""))
         entries[sub.name] = entry
     return [entries[s.name] for s in submissions]
@@ -254,13 +273,17 @@ def build(
     step_timeout: float = 10.0,
     log: Log = lambda message: None,
     progress: bool = False,
+    executor: str = "serial",
+    workers: int | None = None,
+    address: str | None = None,
 ) -> BuildReport:
     """Score what is missing or stale and write the board's files into ``root``.
 
     ``protocols`` overrides the protocol of some tasks (tests use tiny ones); every other
     task uses its own (:attr:`timegen.tasks.Task.protocol`). Problems are collected in the
     report, never raised. ``log`` receives a line before each phase; ``progress`` shows an
-    overall bar over the runs on stderr.
+    overall bar over the runs on stderr. ``executor``, ``workers`` and ``address`` run each
+    submission's checkpoints (:mod:`timegen.jobs`; the results are the same on any).
     """
     root = Path(root)
     (root / "results").mkdir(parents=True, exist_ok=True)
@@ -282,7 +305,8 @@ def build(
         disable=not progress,
         dynamic_ncols=True,
     ) as bar:
-        entries = collect(root, submissions, chosen, figures, step_timeout, _Progress(bar, log))
+        entries = collect(root, submissions, chosen, figures, step_timeout, _Progress(bar, log),
+                          executor, workers, address)  # fmt: skip
     problems += [f"{e.submission.path}: scoring failed: {e.error}" for e in entries if e.error]
     kept = _previous_entries(root, files, loaded, problems)
     problems += [
