@@ -112,10 +112,15 @@ class Cell:
         return f"{self.agent}-h{self.horizon}-s{self.seed}"
 
 
+PAPER_KINDS = ("ann-oja", "ann-abcd", "snn-oja", "snn-stdp")
+"""The CartPole rules of the paper's grid."""
+EXTENSION_KINDS = ("ann-hebbian", "snn-abcd")
+"""Rules the paper does not run on CartPole, trained beside its grid as extensions (plain
+Hebbian ANN, rate-ABCD SNN); no verdict reads them."""
 CARTPOLE = Experiment(
     name="cartpole",
     env_id="timegen/CartPole-v1",
-    kinds=("ann-oja", "ann-abcd", "snn-oja", "snn-stdp"),
+    kinds=PAPER_KINDS + EXTENSION_KINDS,
     topologies=("ff", "rnn"),
     horizons=(100, 200, 400, 800, 1600, 3000),
     seeds=(0, 1, 2),
@@ -125,6 +130,7 @@ CARTPOLE = Experiment(
 )
 CARTPOLE_QUICK = replace(
     CARTPOLE,
+    kinds=PAPER_KINDS,
     topologies=("ff",),
     horizons=(100, 400),
     seeds=(0,),
@@ -175,6 +181,10 @@ RULE_PANELS = {
         "fig_ann_rnn.png": {"ANN Oja (rnn)": ["ann-oja-rnn"], "ANN ABCD (rnn)": ["ann-abcd-rnn"]},
         "fig_snn_ff.png": {"SNN Oja (ff)": ["snn-oja-ff"], "SNN STDP (ff)": ["snn-stdp-ff"]},
         "fig_snn_rnn.png": {"SNN Oja (rnn)": ["snn-oja-rnn"], "SNN STDP (rnn)": ["snn-stdp-rnn"]},
+        "fig_extensions.png": {
+            "extension: ANN Hebbian": ["ann-hebbian-ff", "ann-hebbian-rnn"],
+            "extension: SNN rate-ABCD": ["snn-abcd-ff", "snn-abcd-rnn"],
+        },
     },
     "ant": {
         "fig_ant.png": {"ANN ABCD (ff)": ["ann-abcd-ff"], "SNN rate-ABCD (ff)": ["snn-abcd-ff"]},

@@ -13,7 +13,7 @@ import pandas as pd
 import pytest
 
 from timegen.baselines import verdicts
-from timegen.baselines.reproduce import ant_verdicts
+from timegen.baselines.reproduce import CARTPOLE, ant_verdicts
 from timegen.lifetimes import read_table
 
 REPO = Path(__file__).resolve().parents[2]
@@ -58,6 +58,6 @@ def test_reproduction_md_holds_every_claim_row_verbatim():
 
 def test_cells_record_whether_they_reached_h():
     cells = pd.read_csv(RECORD / "cartpole" / "cells.csv")
-    assert len(cells) == 144
+    assert len(cells) == len(CARTPOLE.cells())
     assert cells["reached_h"].isin([True, False]).all()
     assert {"reached_at", "generations", "train_cpu_seconds"} <= set(cells.columns)
