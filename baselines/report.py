@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from timegen.baselines.verdicts import Verdict, by_claim
+
 
 def format_report(report: dict[str, Any]) -> str:
     """The results as a short text table, then what they say, in plain words."""
@@ -44,7 +46,8 @@ def format_report(report: dict[str, Any]) -> str:
                          f"than two horizons{note}")  # fmt: skip
             continue
         lines.append(
-            f"{fit['agent']:>14} mean lifespan = {fit['A']:.2f}·H + {fit['B']:.0f}  "
+            f"{fit['agent']:>14} mean lifespan = {fit['A']:.2f}·H {'-' if fit['B'] < 0 else '+'} "
+            f"{abs(fit['B']):.0f}  "
             f"(A 95% CI [{fit['A_low']:.2f}, {fit['A_high']:.2f}], R² {fit['r2']:.2f}{note})"
         )
     lines += ["", *plain_words(report)]
@@ -92,9 +95,19 @@ def plain_words(report: dict[str, Any]) -> list[str]:
                 f"{report['cells_reached_h']} of {report['cells']} trained agents reached "
                 "their horizon in training; the regression and the verdicts use only those."
             )
+    extensions = report.get("extension_kinds", [])
+    if extensions and rows:
+        lines.append(
+            f"Extensions, not in the paper (no verdict reads them): {', '.join(extensions)}"
+        )
     lines.append("What this says about the paper's claims:")
-    for v in report.get("verdicts", []):
-        lines.append(f"  {v['agent']}: {v['verdict']} ({v['reason']})")
+    found = [Verdict(**v) for v in report.get("verdicts", [])]
+    for claim in by_claim(found):
+        lines.append(f"Claim {claim.number}, {claim.claim}: {claim.verdict.upper()} "
+                     f"({claim.reason})")  # fmt: skip
+        for v in found:
+            if v.number == claim.number:
+                lines.append(f"  {v.agent}: {v.verdict} ({v.reason})")
     return lines
 
 

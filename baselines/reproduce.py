@@ -382,6 +382,7 @@ def write_outputs(exp: Experiment, out: Path, start: float, command: str = "",
         "cpu_seconds_train": float(cells["train_cpu_seconds"].sum()),
         "cpu_seconds_eval": float(cells["eval_cpu_seconds"].sum()),
         "python": platform.python_version(),
+        "extension_kinds": [k for k in exp.kinds if k in EXTENSION_KINDS],
     }
     if exp.env_id.endswith("CartPole-v1"):
         kind = "lifespan"

@@ -182,13 +182,23 @@ def test_the_report_says_in_plain_words_what_it_found():
         {"agent": "ann-oja-ff", "horizon": h, "median_lifespan_ratio": r,
          "indefinite_fraction": 0.0} for h, r in ((400, 3.0), (800, 0.5))
     ]  # fmt: skip
-    verdict = {"agent": "snn-stdp-ff", "verdict": "reproduces", "reason": "every lifetime"}
+    verdicts = [
+        {"number": 2, "claim": "c2", "agent": agent, "measured": "m", "estimate": "e",
+         "verdict": verdict, "reason": reason, "cells": 2, "excluded": 0, "lifetimes": 10}
+        for agent, verdict, reason in (("snn-stdp-ff", "reproduces", "every lifetime"),
+                                       ("snn-oja-ff", "does not reproduce", "1 failed"))
+    ]  # fmt: skip
     report = {"by_horizon": rows, "settings": {"max_lifetime": 10_000_000}, "cells": 4,
-              "cells_reached_h": 3, "cells_unjudged": 0, "verdicts": [verdict]}  # fmt: skip
+              "cells_reached_h": 3, "cells_unjudged": 0, "verdicts": verdicts,
+              "extension_kinds": ["snn-abcd"]}  # fmt: skip
     lines = report_module.plain_words(report)
     assert lines[0].endswith("(median lifespan > H): snn-stdp-ff")  # ann-oja-ff fails at 800
     assert lines[1].endswith("10,000,000-step cap): snn-stdp-ff")
     assert lines[2].startswith("3 of 4 trained agents reached their horizon")
-    assert lines[-1] == "  snn-stdp-ff: reproduces (every lifetime)"
+    assert lines[3] == "Extensions, not in the paper (no verdict reads them): snn-abcd"
+    claim = next(line for line in lines if line.startswith("Claim 2"))
+    assert "DOES NOT REPRODUCE" in claim and "reproduces: 1, does not reproduce: 1" in claim
+    assert lines[-2:] == ["  snn-stdp-ff: reproduces (every lifetime)",
+                          "  snn-oja-ff: does not reproduce (1 failed)"]  # fmt: skip
     unjudged = report_module.plain_words({**report, "cells_unjudged": 4})
     assert "do not record whether their training reached H" in unjudged[2]
