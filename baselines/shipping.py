@@ -8,7 +8,7 @@ import shutil
 from pathlib import Path
 from typing import Any
 
-from timegen.baselines.reproduce import Experiment
+from timegen.baselines.reproduce import EXTENSION_KINDS, Experiment
 from timegen.files import write_atomic
 
 SUITE_ENTRIES: dict[str, tuple[str, tuple[str, ...]]] = {
@@ -80,6 +80,8 @@ def ship(exp: Experiment, out: Path, checkpoints: Path, submissions: Path,
             agent = f"{kind}-{topology}"
             mine = [training[c.name] for c in exp.cells() if c.agent == agent]
             description = describe_training(exp, mine, command)
+            if kind in EXTENSION_KINDS:
+                description = f"Extension: the paper does not run {kind}. {description}"
             files = {
                 horizon: [
                     relative / f"{prefix}{agent}-h{horizon}-s{seed}.npz" for seed in exp.seeds
