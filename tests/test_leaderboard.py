@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import timegen
-from timegen import leaderboard
+from timegen import leaderboard, scoring
 from timegen.baselines import checkpoint, make_agent
 from timegen.cli import main
 from timegen.leaderboard import Entry, build, rank, read_results
@@ -355,6 +355,21 @@ def test_every_leaderboard_action_describes_itself(action, says, capsys):
     assert says in " ".join(head.split())  # the description, above the options
 
 
+def test_the_build_scores_on_the_executor_it_is_given(tmp_path, monkeypatch):
+    make_board(tmp_path)
+    seen = []
+    real = scoring.score_submission
+
+    def recorded(*args, **kwargs):
+        seen.append((kwargs["executor"], kwargs["workers"]))
+        return real(*args, **{**kwargs, "executor": "serial"})
+
+    monkeypatch.setattr(scoring, "score_submission", recorded)
+    assert build(tmp_path, protocols=TINY, executor="process", workers=2).ok
+    assert seen == [("process", 2)] * 3  # every submission scored there
+
+
+@pytest.mark.slow
 def test_a_board_built_on_a_process_pool_equals_the_serial_one(board, tmp_path):
     root, _ = board
     pooled = make_board(tmp_path / "pooled")

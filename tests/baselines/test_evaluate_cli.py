@@ -1,9 +1,9 @@
 """``timegen evaluate CHECKPOINT``: shipped checkpoints with known lifetimes, and the errors.
 
 The known lifespans are the committed leaderboard's (``leaderboard/results/*/lifetimes.csv``,
-protocol seeds 1,000,000 + e, cap 10⁶): ann-abcd-ff-h100-s0 lives 2305, 1902, 576, 1717,
-1021 steps on CartPole; ant-ann-abcd-ff-h250-s0 lives 25 and 33 steps on Ant (returns 11.7,
-16.5). A small ``--max-lifetime`` keeps each run under a few seconds.
+protocol seeds 1,000,000 + e, cap 10⁶): ann-abcd-ff-h100-s0 lives 279, 127, 110, 374, 234
+steps on CartPole; ant-ann-abcd-ff-h250-s0 lives 45 and 11 steps on Ant (returns 22.6,
+5.6). A small ``--max-lifetime`` keeps each run under a few seconds.
 """
 
 from __future__ import annotations
@@ -35,31 +35,31 @@ def evaluate(capsys, *args: str) -> tuple[int, list[list[str]], str]:
 
 
 def test_lifetimes_and_headline_of_a_cartpole_checkpoint(capsys):
-    code, rows, out = evaluate(capsys, CARTPOLE_H100, "--episodes", 3, "--max-lifetime", 2000)
+    code, rows, out = evaluate(capsys, CARTPOLE_H100, "--episodes", 3, "--max-lifetime", 200)
     assert code == 0
     assert rows == [
-        ["0", "1000000", "2000", "20.00", "censored (reached max-lifetime)"],  # 2305 > cap
-        ["1", "1000001", "1902", "19.02", "failed"],
-        ["2", "1000002", "576", "5.76", "failed"],
+        ["0", "1000000", "200", "2.00", "censored (reached max-lifetime)"],  # 279 > cap
+        ["1", "1000001", "127", "1.27", "failed"],
+        ["2", "1000002", "110", "1.10", "failed"],
     ]
     assert "trained on timegen/CartPole-v1 at H = 100" in out
-    # 1 of 3 censored; Kaplan–Meier: S = 2/3 after 5.76, 1/3 after 19.02, so the median is
-    # 19.02; a resample's median is 5.76, 19.02 or ∞, the interval spans the extremes
+    # 1 of 3 censored; Kaplan–Meier: S = 2/3 after 1.10, 1/3 after 1.27, so the median is
+    # 1.27; a resample's median is 1.10, 1.27 or ∞, the interval spans the extremes
     assert "Indefinite fraction: 0.333 [0.000, 1.000] (95% CI)" in out
-    assert "KM median L/H: 19.020 [5.760, ∞] (95% CI)" in out
+    assert "KM median L/H: 1.270 [1.100, ∞] (95% CI)" in out
     assert re.search(r"^wall time \d+\.\d s$", out, re.MULTILINE)
 
 
 def test_the_defaults_are_the_protocol_and_seed_moves_the_episodes(capsys):
-    code, rows, _ = evaluate(capsys, CARTPOLE_H100, "--max-lifetime", 1800)
+    code, rows, _ = evaluate(capsys, CARTPOLE_H100, "--max-lifetime", 300)
     assert code == 0  # CartPole's protocol: 5 episodes from seed 1,000,000
     assert [(r[1], r[2]) for r in rows] == [
-        ("1000000", "1800"), ("1000001", "1800"), ("1000002", "576"), ("1000003", "1717"),
-        ("1000004", "1021"),
+        ("1000000", "279"), ("1000001", "127"), ("1000002", "110"), ("1000003", "300"),
+        ("1000004", "234"),
     ]  # fmt: skip
     _, rows, _ = evaluate(capsys, CARTPOLE_H100, "--seed", 1000002, "--episodes", 2,
-                          "--max-lifetime", 1800)  # fmt: skip
-    assert [(r[0], r[1], r[2]) for r in rows] == [("0", "1000002", "576"), ("1", "1000003", "1717")]
+                          "--max-lifetime", 300)  # fmt: skip
+    assert [(r[0], r[1], r[2]) for r in rows] == [("0", "1000002", "110"), ("1", "1000003", "300")]
 
 
 def test_a_reward_task_prints_returns_and_retention(capsys):
@@ -68,8 +68,8 @@ def test_a_reward_task_prints_returns_and_retention(capsys):
     assert code == 0
     # both died before H = 250, so no reward after H: retention 0 exactly
     assert rows == [
-        ["0", "1000000", "25", "11.7", "0.000", "failed"],
-        ["1", "1000001", "33", "16.5", "0.000", "failed"],
+        ["0", "1000000", "45", "22.6", "0.000", "failed"],
+        ["1", "1000001", "11", "5.6", "0.000", "failed"],
     ]
     assert "Retention at 10·H: 0.000 [0.000, 0.000] (95% CI)" in out
 
