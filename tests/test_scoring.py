@@ -218,7 +218,10 @@ def test_agent_output_goes_to_a_capped_log_not_to_timegen(tmp_path, capfd):
 
     sub = submission(tmp_path, "chatty", '"100" = []', kwargs="kwargs = { size = 200000 }")
     out = tmp_path / "out"
-    assert main(["score", str(sub.path), "--out", str(out), "--no-figures"]) == 0
+    assert (
+        main(["score", str(sub.path), "--out", str(out), "--no-figures", "--executor", "serial"])
+        == 0
+    )
     printed = capfd.readouterr()
     assert "xxxxxxxxxx" not in printed.out + printed.err
     assert "agent-logs" in printed.out  # says where the output is
@@ -233,12 +236,13 @@ def test_score_shows_an_overall_progress_bar_unless_told_not_to(tmp_path, capfd)
     from timegen.cli import main
 
     sub = submission(tmp_path, "random_agent", '"100" = []')
-    assert main(["score", str(sub.path), "--out", str(tmp_path / "a"), "--no-figures"]) == 0
+    serial = ["--no-figures", "--executor", "serial"]  # the bar, not the pool, is under test
+    assert main(["score", str(sub.path), "--out", str(tmp_path / "a"), *serial]) == 0
     err = capfd.readouterr().err
     assert "scoring scripted" in err and "5/5" in err and "lifetime" in err
     steps = int(read_table(tmp_path / "a" / "lifetimes.csv")["lifespan"].sum())
     assert f"{steps:,} steps" in err
-    args = ["score", str(sub.path), "--out", str(tmp_path / "b"), "--no-figures"]
+    args = ["score", str(sub.path), "--out", str(tmp_path / "b"), *serial]
     assert main([*args, "--no-progress"]) == 0
     err = capfd.readouterr().err
     assert "scoring scripted" not in err and "lifetime/s" not in err

@@ -92,10 +92,10 @@ def test_a_tiny_grid_runs_end_to_end_from_the_cli_and_says_each_phase(
 
 
 def test_the_wall_time_covers_the_tables_and_figures(tmp_path, monkeypatch):
-    monkeypatch.setattr(plots, "panels", lambda *args, **kwargs: time.sleep(0.25))
+    monkeypatch.setattr(plots, "panels", lambda *args, **kwargs: time.sleep(0.1))
     said: list[str] = []
     report = run_experiment(TINY, tmp_path, executor="serial", progress=False, say=said.append)
-    assert report["wall_seconds_this_invocation"] >= 0.25 * len(RULE_PANELS["cartpole"])
+    assert report["wall_seconds_this_invocation"] >= 0.1 * len(RULE_PANELS["cartpole"])
     assert [line.split(" ")[0] for line in said] == ["running", "summarising:"]
     said.clear()
     run_experiment(TINY, tmp_path, executor="serial", progress=False, say=said.append)
@@ -135,13 +135,18 @@ def test_ant_quick_runs_end_to_end_from_the_cli(tmp_path, capsys):
     _check_ant_outputs(tmp_path, capsys.readouterr().out)
 
 
-def test_same_numbers_on_serial_and_process_and_finished_cells_are_skipped(tmp_path, no_figures):
+@pytest.mark.slow
+def test_same_numbers_on_serial_and_process(tmp_path, no_figures):
     serial = run_experiment(TINY, tmp_path / "serial", executor="serial", progress=False)
     process = run_experiment(TINY, tmp_path / "process", executor="process", progress=False)
     a = read_table(tmp_path / "serial" / "lifetimes.csv")
     b = read_table(tmp_path / "process" / "lifetimes.csv")
     pd.testing.assert_frame_equal(a, b)
     assert serial["by_horizon"] == process["by_horizon"]
+
+
+def test_finished_cells_are_skipped(tmp_path, no_figures):
+    run_experiment(TINY, tmp_path / "serial", executor="serial", progress=False)
     stamp = (tmp_path / "serial" / "cells" / "ann-abcd-ff-h50-s0.csv").stat().st_mtime_ns
     run_experiment(TINY, tmp_path / "serial", executor="serial", progress=False)
     assert (tmp_path / "serial" / "cells" / "ann-abcd-ff-h50-s0.csv").stat().st_mtime_ns == stamp
