@@ -223,8 +223,7 @@ def judge_ant(table: pd.DataFrame, random_rate: float, ann: str = "ann-abcd-ff",
               snn: str = "snn-abcd-ff") -> list[Verdict]:  # fmt: skip
     """Claim 3 from the Ant lifetimes of ``ann`` and ``snn``; ``random_rate`` is the upper
     end of the random baseline's CI of forward reward per step within H."""
-    claim = ("on the Ant, the plastic ANN's reward collapses after H while the plastic SNN "
-             "keeps accumulating")  # fmt: skip
+    claim = CLAIMS[3]
     judged: dict[str, str] = {}
     parts, estimates, walked, counts = [], [], True, 0
     for agent in (ann, snn):

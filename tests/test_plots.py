@@ -2,7 +2,6 @@
 reference lines (lifespan = H, training horizon, perturbation step) and their colour, labels
 that do not overlap, a legend that does not cover the data, curves that stay apart."""
 
-import json
 import math
 from itertools import combinations
 
@@ -10,6 +9,7 @@ import numpy as np
 import pytest
 from matplotlib.colors import to_rgba
 
+from tests.tables import lifetime_row
 from timegen import metrics, plots
 from timegen.lifetimes import make_table
 
@@ -20,28 +20,22 @@ def row(agent, horizon, episode, lifespan, censored=False, perturbed_at=-1, rate
     """One lifetime: ``rate`` reward per step up to H, then half of it (a reward profile)."""
     steps = sorted({s for s in (1, horizon // 2, horizon, 2 * horizon, lifespan) if s <= lifespan})
     returns = [rate * min(s, horizon) + 0.5 * rate * max(s - horizon, 0) for s in steps]
-    return {
-        "agent": agent,
-        "env_id": "timegen/CartPole-v1",
-        "horizon": horizon,
-        "run": 0,
-        "seed": episode,
-        "episode": episode,
-        "max_lifetime": cap,
-        "perturbation": "pole_mass:scale=5@2H" if perturbed_at >= 0 else "",
-        "perturbed_at": perturbed_at,
-        "lifespan": lifespan,
-        "terminated": not censored,
-        "censored": censored,
-        "diverged": False,
-        "diverged_at": -1,
-        "error": "",
-        "total_return": returns[-1],
-        "return_within_h": returns[min(2, len(returns) - 1)],
-        "return_beyond_h": returns[-1] - returns[min(2, len(returns) - 1)],
-        "checkpoint_steps": json.dumps(steps),
-        "checkpoint_returns": json.dumps(returns),
-    }
+    within = returns[min(2, len(returns) - 1)]
+    return lifetime_row(
+        agent,
+        horizon,
+        lifespan,
+        censored,
+        steps,
+        returns,
+        seed=episode,
+        episode=episode,
+        max_lifetime=cap,
+        perturbation="pole_mass:scale=5@2H" if perturbed_at >= 0 else "",
+        perturbed_at=perturbed_at,
+        return_within_h=within,
+        return_beyond_h=returns[-1] - within,
+    )
 
 
 HORIZONS = (100, 200, 400, 800, 1600, 3000)

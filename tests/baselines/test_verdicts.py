@@ -6,8 +6,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from tests.tables import lifetime_row
 from timegen.baselines import verdicts
-from timegen.lifetimes import encode_series, make_table
+from timegen.lifetimes import make_table
 
 HORIZONS = (400, 800, 1600)
 
@@ -18,15 +19,12 @@ Curve = tuple[list[int], list[float]]
 def row(agent: str, horizon: int, run: int, episode: int, lifespan: int, censored: bool,
         cap: int = 10_000_000, curve: Curve | None = None) -> dict:  # fmt: skip
     steps, returns = curve or ([lifespan], [float(lifespan)])
-    return {
-        "agent": agent, "env_id": "timegen/CartPole-v1", "horizon": horizon, "run": run,
-        "seed": episode, "episode": episode, "max_lifetime": cap, "lifespan": lifespan,
-        "terminated": not censored, "censored": censored, "diverged": False, "diverged_at": -1,
-        "error": "", "total_return": float(returns[-1]),
-        "return_within_h": float(min(lifespan, horizon)),
-        "return_beyond_h": float(max(lifespan - horizon, 0)),
-        "checkpoint_steps": encode_series(steps), "checkpoint_returns": encode_series(returns),
-    }  # fmt: skip
+    return lifetime_row(
+        agent, horizon, lifespan, censored, steps, [float(r) for r in returns], run=run,
+        seed=episode, episode=episode, max_lifetime=cap,
+        return_within_h=float(min(lifespan, horizon)),
+        return_beyond_h=float(max(lifespan - horizon, 0)),
+    )  # fmt: skip
 
 
 def cells_of(table: pd.DataFrame, unreached: tuple[tuple[str, int, int], ...] = ()) -> pd.DataFrame:
