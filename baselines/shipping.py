@@ -10,14 +10,21 @@ from typing import Any
 
 from timegen.baselines.reproduce import EXTENSION_KINDS, Experiment
 from timegen.files import write_atomic
+from timegen.tasks import TASKS
 
-SUITE_ENTRIES: dict[str, tuple[str, tuple[str, ...]]] = {
-    "cartpole": ("ann-abcd-ff", ("LongPole", "HeavyPole", "WeakPush", "SensorNoise", "SensorBias")),
-    "ant": ("snn-abcd-ff", ("LegDisabled", "LegShortened")),
-}
-"""The reference agent each experiment also enters in the perturbation suite, and the suite
-tasks (``timegen/<Base>-<Perturbation>-v<n>``): one agent per base task keeps the board's
-build to minutes (each suite entry scores every checkpoint of its agent again)."""
+SUITE_AGENTS: dict[str, str] = {"cartpole": "ann-abcd-ff", "ant": "snn-abcd-ff"}
+"""The reference agent each experiment also enters in every perturbation-suite task of its
+base task (the task table's ``base_id``): one agent per base task keeps the board's build
+to minutes (each suite entry scores every checkpoint of its agent again)."""
+
+
+def suite_tasks(base_id: str) -> list[tuple[str, str]]:
+    """``(perturbation name, suite id)`` of each suite task of ``base_id``, in the task
+    table's order; the name is the id's middle part (``HeavyPole`` of
+    ``timegen/CartPole-HeavyPole-v1``)."""
+    stem, version = base_id.rsplit("-", 1)
+    return [(task.id[len(stem) + 1 : -len(version) - 1], task.id)
+            for task in TASKS.values() if task.base_id == base_id]  # fmt: skip
 
 
 def describe_training(exp: Experiment, cells: list[dict[str, Any]], command: str) -> str:
@@ -47,7 +54,7 @@ def ship(exp: Experiment, out: Path, checkpoints: Path, submissions: Path,
     cell with how its training went (generations, ``reached_at``, ``reached_h``), and writes
     one ``submissions/<prefix><agent>.toml`` per (kind, topology) listing its checkpoints per
     training horizon, its description saying how it was trained and whether it reached H,
-    plus the perturbation-suite entries of :data:`SUITE_ENTRIES`.
+    plus the perturbation-suite entries of :data:`SUITE_AGENTS`.
     """
     prefix = "" if exp.name == "cartpole" else f"{exp.name}-"
     exp_settings = json.loads((out / "experiment.json").read_text())
@@ -74,7 +81,7 @@ def ship(exp: Experiment, out: Path, checkpoints: Path, submissions: Path,
     write_atomic(manifest_path, json.dumps(manifest, indent=2, default=str) + "\n")
     written = []
     relative = Path("..", "..", *checkpoints.parts[-2:])
-    suite_agent, perturbations = SUITE_ENTRIES.get(exp.name, ("", ()))
+    suite_agent = SUITE_AGENTS.get(exp.name)
     for kind in exp.kinds:
         for topology in exp.topologies:
             agent = f"{kind}-{topology}"
@@ -90,12 +97,11 @@ def ship(exp: Experiment, out: Path, checkpoints: Path, submissions: Path,
             }
             entries = [(f"{prefix}{agent}", exp.env_id, description)]
             if agent == suite_agent:
-                stem, version = exp.env_id.rsplit("-", 1)
                 entries += [
-                    (f"{prefix}{agent}-{p.lower()}", f"{stem}-{p}-{version}",
+                    (f"{prefix}{agent}-{p.lower()}", suite_id,
                      f"Perturbation suite ({p} at 2H), trained on the unperturbed task. "
                      f"{description}")
-                    for p in perturbations
+                    for p, suite_id in suite_tasks(exp.env_id)
                 ]  # fmt: skip
             for name, env_id, text in entries:
                 path = submissions / f"{name}.toml"
@@ -124,4 +130,4 @@ def submission_toml(name: str, env_id: str, description: str, kind: str, topolog
     return "\n".join(lines) + "\n"
 
 
-__all__ = ["SUITE_ENTRIES", "describe_training", "ship", "submission_toml"]
+__all__ = ["SUITE_AGENTS", "describe_training", "ship", "submission_toml", "suite_tasks"]

@@ -9,7 +9,7 @@ from dataclasses import replace
 
 from tests.baselines.test_reproduce import TINY
 from timegen.baselines.reproduce import EXTENSION_KINDS, run_experiment
-from timegen.baselines.shipping import SUITE_ENTRIES, ship
+from timegen.baselines.shipping import SUITE_AGENTS, ship, suite_tasks
 from timegen.submission import load_submission
 
 COMMAND = "timegen reproduce cartpole --out runs/x"
@@ -26,7 +26,9 @@ def test_a_shipped_run_gives_valid_entries_that_say_how_they_were_trained(tmp_pa
     submissions = tmp_path / "board" / "leaderboard" / "submissions"
     written = ship(GRID, out, checkpoints, submissions, COMMAND)
 
-    suite_agent, perturbations = SUITE_ENTRIES["cartpole"]
+    suite_agent = SUITE_AGENTS["cartpole"]
+    perturbations = [p for p, _ in suite_tasks("timegen/CartPole-v1")]
+    assert perturbations == ["LongPole", "HeavyPole", "WeakPush", "SensorNoise", "SensorBias"]
     names = sorted(p.stem for p in written)
     expected = [f"{k}-ff" for k in GRID.kinds]
     expected += [f"{suite_agent}-{p.lower()}" for p in perturbations]
