@@ -76,6 +76,9 @@ class Experiment:
     tasks; 0: always ``generations``)..."""
     patience: int = 3
     """... in this many consecutive generations; a cell that does so *reached H*."""
+    extensions: tuple[str, ...] = ()
+    """Kinds of ``kinds`` the paper does not run in this experiment (shown as extensions;
+    no verdict reads them)."""
     shipped: bool = False
     """Evaluate the checkpoints shipped in ``timegen/baselines/checkpoints`` instead of
     training (what the README's Quickstart runs)."""
@@ -116,11 +119,13 @@ PAPER_KINDS = ("ann-oja", "ann-abcd", "snn-oja", "snn-stdp")
 """The CartPole rules of the paper's grid."""
 EXTENSION_KINDS = ("ann-hebbian", "snn-abcd")
 """Rules the paper does not run on CartPole, trained beside its grid as extensions (plain
-Hebbian ANN, rate-ABCD SNN); no verdict reads them."""
+Hebbian ANN, rate-ABCD SNN); no verdict reads them. (The Ant's rate-ABCD SNN is the
+paper's.)"""
 CARTPOLE = Experiment(
     name="cartpole",
     env_id="timegen/CartPole-v1",
     kinds=PAPER_KINDS + EXTENSION_KINDS,
+    extensions=EXTENSION_KINDS,
     topologies=("ff", "rnn"),
     horizons=(100, 200, 400, 800, 1600, 3000),
     seeds=(0, 1, 2),
@@ -131,6 +136,7 @@ CARTPOLE = Experiment(
 CARTPOLE_QUICK = replace(
     CARTPOLE,
     kinds=PAPER_KINDS,
+    extensions=(),
     topologies=("ff",),
     horizons=(100, 400),
     seeds=(0,),
@@ -382,7 +388,7 @@ def write_outputs(exp: Experiment, out: Path, start: float, command: str = "",
         "cpu_seconds_train": float(cells["train_cpu_seconds"].sum()),
         "cpu_seconds_eval": float(cells["eval_cpu_seconds"].sum()),
         "python": platform.python_version(),
-        "extension_kinds": [k for k in exp.kinds if k in EXTENSION_KINDS],
+        "extension_kinds": list(exp.extensions),
     }
     if exp.env_id.endswith("CartPole-v1"):
         kind = "lifespan"

@@ -8,7 +8,7 @@ import shutil
 from pathlib import Path
 from typing import Any
 
-from timegen.baselines.reproduce import EXTENSION_KINDS, Experiment
+from timegen.baselines.reproduce import Experiment
 from timegen.files import write_atomic
 from timegen.tasks import TASKS
 
@@ -87,7 +87,7 @@ def ship(exp: Experiment, out: Path, checkpoints: Path, submissions: Path,
             agent = f"{kind}-{topology}"
             mine = [training[c.name] for c in exp.cells() if c.agent == agent]
             description = describe_training(exp, mine, command)
-            if kind in EXTENSION_KINDS:
+            if kind in exp.extensions:
                 description = f"Extension: the paper does not run {kind}. {description}"
             files = {
                 horizon: [

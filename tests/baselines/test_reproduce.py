@@ -108,6 +108,8 @@ def test_the_grids_take_their_es_settings_as_one_es_hyperparams():
     assert ANT.es == replace(RECIPE, population=32, sigma=0.05)
     assert ANT_QUICK.es == replace(RECIPE, population=8, sigma=0.05)
     assert reproduce.CARTPOLE_SHIPPED.es == RECIPE
+    # the extension rows are CartPole's: the Ant's rate-ABCD SNN is the paper's
+    assert set(CARTPOLE.extensions) <= set(CARTPOLE.kinds) and ANT.extensions == ()
 
 
 @pytest.mark.slow

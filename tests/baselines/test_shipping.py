@@ -8,12 +8,12 @@ import json
 from dataclasses import replace
 
 from tests.baselines.test_reproduce import TINY
-from timegen.baselines.reproduce import EXTENSION_KINDS, run_experiment
+from timegen.baselines.reproduce import run_experiment
 from timegen.baselines.shipping import SUITE_AGENTS, ship, suite_tasks
 from timegen.submission import load_submission
 
 COMMAND = "timegen reproduce cartpole --out runs/x"
-GRID = replace(TINY, kinds=("ann-abcd", "snn-abcd"), horizons=(100, 200))
+GRID = replace(TINY, kinds=("ann-abcd", "snn-abcd"), extensions=("snn-abcd",), horizons=(100, 200))
 """A tiny grid, one rule an extension, at horizons of the CartPole protocol (so its entries
 are valid)."""
 
@@ -52,7 +52,7 @@ def test_a_shipped_run_gives_valid_entries_that_say_how_they_were_trained(tmp_pa
     for kind in GRID.kinds:
         text = load_submission(submissions / f"{kind}-ff.toml", root=tmp_path / "board").description
         assert text.startswith(f"Extension: the paper does not run {kind}.") == (
-            kind in EXTENSION_KINDS
+            kind in GRID.extensions
         )
     heavy = load_submission(submissions / f"{suite_agent}-heavypole.toml", root=tmp_path / "board")
     assert heavy.env_id == "timegen/CartPole-HeavyPole-v1"
