@@ -34,7 +34,7 @@ from timegen.baselines.networks import (
     make_groups,
 )
 from timegen.baselines.neurons import SNNSettings, decode_continuous, decode_discrete
-from timegen.baselines.parameters import initial_theta
+from timegen.baselines.parameters import RATES, group_name, initial_theta
 from timegen.lifetimes import unit_reward_record
 
 CARTPOLE_ID = "timegen/CartPole-v1"
@@ -159,6 +159,38 @@ class PlasticAgent:
             )
         self.params = params
         self.reset()
+
+    @property
+    def rate_mask(self) -> np.ndarray:
+        """Which entries of θ ``(M,)`` are plasticity rates (α, η, A₊, A₋:
+        :data:`~timegen.baselines.parameters.RATES`); all False for a static kind."""
+        return np.concatenate(
+            [
+                np.full(r * c, group_name(key) in RATES, dtype=bool)
+                for key, (r, c) in self.layout.entries
+            ]
+        )
+
+    def frozen_params(self, params: np.ndarray) -> np.ndarray:
+        """The frozen twin's θ: a copy of ``params`` (``(M,)`` or ``(P, M)``) with every rate
+        entry set to 0, so that ``rate = RATE_SCALE·max(0, 0) = 0`` and ``Δw = 0`` under every
+        rule (Hebbian, Oja, ABCD and rate-ABCD scale Δw by α or η; STDP's
+        ``ΔW = A₊ ⊙ (s_post x_preᵀ) − A₋ ⊙ (y_post s_preᵀ)`` has both amplitudes 0). The
+        initial weights and every other coefficient are kept: the same network, static."""
+        frozen = np.array(params, dtype=np.float64, copy=True)
+        frozen[..., self.rate_mask] = 0.0
+        return frozen
+
+    def frozen(self) -> PlasticAgent:
+        """The frozen twin: a new agent of the same spec and backend holding this agent's
+        parameters with plasticity switched off (:meth:`frozen_params`). A static kind's twin
+        equals it."""
+        if self.params is None:
+            raise RuntimeError(f"{self.kind}: call set_params(params) before frozen()")
+        twin = make_agent(**self.spec.to_dict(), backend=self.backend)
+        params = self.frozen_params(self.params)
+        twin.set_params(params[0] if self._single else params)
+        return twin
 
     @property
     def population(self) -> int:

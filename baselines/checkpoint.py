@@ -76,10 +76,11 @@ class Checkpoint:
     timegen_version: str
     extra: dict[str, Any] = field(default_factory=dict)
 
-    def make_agent(self, backend: str = "numpy") -> PlasticAgent:
-        """The agent, with this checkpoint's parameters loaded."""
+    def make_agent(self, backend: str = "numpy", frozen: bool = False) -> PlasticAgent:
+        """The agent, with this checkpoint's parameters loaded; ``frozen``: its frozen twin
+        (plasticity rates 0, everything else the same: :meth:`PlasticAgent.frozen_params`)."""
         agent = make_agent(**self.spec.to_dict(), backend=backend)
-        agent.set_params(self.params)
+        agent.set_params(agent.frozen_params(self.params) if frozen else self.params)
         return agent
 
 

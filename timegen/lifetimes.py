@@ -21,6 +21,10 @@ leaderboard) reads only this table. Columns:
 ``diverged``           the agent's state became non-finite (a failure at ``diverged_at``)
 ``diverged_at``        step of divergence (-1 if none)
 ``error``              empty, or why the lifetime was stopped (agent raised, hung, bad action)
+``end``                why the lifetime ended: one of the task's termination causes
+                       (:attr:`timegen.tasks.Task.end_causes`, e.g. ``pole_angle``,
+                       ``cart_position``, ``unhealthy``), or ``max_lifetime`` (censored),
+                       ``horizon`` (truncated at H), ``diverged``, ``error``; ``""`` unknown
 ``total_return``       return over the whole lifetime
 ``return_within_h``    return over steps 1..H
 ``return_beyond_h``    return after step H
@@ -67,6 +71,7 @@ COLUMNS: tuple[str, ...] = (
     "diverged",
     "diverged_at",
     "error",
+    "end",
     "total_return",
     "return_within_h",
     "return_beyond_h",
@@ -90,6 +95,7 @@ _DTYPES: dict[str, Any] = {
     "diverged": bool,
     "diverged_at": np.int64,
     "error": str,
+    "end": str,
     "total_return": np.float64,
     "return_within_h": np.float64,
     "return_beyond_h": np.float64,
@@ -98,8 +104,9 @@ _DTYPES: dict[str, Any] = {
 }
 
 
-DEFAULTS: dict[str, Any] = {"perturbation": "", "perturbed_at": -1}
-"""Columns a row may omit (an unperturbed lifetime), with their value then."""
+DEFAULTS: dict[str, Any] = {"perturbation": "", "perturbed_at": -1, "end": ""}
+"""Columns a row may omit (an unperturbed lifetime; a table written before ``end``
+existed), with their value then."""
 
 IDENTITY_COLUMNS = ("agent", "env_id", "horizon", "run", "seed", "episode", "max_lifetime")
 """The columns that say which lifetime a row is (given to :func:`row_from_record`)."""
@@ -120,6 +127,7 @@ RECORD_DEFAULTS: dict[str, Any] = {
     "diverged": False,
     "diverged_at": -1,
     "error": "",
+    "end": "",
     "perturbation": "",
     "perturbed_at": -1,
 }
@@ -152,6 +160,7 @@ def make_table(rows: Iterable[Mapping[str, Any]]) -> pd.DataFrame:
         raise ValueError(f"lifetimes table rows lack column(s) {missing}")
     frame = frame[list(COLUMNS)]
     frame["error"] = frame["error"].fillna("")
+    frame["end"] = frame["end"].fillna("")
     frame["perturbation"] = frame["perturbation"].fillna("")
     return frame.astype(_DTYPES)
 
@@ -166,7 +175,8 @@ def read_table(path: str | Path, decode: bool = False) -> pd.DataFrame:
     The :data:`SERIES` columns stay JSON strings (the interchange format the metrics read);
     with ``decode`` they are float arrays instead, for your own analysis.
     """
-    frame = pd.read_csv(path, dtype={"error": str, "perturbation": str}, keep_default_na=False)
+    text_columns = {"error": str, "perturbation": str, "end": str}
+    frame = pd.read_csv(path, dtype=text_columns, keep_default_na=False)
     missing = [c for c in COLUMNS if c not in frame.columns and c not in DEFAULTS]
     if missing:
         raise ValueError(f"{path}: not a lifetimes table, missing column(s) {missing}")
@@ -283,6 +293,7 @@ def row_from_record(record: Mapping[str, Any], **identity: Any) -> dict[str, Any
         "diverged": bool(values["diverged"]),
         "diverged_at": int(values["diverged_at"]),
         "error": str(values["error"]),
+        "end": str(values["end"] or ""),
         "perturbation": str(values["perturbation"] or ""),
         "perturbed_at": int(values["perturbed_at"]),
         "total_return": float(values["total_return"]),

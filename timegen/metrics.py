@@ -100,6 +100,60 @@ def interval(
     return Estimate(value, float(low), float(high))
 
 
+def two_stage_interval(
+    statistic: Callable[..., float],
+    *samples: np.ndarray,
+    units: np.ndarray,
+    seed: int = 0,
+    n_resamples: int = N_RESAMPLES,
+) -> Estimate:
+    """``statistic(*samples)`` with a 95% percentile CI from a two-stage bootstrap in which
+    the trained agent is the statistical unit.
+
+    ``units[i]`` names the trained agent (checkpoint) that lived row ``i`` of the equally long
+    ``samples``. Each resample draws as many units as there are, with replacement (stage 1),
+    then for each drawn unit as many of its rows as it has, with replacement (stage 2), and
+    evaluates ``statistic`` on the pooled rows (rows of ``samples`` stay paired). Lifetimes of
+    one agent are not independent samples: with identical lifetimes within each unit the
+    interval comes from the spread between units alone. Fewer than two units give a NaN
+    interval (one trained agent says nothing of another's spread). A statistic that takes an
+    ``axis`` keyword is called once on all resamples when every unit has as many rows.
+    """
+    value = float(statistic(*samples))
+    units = np.asarray(units)
+    if any(len(s) != len(units) for s in samples):
+        raise ValueError("two_stage_interval: every sample needs one unit label per row")
+    labels = np.unique(units)
+    if labels.size < 2:
+        return Estimate(value, math.nan, math.nan)
+    members = [np.flatnonzero(units == label) for label in labels]
+    rng = np.random.default_rng(seed)
+    chosen = rng.integers(0, labels.size, size=(n_resamples, labels.size))
+    sizes = {m.size for m in members}
+    if len(sizes) == 1:  # balanced: one index matrix, one vectorised call
+        (size,) = sizes
+        table = np.stack(members)  # (units, size)
+        within = rng.integers(0, size, size=(n_resamples, labels.size, size))
+        index = table[chosen[..., None], within].reshape(n_resamples, -1)
+        try:
+            stats_ = np.asarray(statistic(*(np.asarray(s)[index] for s in samples), axis=-1))
+        except TypeError:  # no axis keyword: one call per resample
+            stats_ = np.array([statistic(*(np.asarray(s)[i] for s in samples)) for i in index])
+    else:
+        stats_ = np.empty(n_resamples)
+        for r in range(n_resamples):
+            index = np.concatenate(
+                [members[u][rng.integers(0, members[u].size, members[u].size)] for u in chosen[r]]
+            )
+            stats_[r] = statistic(*(np.asarray(s)[index] for s in samples))
+    stats_ = stats_[np.isfinite(stats_)]
+    if stats_.size == 0:
+        return Estimate(value, math.nan, math.nan)
+    tail = (1 - CONFIDENCE) / 2 * 100
+    low, high = np.percentile(stats_, [tail, 100 - tail])
+    return Estimate(value, float(low), float(high))
+
+
 # ---------------------------------------------------------------- lifespan tasks
 
 
