@@ -37,14 +37,20 @@ def test_km_median_is_infinite_when_most_lifetimes_are_censored():
 
 
 def test_horizon_regression_recovers_an_exact_line():
-    # mean lifespan = 3 * H + 40 at H = 100, 200, 400 (two lifetimes per horizon).
-    rows = [row(horizon=h, lifespan=3 * h + 40 + d) for h in (100, 200, 400) for d in (-10, 10)]
+    # mean lifespan = 3 * H + 40 at H = 100, 200, 400 (two trained agents per horizon, one
+    # lifetime each: 3H + 30 and 3H + 50).
+    rows = [
+        row(horizon=h, lifespan=3 * h + 40 + d, run=run)
+        for h in (100, 200, 400)
+        for run, d in enumerate((-10, 10))
+    ]
     fit = metrics.horizon_regression(make_table(rows)).iloc[0]
     assert fit["A"] == pytest.approx(3.0)
     assert fit["B"] == pytest.approx(40.0)
     assert fit["r2"] == pytest.approx(1.0)
-    assert fit["A_low"] <= 3.0 <= fit["A_high"]
+    assert fit["A_low"] < 3.0 < fit["A_high"]
     assert fit["horizons"] == [100, 200, 400]
+    assert (fit["n"], fit["n_agents"]) == (6, 6)
 
 
 def test_fit_line_by_hand():
@@ -72,7 +78,9 @@ def test_lifespan_by_horizon_ratios_and_indefinite_fraction():
     # KM: S(100) = 3/4, S(300) = 3/4 * 2/3 = 1/2 -> median 300.
     assert summary["km_median_lifespan"] == 300
     assert summary["km_median_lifespan_ratio"] == 1.5
-    assert summary["mean_lifespan_low"] <= 600 <= summary["mean_lifespan_high"]
+    # All four lifetimes are one trained agent's (run 0): no spread between agents, no CI.
+    assert summary["n_agents"] == 1
+    assert math.isnan(summary["mean_lifespan_low"]) and math.isnan(summary["mean_lifespan_high"])
 
 
 def test_interval_is_degenerate_for_constant_data_and_nan_for_one_sample():
@@ -215,30 +223,6 @@ def test_interval_equals_scipy_calling_the_statistic_per_resample(statistic, sam
     assert est.value == pytest.approx(float(statistic(*samples)))
 
 
-def test_regression_intervals_equal_scipy_refitting_each_resample():
-    # Stratified bootstrap at H = 100, 200, 400: the old statistic refits fit_line per resample.
-    rows = [
-        row(horizon=h, lifespan=int(v), episode=e)
-        for h, values in ((100, [90, 150, 400]), (200, [300, 700, 520, 610]), (400, [800, 1900]))
-        for e, v in enumerate(values)
-    ]
-    fit = metrics.horizon_regression(make_table(rows)).iloc[0]
-    samples = ([90.0, 150, 400], [300.0, 700, 520, 610], [800.0, 1900])
-    x = [100, 200, 400]
-
-    def slope(*s):
-        return metrics.fit_line(x, [np.mean(v) for v in s])[0]
-
-    def intercept(*s):
-        return metrics.fit_line(x, [np.mean(v) for v in s])[1]
-
-    a_low, a_high = per_resample_interval(slope, *map(np.array, samples), paired=False)
-    b_low, b_high = per_resample_interval(intercept, *map(np.array, samples), paired=False)
-    assert (fit["A_low"], fit["A_high"]) == pytest.approx((a_low, a_high), rel=1e-12)
-    assert (fit["B_low"], fit["B_high"]) == pytest.approx((b_low, b_high), rel=1e-12)
-    assert fit["A_low"] < fit["A"] < fit["A_high"]
-
-
 def test_interval_calls_an_axis_aware_statistic_once_for_all_resamples():
     shapes = []
 
@@ -285,3 +269,228 @@ def test_summaries_for_agents_equal_the_summaries_of_their_lifetimes():
 def test_summaries_names_the_kinds_it_knows():
     with pytest.raises(ValueError, match=r"unknown task kind 'score'.*'lifespan', 'reward'"):
         metrics.summaries(_two_agent_table(), "score")
+
+
+# ------------------------------------------ two-stage bootstrap: trained agents, lifetimes
+
+TAIL = 100 * (1 - metrics.CONFIDENCE) / 2
+
+
+def _unit_rows(values: dict, sizes: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Rows (value, unit label) with ``sizes[u]`` identical lifetimes ``values[u]`` per unit,
+    shuffled so that a unit's rows are not adjacent."""
+    labels = np.array([u for u in values for _ in range(sizes[u])])
+    lifespans = np.array([float(values[u]) for u in labels])
+    order = np.random.default_rng(11).permutation(labels.size)
+    return lifespans[order], labels[order]
+
+
+def _stage_one_interval(values: dict, sizes: dict, seed: int) -> tuple[float, float]:
+    """Independently: the percentile interval of the size-weighted mean of the drawn units'
+    values, units drawn as two_stage_interval's docstring says (first, sorted labels)."""
+    labels = sorted(values)
+    v = np.array([values[u] for u in labels], dtype=np.float64)
+    n = np.array([sizes[u] for u in labels], dtype=np.float64)
+    rng = np.random.default_rng(seed)
+    chosen = rng.integers(0, len(labels), size=(metrics.N_RESAMPLES, len(labels)))
+    means = (v[chosen] * n[chosen]).sum(axis=1) / n[chosen].sum(axis=1)
+    low, high = np.percentile(means, [TAIL, 100 - TAIL])
+    return float(low), float(high)
+
+
+def test_two_stage_interval_with_identical_lifetimes_is_the_bootstrap_of_unit_means():
+    values = {"s2": 900.0, "s0": 100.0, "s4": 2000.0, "s1": 350.0, "s3": 600.0}
+    sizes = dict.fromkeys(values, 3)
+    lifespans, units = _unit_rows(values, sizes)
+    est = metrics.two_stage_interval(np.mean, lifespans, units=units, seed=5)
+    assert est.value == pytest.approx(np.mean(list(values.values())))
+    assert (est.low, est.high) == pytest.approx(_stage_one_interval(values, sizes, 5), rel=1e-12)
+    # The same lifetimes treated as independent give a narrower interval: pseudo-replication.
+    pooled = metrics.interval(np.mean, lifespans, seed=5)
+    assert pooled.high - pooled.low < est.high - est.low
+
+
+def test_two_units_by_hand_span_the_two_values():
+    # Two agents: a resample's mean is 100 (both draws the first, p = 1/4), 200 or 300 (p =
+    # 1/4); 2.5 % and 97.5 % of 2000 resamples lie at the extremes.
+    lifespans, units = _unit_rows({"a": 100.0, "b": 300.0}, {"a": 4, "b": 4})
+    est = metrics.two_stage_interval(np.mean, lifespans, units=units)
+    assert (est.value, est.low, est.high) == (200.0, 100.0, 300.0)
+
+
+def test_unbalanced_units_weight_each_resample_by_its_agents_lifetimes():
+    values = {"a": 10.0, "b": 40.0, "c": 20.0, "d": 80.0}
+    sizes = {"a": 1, "b": 2, "c": 4, "d": 3}
+    lifespans, units = _unit_rows(values, sizes)
+    est = metrics.two_stage_interval(np.mean, lifespans, units=units, seed=2)
+    assert est.value == pytest.approx(np.mean(lifespans))
+    assert (est.low, est.high) == pytest.approx(_stage_one_interval(values, sizes, 2), rel=1e-12)
+
+
+def test_a_statistic_without_axis_gives_the_same_interval_unbalanced_or_not():
+    rng = np.random.default_rng(4)
+    lifespans = rng.integers(50, 500, 23).astype(np.float64)
+    censored = rng.random(23) < 0.3
+    for units in (np.repeat([3, 1, 2], [7, 9, 7]), np.repeat([0, 1, 2, 3], [6, 6, 6, 5])):
+        vectorised = metrics.two_stage_interval(
+            metrics.km_median_lifespan, lifespans, censored, units=units, seed=9
+        )
+        scalar = metrics.two_stage_interval(
+            lambda s, c: metrics.km_median_lifespan(s, c), lifespans, censored, units=units, seed=9
+        )
+        assert vectorised == scalar
+
+
+def test_one_unit_gives_a_nan_interval():
+    est = metrics.two_stage_interval(np.mean, np.array([1.0, 2.0, 6.0]), units=np.zeros(3))
+    assert est.value == 3.0 and math.isnan(est.low) and math.isnan(est.high)
+
+
+def test_paired_samples_stay_paired_and_an_infinite_median_is_kept():
+    # Agent a: three failures at 100; agent b: three lifetimes censored at 1000. The KM median
+    # of the pool is 100 (S(100) = 1/2); a resample of b alone has median ∞ (p = 1/4).
+    lifespans = np.array([100.0, 1000, 100, 1000, 100, 1000])
+    censored = np.array([False, True, False, True, False, True])
+    units = np.array(["a", "b"] * 3)
+    seen = []
+
+    def km(values, flags, axis=-1):
+        seen.append((values, flags))
+        return metrics.km_median_lifespan(values, flags, axis=axis)
+
+    est = metrics.two_stage_interval(km, lifespans, censored, units=units)
+    assert (est.value, est.low, est.high) == (100.0, 100.0, math.inf)
+    for values, flags in seen[1:]:
+        assert ((values == 1000) == flags).all()  # every resampled row is a whole row
+
+
+def test_two_stage_interval_is_seeded():
+    lifespans, units = _unit_rows(
+        {"a": 1.0, "b": 5.0, "c": 2.0, "d": 9.0}, dict.fromkeys("abcd", 2)
+    )
+    lifespans = lifespans + np.arange(lifespans.size)  # spread within units too
+    first = metrics.two_stage_interval(np.mean, lifespans, units=units, seed=1)
+    assert metrics.two_stage_interval(np.mean, lifespans, units=units, seed=1) == first
+    assert metrics.two_stage_interval(np.mean, lifespans, units=units, seed=2) != first
+
+
+def test_two_stage_interval_names_mismatched_units():
+    with pytest.raises(ValueError, match=r"one label per row.*2 labels.*length \[3\]"):
+        metrics.two_stage_interval(np.mean, np.ones(3), units=np.array([0, 1]))
+
+
+def test_trained_agents_label_agent_horizon_and_run():
+    table = make_table(
+        [row(agent=a, horizon=h, run=r, episode=e) for a in "ab" for h in (100, 200)
+         for r in (0, 1) for e in (0, 1)]
+    )  # fmt: skip
+    labels = metrics.trained_agents(table)
+    assert np.unique(labels).size == 8 and metrics.n_agents(table) == 8
+    assert (labels[::2] == labels[1::2]).all()  # the two episodes of one checkpoint
+
+
+def test_lifespan_by_horizon_intervals_come_from_the_trained_agents():
+    # H = 100: run 0 fails at 100 three times, run 1 is censored at 300 three times.
+    # H = 200: one trained agent only.
+    rows = [row(horizon=100, run=0, lifespan=100, episode=e) for e in range(3)]
+    rows += [row(horizon=100, run=1, lifespan=300, censored=True, episode=e) for e in range(3)]
+    rows += [row(horizon=200, run=0, lifespan=400 + 100 * e, episode=e) for e in range(3)]
+    by_h = metrics.lifespan_by_horizon(make_table(rows)).set_index("horizon")
+    two = by_h.loc[100]
+    assert (two["n"], two["n_agents"]) == (6, 2)
+    # By hand: a resample holds run 0 only (p = 1/4), run 1 only (1/4) or both.
+    assert (two["mean_lifespan"], two["mean_lifespan_low"], two["mean_lifespan_high"]) == (
+        200,
+        100,
+        300,
+    )
+    assert (two["median_lifespan_low"], two["median_lifespan_high"]) == (100, 300)
+    assert (two["indefinite_fraction_low"], two["indefinite_fraction_high"]) == (0, 1)
+    assert (two["km_median_lifespan"], two["km_median_lifespan_low"]) == (100, 100)
+    assert two["km_median_lifespan_high"] == math.inf  # run 1 alone: all censored
+    assert two["km_median_lifespan_ratio_low"] == 1.0
+    one = by_h.loc[200]
+    assert (one["n"], one["n_agents"], one["mean_lifespan"]) == (3, 1, 500)
+    assert math.isnan(one["mean_lifespan_low"]) and math.isnan(one["km_median_lifespan_high"])
+
+
+def test_reward_by_horizon_intervals_come_from_the_trained_agents():
+    steady = {
+        "steps": [10 * i for i in range(1, 101)],
+        "returns": [10.0 * i for i in range(1, 101)],
+    }
+    rows = [reward_row(run=0, episode=e) for e in range(2)]
+    rows += [row(horizon=100, lifespan=1000, censored=True, run=1, episode=e, **steady)
+             for e in range(2)]  # fmt: skip
+    summary = metrics.reward_by_horizon(make_table(rows)).iloc[0]
+    # retention at 2H: 0.3 (run 0) and 1.0 (run 1), two lifetimes each.
+    assert summary["n_agents"] == 2
+    assert summary["retention_2"] == pytest.approx(0.65)
+    assert (summary["retention_2_low"], summary["retention_2_high"]) == pytest.approx((0.3, 1.0))
+
+
+def test_post_perturbation_intervals_come_from_the_trained_agents():
+    # T = 100, H = 100: run 0 lives to 150 ((L - T)/H = 0.5), run 1 to 400 (3.0).
+    rows = [
+        row(horizon=100, lifespan=life, run=run, episode=e, perturbed_at=100,
+            perturbation="pole_length:scale=2@1H")
+        for run, life in ((0, 150), (1, 400)) for e in range(3)
+    ]  # fmt: skip
+    summary = metrics.post_perturbation_by_horizon(make_table(rows)).iloc[0]
+    assert summary["n_agents"] == 2
+    assert summary["mean_post_ratio"] == pytest.approx(1.75)
+    low, high = summary["mean_post_ratio_low"], summary["mean_post_ratio_high"]
+    assert (low, high) == pytest.approx((0.5, 3.0))
+
+
+def _regression_table(values: dict[int, list[float]], lifetimes: int = 4) -> pd.DataFrame:
+    """``lifetimes`` identical lifetimes per trained agent: ``values[H][run]``."""
+    return make_table(
+        [
+            row(horizon=h, run=run, lifespan=int(v), episode=e)
+            for h, runs in values.items()
+            for run, v in enumerate(runs)
+            for e in range(lifetimes)
+        ]
+    )
+
+
+def test_slope_interval_spans_the_slopes_through_the_run_combinations():
+    # Two agents per horizon: the resampled mean at H = 100 is 100, 200 or 300 and at H = 300
+    # 500, 1000 or 1500 (extremes p = 1/4 each), so the extreme lines (p = 1/16) bound the
+    # 95 % interval: A from (500 - 300) / 200 = 1 to (1500 - 100) / 200 = 7, B = 1.5 m(100) -
+    # 0.5 m(300) from 1.5·100 - 0.5·1500 = -600 to 1.5·300 - 0.5·500 = 200.
+    fit = metrics.horizon_regression(_regression_table({100: [100, 300], 300: [500, 1500]}))
+    fit = fit.iloc[0]
+    assert (fit["A"], fit["B"]) == pytest.approx((4.0, -200.0))
+    assert (fit["A_low"], fit["A_high"]) == pytest.approx((1.0, 7.0))
+    assert (fit["B_low"], fit["B_high"]) == pytest.approx((-600.0, 200.0))
+    assert (fit["n"], fit["n_agents"]) == (16, 4)
+
+
+def test_slope_interval_is_the_distribution_over_agents_at_each_horizon():
+    # Three agents per horizon: a resampled mean is the mean of 3 draws of the 3 runs (27
+    # equally likely), and the slope through two horizons takes 27² = 729 equally likely values.
+    values = {100: [100.0, 400, 1300], 300: [200.0, 2600, 2900]}
+    fit = metrics.horizon_regression(_regression_table(values)).iloc[0]
+    means = [np.array(values[h])[list(np.ndindex(3, 3, 3))].mean(axis=1) for h in (100, 300)]
+    slopes = np.sort(((means[1][None, :] - means[0][:, None]) / 200).ravel())
+
+    def quantile(q):
+        return slopes[int(q * slopes.size)]
+
+    # The bootstrap's 2.5 % and 97.5 % quantiles (2000 resamples) lie within ±1 % of them.
+    assert quantile(0.015) <= fit["A_low"] <= quantile(0.035)
+    assert quantile(0.965) <= fit["A_high"] <= quantile(0.985)
+    # Treating the 12 lifetimes per horizon as independent (a stratified bootstrap of
+    # lifetimes) gives a narrower interval: the mean of 12 draws instead of 3 per horizon.
+    samples = [np.repeat(values[h], 4) for h in (100, 300)]
+    pooled = metrics.interval(lambda a, b: (b.mean() - a.mean()) / 200, *samples, paired=False)
+    assert pooled.high - pooled.low < 0.75 * (fit["A_high"] - fit["A_low"])
+
+
+def test_slope_interval_is_nan_when_a_horizon_has_one_trained_agent():
+    fit = metrics.horizon_regression(_regression_table({100: [100, 300], 300: [900]})).iloc[0]
+    assert fit["A"] == pytest.approx((900 - 200) / 200)
+    assert math.isnan(fit["A_low"]) and math.isnan(fit["B_high"])
+    assert fit["n_agents"] == 3

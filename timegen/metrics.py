@@ -21,10 +21,12 @@ the results files and every figure drawn from them.
 
 from __future__ import annotations
 
+import inspect
 import math
 import warnings
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import asdict, dataclass
+from functools import partial
 
 import numpy as np
 import pandas as pd
@@ -100,6 +102,93 @@ def interval(
     return Estimate(value, float(low), float(high))
 
 
+def _takes_axis(statistic: Callable[..., float]) -> bool:
+    """Whether ``statistic`` takes an ``axis`` keyword (then it is called on many resamples)."""
+    try:
+        return "axis" in inspect.signature(statistic).parameters
+    except (TypeError, ValueError):  # no signature to read: call it once per resample
+        return False
+
+
+def _unit_members(units: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rows grouped by unit: ``(order, starts, sizes)``; unit ``u``'s rows are
+    ``order[starts[u] : starts[u] + sizes[u]]`` (units in sorted label order)."""
+    _, inverse = np.unique(units, return_inverse=True)
+    order = np.argsort(inverse, kind="stable")
+    sizes = np.bincount(inverse)
+    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    return order, starts, sizes
+
+
+def two_stage_resamples(
+    units: np.ndarray, n_resamples: int, rng: np.random.Generator
+) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    """Two-stage bootstrap resamples of rows labelled ``units``, grouped by length:
+    ``(which, index)`` with ``index[i]`` the row indices of resample ``which[i]``.
+
+    Stage 1 draws as many units as there are, with replacement (``rng.integers(0, n_units,
+    (n_resamples, n_units))``, units in sorted label order, drawn first); stage 2 draws, for
+    each drawn unit, as many of its rows as it has, with replacement. Resamples are as long as
+    the rows of their units, so unbalanced units give resamples of several lengths: one
+    ``index`` matrix per length (one, ``(n_resamples, rows)``, when units are balanced).
+    """
+    order, starts, sizes = _unit_members(np.asarray(units))
+    chosen = rng.integers(0, sizes.size, size=(n_resamples, sizes.size))
+    drawn_sizes = sizes[chosen].ravel()
+    unit_of_row = np.repeat(chosen.ravel(), drawn_sizes)
+    within = rng.integers(0, sizes[unit_of_row])
+    flat = order[starts[unit_of_row] + within]
+    lengths = drawn_sizes.reshape(n_resamples, -1).sum(axis=1)
+    offsets = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+    for length in np.unique(lengths):
+        which = np.flatnonzero(lengths == length)
+        yield which, flat[offsets[which, None] + np.arange(length)]
+
+
+def two_stage_distribution(
+    statistic: Callable[..., float],
+    samples: Sequence[np.ndarray],
+    units: np.ndarray,
+    rng: np.random.Generator,
+    n_resamples: int = N_RESAMPLES,
+) -> np.ndarray:
+    """``statistic`` on each of ``n_resamples`` two-stage resamples of the rows of ``samples``
+    (:func:`two_stage_resamples`; rows of the samples stay paired): its bootstrap
+    distribution, shape ``(n_resamples,)``. A statistic that takes an ``axis`` keyword is
+    called once per resample length, any other once per resample; the values are the same."""
+    samples = [np.asarray(s) for s in samples]
+    values = np.empty(n_resamples)
+    vectorised = _takes_axis(statistic)
+    for which, index in two_stage_resamples(units, n_resamples, rng):
+        if vectorised:
+            values[which] = statistic(*(s[index] for s in samples), axis=-1)
+        else:
+            values[which] = [statistic(*(s[i] for s in samples)) for i in index]
+    return values
+
+
+def percentile_interval(distribution: np.ndarray) -> tuple[float, float]:
+    """The 95% percentile interval of a bootstrap distribution, computed as
+    ``scipy.stats.bootstrap`` computes it (``scipy.stats.quantile``: an infinite resample
+    counts as larger than every finite one; a NaN one makes the interval NaN)."""
+    tail = (1 - CONFIDENCE) / 2
+    low, high = stats.quantile(np.asarray(distribution, np.float64), np.array([tail, 1 - tail]))
+    return float(low), float(high)
+
+
+def _check_units(samples: Sequence[np.ndarray], units: np.ndarray) -> np.ndarray:
+    """``units`` as an array, after checking it labels every row of every sample."""
+    units = np.asarray(units)
+    if units.ndim != 1 or any(len(s) != len(units) for s in samples):
+        lengths = sorted({len(s) for s in samples})
+        raise ValueError(
+            f"two_stage_interval: units must be one label per row of the samples; got "
+            f"{units.shape[0] if units.ndim else 'a scalar'} labels for samples of length "
+            f"{lengths}"
+        )
+    return units
+
+
 def two_stage_interval(
     statistic: Callable[..., float],
     *samples: np.ndarray,
@@ -113,45 +202,57 @@ def two_stage_interval(
     ``units[i]`` names the trained agent (checkpoint) that lived row ``i`` of the equally long
     ``samples``. Each resample draws as many units as there are, with replacement (stage 1),
     then for each drawn unit as many of its rows as it has, with replacement (stage 2), and
-    evaluates ``statistic`` on the pooled rows (rows of ``samples`` stay paired). Lifetimes of
-    one agent are not independent samples: with identical lifetimes within each unit the
-    interval comes from the spread between units alone. Fewer than two units give a NaN
-    interval (one trained agent says nothing of another's spread). A statistic that takes an
-    ``axis`` keyword is called once on all resamples when every unit has as many rows.
+    evaluates ``statistic`` on the pooled rows (rows of ``samples`` stay paired;
+    :func:`two_stage_resamples`). Lifetimes of one agent are not independent samples: with
+    identical lifetimes within each unit the interval comes from the spread between units
+    alone. Fewer than two units give a NaN interval (one trained agent says nothing of
+    another's spread). A statistic that takes an ``axis`` keyword is called once per
+    resample length, any other once per resample; the interval is the same either way.
     """
+    units = _check_units(samples, units)
     value = float(statistic(*samples))
-    units = np.asarray(units)
-    if any(len(s) != len(units) for s in samples):
-        raise ValueError("two_stage_interval: every sample needs one unit label per row")
-    labels = np.unique(units)
-    if labels.size < 2:
+    if np.unique(units).size < 2:
         return Estimate(value, math.nan, math.nan)
-    members = [np.flatnonzero(units == label) for label in labels]
     rng = np.random.default_rng(seed)
-    chosen = rng.integers(0, labels.size, size=(n_resamples, labels.size))
-    sizes = {m.size for m in members}
-    if len(sizes) == 1:  # balanced: one index matrix, one vectorised call
-        (size,) = sizes
-        table = np.stack(members)  # (units, size)
-        within = rng.integers(0, size, size=(n_resamples, labels.size, size))
-        index = table[chosen[..., None], within].reshape(n_resamples, -1)
-        try:
-            stats_ = np.asarray(statistic(*(np.asarray(s)[index] for s in samples), axis=-1))
-        except TypeError:  # no axis keyword: one call per resample
-            stats_ = np.array([statistic(*(np.asarray(s)[i] for s in samples)) for i in index])
-    else:
-        stats_ = np.empty(n_resamples)
-        for r in range(n_resamples):
-            index = np.concatenate(
-                [members[u][rng.integers(0, members[u].size, members[u].size)] for u in chosen[r]]
-            )
-            stats_[r] = statistic(*(np.asarray(s)[index] for s in samples))
-    stats_ = stats_[np.isfinite(stats_)]
-    if stats_.size == 0:
-        return Estimate(value, math.nan, math.nan)
-    tail = (1 - CONFIDENCE) / 2 * 100
-    low, high = np.percentile(stats_, [tail, 100 - tail])
-    return Estimate(value, float(low), float(high))
+    distribution = two_stage_distribution(statistic, samples, units, rng, n_resamples)
+    return Estimate(value, *percentile_interval(distribution))
+
+
+TRAINED_AGENT: tuple[str, ...] = ("agent", "horizon", "run")
+"""The lifetimes table's columns that name one trained agent (checkpoint): the CIs' unit."""
+
+CI_METHOD = (
+    "95% two-stage percentile bootstrap: trained agents (checkpoints), then lifetimes within each"
+)
+"""How every CI computed from a lifetimes table is made, in words (``summary.json``'s ``ci``)."""
+
+
+def trained_agents(table: pd.DataFrame) -> np.ndarray:
+    """Per row: a label of the trained agent (checkpoint) that lived it, one per distinct
+    (``agent``, ``horizon``, ``run``): the units of :func:`two_stage_interval`."""
+    return table.groupby(list(TRAINED_AGENT), sort=True).ngroup().to_numpy()
+
+
+def n_agents(table: pd.DataFrame) -> int:
+    """How many trained agents (checkpoints) lived the lifetimes of ``table``."""
+    return int(np.unique(trained_agents(table)).size)
+
+
+def _group_row(agent: str, horizon: int, group: pd.DataFrame) -> dict:
+    """A per-(agent, horizon) row started: ``agent``, ``horizon``, lifetimes ``n`` and
+    ``n_agents``, the trained agents they came from (the CIs' unit)."""
+    return {"agent": agent, "horizon": int(horizon), "n": len(group), "n_agents": n_agents(group)}
+
+
+def defined_interval(
+    statistic: Callable[..., float], values: np.ndarray, units: np.ndarray, seed: int = 0
+) -> Estimate:
+    """:func:`two_stage_interval` of ``statistic`` over the rows where ``values`` is finite
+    (their units alone), NaN when there are none."""
+    finite = np.isfinite(values)
+    if not finite.any():
+        return Estimate(math.nan, math.nan, math.nan)
+    return two_stage_interval(statistic, values[finite], units=units[finite], seed=seed)
 
 
 # ---------------------------------------------------------------- lifespan tasks
@@ -174,8 +275,9 @@ def failure_fraction(table: pd.DataFrame) -> float:
 
 
 def lifespan_by_horizon(table: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
-    """Per (agent, horizon): lifetimes ``n``, mean and median ``L`` and ``L/H``, the
-    indefinite fraction, and the Kaplan–Meier median ``L`` and ``L/H``, each with a CI.
+    """Per (agent, horizon): lifetimes ``n`` and trained agents ``n_agents``, mean and median
+    ``L`` and ``L/H``, the indefinite fraction, and the Kaplan–Meier median ``L`` and ``L/H``,
+    each with a two-stage CI over the trained agents (runs) of that horizon (NaN with one).
 
     Means of censored lifespans are lower bounds of the true means; the Kaplan–Meier median
     treats censoring correctly.
@@ -185,14 +287,15 @@ def lifespan_by_horizon(table: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
         lifespans = group["lifespan"].to_numpy(np.float64)
         censored = group["censored"].to_numpy(bool)
         ratio = lifespans / horizon
-        km = interval(km_median_lifespan, lifespans, censored, seed=seed)
-        row = {"agent": agent, "horizon": int(horizon), "n": len(group)}
+        ci = partial(two_stage_interval, units=trained_agents(group), seed=seed)
+        km = ci(km_median_lifespan, lifespans, censored)
+        row = _group_row(agent, horizon, group)
         for name, estimate in (
-            ("mean_lifespan", interval(np.mean, lifespans, seed=seed)),
-            ("median_lifespan", interval(np.median, lifespans, seed=seed)),
-            ("mean_lifespan_ratio", interval(np.mean, ratio, seed=seed)),
-            ("median_lifespan_ratio", interval(np.median, ratio, seed=seed)),
-            ("indefinite_fraction", interval(indefinite_fraction, censored, seed=seed)),
+            ("mean_lifespan", ci(np.mean, lifespans)),
+            ("median_lifespan", ci(np.median, lifespans)),
+            ("mean_lifespan_ratio", ci(np.mean, ratio)),
+            ("median_lifespan_ratio", ci(np.median, ratio)),
+            ("indefinite_fraction", ci(indefinite_fraction, censored)),
             ("km_median_lifespan", km),
             ("km_median_lifespan_ratio", Estimate(*(v / horizon for v in asdict(km).values()))),
         ):
@@ -217,53 +320,57 @@ def fit_line(horizons: Sequence[float], lifespans: Sequence[float]) -> tuple[flo
     return float(slope), float(intercept), r2
 
 
-def _line_through_means(
-    horizons: np.ndarray, samples: Sequence[np.ndarray], axis: int
-) -> np.ndarray:
-    """``[A, B]`` of :func:`fit_line` through the means of ``samples`` (one per horizon),
-    for every resample along the other axes at once (``np.polyfit`` fits each column)."""
-    means = np.stack([np.mean(s, axis=axis) for s in samples])  # (horizons, resamples...)
-    shape = means.shape[1:]
-    coefficients = np.polyfit(horizons, means.reshape(len(horizons), -1), 1)
-    return coefficients.reshape((2, *shape))
+def _resampled_means(group: pd.DataFrame, seed: int, n_resamples: int) -> np.ndarray:
+    """Mean lifespan per horizon of ``group`` (one agent) on ``n_resamples`` stratified
+    two-stage resamples, shape ``(horizons, n_resamples)``: within each horizon (ascending),
+    its trained agents are resampled, then each drawn agent's lifetimes."""
+    rng = np.random.default_rng(seed)
+    return np.stack(
+        [
+            two_stage_distribution(
+                np.mean, [g["lifespan"].to_numpy(np.float64)], trained_agents(g), rng, n_resamples
+            )
+            for _, g in group.groupby("horizon", sort=True)
+        ]
+    )
 
 
-def horizon_regression(table: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
+def horizon_regression(
+    table: pd.DataFrame, seed: int = 0, n_resamples: int = N_RESAMPLES
+) -> pd.DataFrame:
     """The paper's horizon regression, per agent: ``mean L = A·H + B`` over the horizons the
-    agent was trained at (A is the paper's "x14.78"), with R² and CIs for A and B.
+    agent was trained at (A is the paper's "x14.78"), with R², lifetimes ``n``, trained
+    agents ``n_agents`` and CIs for A and B.
 
-    The CIs come from a stratified bootstrap: the lifetimes at each horizon are resampled
-    independently and the line refitted. Censored lifespans enter at their censored value,
-    so A is a lower bound when some lifetimes are censored (see ``indefinite_fraction``).
+    The CIs come from a stratified two-stage bootstrap: within each horizon its trained agents
+    (runs) are resampled, then each drawn agent's lifetimes; the mean lifespan per horizon is
+    taken and the line refitted. They are NaN unless every horizon has at least two trained
+    agents (the spread between agents is the unit of the CI). Censored lifespans enter at
+    their censored value, so A is a lower bound when some lifetimes are censored (see
+    ``indefinite_fraction``).
     """
     rows = []
     for agent, group in table.groupby("agent", sort=True):
-        per_h = {h: g["lifespan"].to_numpy(np.float64) for h, g in group.groupby("horizon")}
-        horizons = np.array(sorted(per_h), dtype=np.float64)
-        samples = [per_h[h] for h in sorted(per_h)]
-
-        def slope(*s: np.ndarray, x: np.ndarray = horizons, axis: int = -1) -> np.ndarray:
-            return _line_through_means(x, s, axis)[0]
-
-        def intercept(*s: np.ndarray, x: np.ndarray = horizons, axis: int = -1) -> np.ndarray:
-            return _line_through_means(x, s, axis)[1]
-
-        a_hat, b_hat, r2 = fit_line(horizons, [np.mean(v) for v in samples])
-        if len(samples) >= 2:
-            a = interval(slope, *samples, paired=False, seed=seed)
-            b = interval(intercept, *samples, paired=False, seed=seed)
-        else:
-            a = b = Estimate(math.nan, math.nan, math.nan)
+        by_h = group.groupby("horizon", sort=True)
+        horizons = np.array(sorted(by_h.groups), dtype=np.float64)
+        a_hat, b_hat, r2 = fit_line(horizons, by_h["lifespan"].mean().to_numpy(np.float64))
+        a = b = (math.nan, math.nan)
+        if horizons.size >= 2 and min(n_agents(g) for _, g in by_h) >= 2:
+            means = _resampled_means(group, seed, n_resamples)
+            slopes, intercepts = np.polyfit(horizons, means, 1)
+            a, b = percentile_interval(slopes), percentile_interval(intercepts)
         rows.append(
             {
                 "agent": agent,
                 "horizons": [int(h) for h in horizons],
+                "n": len(group),
+                "n_agents": n_agents(group),
                 "A": a_hat,
-                "A_low": a.low,
-                "A_high": a.high,
+                "A_low": a[0],
+                "A_high": a[1],
                 "B": b_hat,
-                "B_low": b.low,
-                "B_high": b.high,
+                "B_low": b[0],
+                "B_high": b[1],
                 "r2": r2,
             }
         )
@@ -332,12 +439,15 @@ def collapse_time(row: pd.Series | dict) -> float:
 
 
 def reward_by_horizon(table: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
-    """Per (agent, horizon): in-horizon reward rate ``C(H)/H``, retention at k = 2, 5, 10 and
-    the collapse time (median over lifetimes; NaN ones excluded), each with a CI."""
+    """Per (agent, horizon): lifetimes ``n`` and trained agents ``n_agents``, in-horizon reward
+    rate ``C(H)/H``, retention at k = 2, 5, 10 and the collapse time (median over lifetimes;
+    NaN ones excluded), each with a two-stage CI over the trained agents (runs) of that
+    horizon that have a defined value (NaN with one)."""
     rows = []
     for (agent, horizon), group in table.groupby(["agent", "horizon"], sort=True):
         records = group.to_dict("records")
-        row = {"agent": agent, "horizon": int(horizon), "n": len(group)}
+        units = trained_agents(group)
+        row = _group_row(agent, horizon, group)
         rate = np.array([cumulative_return(r, np.array([horizon]))[0] / horizon for r in records])
         metrics = {"reward_rate_within_h": rate}
         for k in RETENTION_KS:
@@ -345,14 +455,8 @@ def reward_by_horizon(table: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
         collapse = np.array([collapse_time(r) for r in records])
         metrics["collapse_time"] = collapse
         for name, values in metrics.items():
-            finite = values[np.isfinite(values)]
             statistic = np.median if name == "collapse_time" else np.mean
-            estimate = (
-                interval(statistic, finite, seed=seed)
-                if finite.size
-                else Estimate(math.nan, math.nan, math.nan)
-            )
-            _estimate_row(row, name, estimate)
+            _estimate_row(row, name, defined_interval(statistic, values, units, seed))
         row["collapsed_fraction"] = float(np.mean(np.isfinite(collapse)))
         rows.append(row)
     return pd.DataFrame(rows)
@@ -502,38 +606,42 @@ def median_with_inf(values: np.ndarray, axis: int = -1) -> float | np.ndarray:
     return float(median) if median.ndim == 0 else median
 
 
-def _perturbed_groups(table: pd.DataFrame, seed: int) -> Iterator[tuple[pd.DataFrame, dict]]:
-    """Perturbed lifetimes per (agent, horizon), each with its row started: ``agent``,
-    ``horizon``, ``n``, ``perturbed_at`` and ``reached_fraction`` (with its CI)."""
+def _perturbed_groups(
+    table: pd.DataFrame, seed: int
+) -> Iterator[tuple[pd.DataFrame, np.ndarray, dict]]:
+    """Perturbed lifetimes per (agent, horizon), each with its trained-agent labels and its
+    row started: ``agent``, ``horizon``, ``n``, ``n_agents``, ``perturbed_at`` and
+    ``reached_fraction`` (with its two-stage CI)."""
     perturbed = table[table["perturbed_at"] >= 0]
     for (agent, horizon), group in perturbed.groupby(["agent", "horizon"], sort=True):
+        units = trained_agents(group)
         row = {
-            "agent": agent,
-            "horizon": int(horizon),
-            "n": len(group),
+            **_group_row(agent, horizon, group),
             "perturbed_at": int(group["perturbed_at"].iloc[0]),
         }
         reached = reached_perturbation(group).to_numpy(np.float64)
-        _estimate_row(row, "reached_fraction", interval(np.mean, reached, seed=seed))
-        yield group, row
+        _estimate_row(
+            row, "reached_fraction", two_stage_interval(np.mean, reached, units=units, seed=seed)
+        )
+        yield group, units, row
 
 
 def post_perturbation_by_horizon(table: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
     """Lifespan tasks, per (agent, horizon): lifetimes ``n``, step ``T``, the share that lived
     past T, the mean and Kaplan–Meier median of ``max(L - T, 0) / H``
-    (:func:`post_perturbation_ratio`) and the indefinite fraction, each with a CI.
-    Unperturbed rows are left out."""
+    (:func:`post_perturbation_ratio`) and the indefinite fraction, each with a two-stage CI
+    over the trained agents (``n_agents``) of that horizon. Unperturbed rows are left out."""
     rows = []
-    for group, row in _perturbed_groups(table, seed):
+    for group, units, row in _perturbed_groups(table, seed):
         ratio = post_perturbation_ratio(group).to_numpy(np.float64)
         censored = group["censored"].to_numpy(bool)
-        _estimate_row(row, "mean_post_ratio", interval(np.mean, ratio, seed=seed))
-        _estimate_row(
-            row, "km_median_post_ratio", interval(km_median_lifespan, ratio, censored, seed=seed)
-        )
-        _estimate_row(
-            row, "indefinite_fraction", interval(indefinite_fraction, censored, seed=seed)
-        )
+        for name, statistic, samples in (
+            ("mean_post_ratio", np.mean, (ratio,)),
+            ("km_median_post_ratio", km_median_lifespan, (ratio, censored)),
+            ("indefinite_fraction", indefinite_fraction, (censored,)),
+        ):
+            estimate = two_stage_interval(statistic, *samples, units=units, seed=seed)
+            _estimate_row(row, name, estimate)
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -542,33 +650,30 @@ def recovery_by_horizon(table: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
     """Reward tasks, per (agent, horizon): lifetimes ``n``, step ``T``, the share that lived
     past T, the pre-perturbation rate and :func:`recovery` (means over the lifetimes where
     they are defined), the median :func:`recovery_time` in steps and over H (``inf``: more
-    than half never recovered) and the share that recovered, each with a CI. Unperturbed
+    than half never recovered) and the share that recovered, each with a two-stage CI over
+    the trained agents (``n_agents``) of that horizon that have a defined value. Unperturbed
     rows are left out."""
     rows = []
-    for group, row in _perturbed_groups(table, seed):
+    for group, units, row in _perturbed_groups(table, seed):
         records = group.to_dict("records")
         for name, values in (
             ("pre_perturbation_rate", np.array([pre_perturbation_rate(r) for r in records])),
             ("recovery", np.array([recovery(r) for r in records])),
         ):
-            finite = values[np.isfinite(values)]
-            estimate = (
-                interval(np.mean, finite, seed=seed)
-                if finite.size
-                else Estimate(math.nan, math.nan, math.nan)
-            )
-            _estimate_row(row, name, estimate)
+            _estimate_row(row, name, defined_interval(np.mean, values, units, seed))
         times = np.array([recovery_time(r) for r in records])
-        defined = times[~np.isnan(times)]
-        if defined.size:
-            estimate = interval(median_with_inf, defined, seed=seed)
+        defined = ~np.isnan(times)
+        if defined.any():
+            estimate = two_stage_interval(
+                median_with_inf, times[defined], units=units[defined], seed=seed
+            )
             _estimate_row(row, "recovery_time", estimate)
             _estimate_row(
                 row,
                 "recovery_time_ratio",
                 Estimate(*(v / row["horizon"] for v in asdict(estimate).values())),
             )
-            row["recovered_fraction"] = float(np.mean(np.isfinite(defined)))
+            row["recovered_fraction"] = float(np.mean(np.isfinite(times[defined])))
         else:
             for name in ("recovery_time", "recovery_time_ratio"):
                 _estimate_row(row, name, Estimate(math.nan, math.nan, math.nan))
