@@ -50,6 +50,8 @@ def format_report(report: dict[str, Any]) -> str:
             f"{abs(fit['B']):.0f}  "
             f"(A 95% CI [{fit['A_low']:.2f}, {fit['A_high']:.2f}], R² {fit['r2']:.2f}{note})"
         )
+    if "ci" in report:
+        lines.append(f"CIs: {report['ci']}; n_agents in the tables counts them")
     lines += ["", *plain_words(report)]
     lines.append(
         f"wall time {report['wall_seconds_this_invocation']:.0f} s "

@@ -389,6 +389,7 @@ def write_outputs(exp: Experiment, out: Path, start: float, command: str = "",
         "cpu_seconds_eval": float(cells["eval_cpu_seconds"].sum()),
         "python": platform.python_version(),
         "extension_kinds": list(exp.extensions),
+        "ci": metrics.CI_METHOD,
     }
     if exp.env_id.endswith("CartPole-v1"):
         kind = "lifespan"
@@ -432,5 +433,6 @@ def ant_verdicts(table: pd.DataFrame) -> list[verdicts.Verdict]:
     random = table[table["agent"] == "random"]
     rates = np.array([metrics.cumulative_return(r, np.array([r["horizon"]]))[0] / r["horizon"]
                       for r in random.to_dict("records")])  # fmt: skip
+    # The yardstick is untrained, its lifetimes independent draws: a one-stage bootstrap.
     bar = metrics.interval(np.mean, rates).high if rates.size > 1 else math.inf
     return verdicts.judge_ant(table, random_rate=bar)

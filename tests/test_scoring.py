@@ -11,6 +11,7 @@ import pytest
 from gymnasium.envs.classic_control.cartpole import CartPoleEnv
 
 from tests.controllers import WEAK_GAINS, balancing_params, lifespan_on_gymnasium
+from timegen import metrics
 from timegen.commands.score import format_summary
 from timegen.lifetimes import read_table
 from timegen.protocol import TaskProtocol
@@ -51,6 +52,11 @@ def test_a_controller_that_balances_forever_is_censored_everywhere(tmp_path):
     assert float(stored["headline"]["km_median_lifespan_ratio"]["value"]) == math.inf
     text = format_summary(stored)  # what `timegen score` prints
     assert "headline km_median_lifespan_ratio: ∞ [" in text and "[-, -]" not in text
+    # One checkpoint per horizon: the headline's units are the 2 (horizon, run) agents; the
+    # slope has no CI (one trained agent per horizon) and the table says why.
+    assert stored["n_agents"] == 2 and stored["ci"] == metrics.CI_METHOD
+    assert "no CI for A: a horizon with one trained agent" in text
+    assert f"CIs: {metrics.CI_METHOD} (2 trained agents)" in text
 
 
 def test_undefined_values_stay_null_and_print_as_a_dash():

@@ -11,12 +11,18 @@ lifetime, with ``agent``, ``horizon``, ``lifespan``, ``censored``, ``terminated`
 DataFrame. Notation: H is the training horizon, L a lifespan, C(t) the cumulative return
 after t steps (constant after the lifetime ended: a dead agent earns nothing).
 
-Confidence intervals are 95% percentile bootstrap intervals over lifetimes (episodes and
-training runs pooled), from ``scipy.stats.bootstrap`` with a fixed seed, in the spirit of
-rliable: one higher-order function, :func:`interval`, turns any statistic into an
-estimate with its interval. The statistics here take an ``axis`` and compute every
-resample in one call. :func:`summaries` computes a table's per-horizon results once, for
-the results files and every figure drawn from them.
+Confidence intervals are 95% percentile intervals of a two-stage bootstrap in which the
+trained agent (checkpoint: one ``agent``, ``horizon``, ``run``) is the statistical unit
+(:data:`CI_METHOD`): a resample draws trained agents with replacement, then lifetimes within
+each drawn agent, because the lifetimes of one agent are not independent samples. Per
+(agent, horizon) the units are that horizon's runs; the horizon regression resamples them
+within each horizon. A group with one trained agent has a NaN interval, and every table
+says how many there were (``n_agents`` beside ``n``). In the spirit of rliable, one
+higher-order function, :func:`two_stage_interval`, turns any statistic into an estimate with
+its interval; :func:`interval` (``scipy.stats.bootstrap``) is the one-stage bootstrap for
+samples that are independent draws (not a lifetimes table's). The statistics here take an
+``axis`` and compute many resamples in one call. :func:`summaries` computes a table's
+per-horizon results once, for the results files and every figure drawn from them.
 """
 
 from __future__ import annotations
@@ -73,7 +79,9 @@ def interval(
     seed: int = 0,
     n_resamples: int = N_RESAMPLES,
 ) -> Estimate:
-    """``statistic(*samples)`` with a 95% percentile bootstrap CI (``scipy.stats.bootstrap``).
+    """``statistic(*samples)`` with a 95% percentile bootstrap CI (``scipy.stats.bootstrap``)
+    over independent draws: for lifetimes use :func:`two_stage_interval` (their unit is the
+    trained agent).
 
     A statistic that takes an ``axis`` keyword (``np.mean``, ``np.median`` and this module's
     statistics) is called once on all resamples, any other once per resample; the

@@ -5,7 +5,11 @@
 them (protocol, versions, the env spec the lifetimes ran with); a perturbation-suite task
 adds :func:`perturbation_summary`, whose headline replaces the base task's. Values are
 JSON-ready (:func:`json_ready`): an infinite value is written ``"inf"``, an undefined one
-``null``.
+``null``. Every CI resamples trained agents (checkpoints), then lifetimes within each
+(:func:`timegen.metrics.two_stage_interval`; ``summary["ci"]`` says so): per horizon the
+units are that horizon's runs, for the headline (pooled over horizons) every (horizon, run);
+a group with one trained agent has a NaN (``null``) interval, and ``n_agents`` beside ``n``
+says how many there were.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ import platform
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 import pandas as pd
 
 from timegen import __version__, metrics
@@ -66,7 +71,8 @@ def summarize(table: pd.DataFrame, env_id: str, protocol: TaskProtocol) -> dict[
     Kaplan–Meier median of the lifespan ratio L/H. Reward tasks: per horizon
     (:func:`metrics.reward_by_horizon`) and the headline, mean retention at k = 10. A
     perturbation-suite task adds ``perturbation`` and takes its headline from
-    :func:`perturbation_summary`.
+    :func:`perturbation_summary`. ``ci`` names how the CIs were made and ``n_agents`` how many
+    trained agents (checkpoints) the lifetimes came from: the headline's units.
     """
 
     task = get_task(env_id)
@@ -83,7 +89,9 @@ def summarize(table: pd.DataFrame, env_id: str, protocol: TaskProtocol) -> dict[
         "timegen_version": __version__,
         "python": platform.python_version(),
         "env_spec": scored_spec(env_id, protocol),
+        "ci": metrics.CI_METHOD,
         "lifetimes": len(table),
+        "n_agents": metrics.n_agents(table),
         "horizons_scored": sorted(int(h) for h in table["horizon"].unique()),
     }
     if table.empty:
@@ -91,35 +99,38 @@ def summarize(table: pd.DataFrame, env_id: str, protocol: TaskProtocol) -> dict[
         return json_ready(summary)
     summary["failure_fraction"] = metrics.failure_fraction(table)
     summary["diverged_fraction"] = float(table["diverged"].mean())
+    units = metrics.trained_agents(table)
     if task.kind == "lifespan":
         ratio = metrics.lifespan_ratio(table).to_numpy(float)
         censored = table["censored"].to_numpy(bool)
         summary["by_horizon"] = metrics.lifespan_by_horizon(table).to_dict("records")
         regression = metrics.horizon_regression(table).to_dict("records")
         summary["horizon_regression"] = regression[0] if regression else {}
-        summary["headline"] = {
-            "indefinite_fraction": metrics.interval(
-                metrics.indefinite_fraction, censored
-            ).as_dict(),
-            "km_median_lifespan_ratio": metrics.interval(
-                metrics.km_median_lifespan, ratio, censored
-            ).as_dict(),
-        }
+        summary["headline"] = _lifespan_headline(ratio, censored, units, "km_median_lifespan_ratio")
     else:
         summary["by_horizon"] = metrics.reward_by_horizon(table).to_dict("records")
-        retention = [metrics.retention(r, 10) for r in table.to_dict("records")]
-        finite = [r for r in retention if math.isfinite(r)]
+        retention = np.array([metrics.retention(r, 10) for r in table.to_dict("records")])
         summary["headline"] = {
-            "retention_10": (
-                metrics.interval(_mean, pd.Series(finite).to_numpy()).as_dict()
-                if finite
-                else {"value": None, "low": None, "high": None}
-            )
+            "retention_10": metrics.defined_interval(np.mean, retention, units).as_dict()
         }
     if task.perturbation is not None or (table["perturbed_at"] >= 0).any():
         summary["perturbation"] = perturbation_summary(table, task.kind)
         summary["headline"] = summary["perturbation"]["headline"]
     return json_ready(summary)
+
+
+def ci_note(summary: dict[str, Any]) -> str:
+    """How the headline's CIs were made and from how many trained agents, in words ("" for a
+    summary written before ``ci`` existed)."""
+    if "ci" not in summary or summary.get("n_agents") is None:
+        return ""
+    n = summary["n_agents"]
+    if n < 2:
+        return (
+            f"no CI: {n} trained agent (checkpoint); a CI's unit is the trained agent, so it "
+            "needs two or more"
+        )
+    return f"CIs: {summary['ci']} ({n} trained agents)"
 
 
 def perturbation_summary(table: pd.DataFrame, kind: str) -> dict[str, Any]:
@@ -141,41 +152,43 @@ def perturbation_summary(table: pd.DataFrame, kind: str) -> dict[str, Any]:
     }
     if perturbed.empty:
         return {**out, "by_horizon": [], "headline": {}}
+    units = metrics.trained_agents(perturbed)
     if kind == "lifespan":
         out["by_horizon"] = metrics.post_perturbation_by_horizon(perturbed).to_dict("records")
         ratio = metrics.post_perturbation_ratio(perturbed).to_numpy(float)
         censored = perturbed["censored"].to_numpy(bool)
-        out["headline"] = {
-            "indefinite_fraction": metrics.interval(
-                metrics.indefinite_fraction, censored
-            ).as_dict(),
-            "km_median_post_ratio": metrics.interval(
-                metrics.km_median_lifespan, ratio, censored
-            ).as_dict(),
-        }
+        out["headline"] = _lifespan_headline(ratio, censored, units, "km_median_post_ratio")
         return out
     out["by_horizon"] = metrics.recovery_by_horizon(perturbed).to_dict("records")
     records = perturbed.to_dict("records")
-    recovery = [metrics.recovery(r) for r in records]
-    finite = [r for r in recovery if math.isfinite(r)]
-    times = [metrics.recovery_time(r) / int(r["horizon"]) for r in records]
-    defined = [t for t in times if not math.isnan(t)]
-    empty = {"value": None, "low": None, "high": None}
+    recovery = np.array([metrics.recovery(r) for r in records])
+    times = np.array([metrics.recovery_time(r) / int(r["horizon"]) for r in records])
+    defined = ~np.isnan(times)  # keeps inf: never recovered
+    time_ratio = (
+        metrics.two_stage_interval(metrics.median_with_inf, times[defined], units=units[defined])
+        if defined.any()
+        else metrics.Estimate(math.nan, math.nan, math.nan)
+    )
     out["headline"] = {
-        "recovery": metrics.interval(_mean, pd.Series(finite).to_numpy()).as_dict()
-        if finite
-        else empty,
-        "recovery_time_ratio": metrics.interval(
-            metrics.median_with_inf, pd.Series(defined, dtype=float).to_numpy()
-        ).as_dict()
-        if defined
-        else empty,
+        "recovery": metrics.defined_interval(np.mean, recovery, units).as_dict(),
+        "recovery_time_ratio": time_ratio.as_dict(),
     }
     return out
 
 
-def _mean(values: Any) -> float:
-    return float(sum(values) / len(values))
+def _lifespan_headline(
+    ratio: np.ndarray, censored: np.ndarray, units: np.ndarray, km_name: str
+) -> dict[str, dict[str, float]]:
+    """The lifespan headline pooled over horizons: the indefinite fraction and the
+    Kaplan–Meier median of ``ratio`` (named ``km_name``), with two-stage CIs over ``units``."""
+    return {
+        "indefinite_fraction": metrics.two_stage_interval(
+            metrics.indefinite_fraction, censored, units=units
+        ).as_dict(),
+        km_name: metrics.two_stage_interval(
+            metrics.km_median_lifespan, ratio, censored, units=units
+        ).as_dict(),
+    }
 
 
-__all__ = ["INFINITY", "json_ready", "perturbation_summary", "scored_spec", "summarize"]
+__all__ = ["INFINITY", "ci_note", "json_ready", "perturbation_summary", "scored_spec", "summarize"]

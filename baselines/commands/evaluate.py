@@ -3,8 +3,9 @@
 For the researcher who just trained something: it reads the checkpoint (its kind, the id it
 was trained on and its training horizon H, :func:`timegen.baselines.checkpoint.load_checkpoint`),
 evaluates it with the horizon removed (:func:`timegen.evaluate.evaluate`, as scoring does)
-and prints each lifetime and the task's headline with 95% CIs (the same numbers
-``timegen score`` computes, :func:`timegen.summary.summarize`): for lifespan tasks the
+and prints each lifetime and the task's headline (the same numbers ``timegen score``
+computes, :func:`timegen.summary.summarize`; no CI, since a CI's unit is the trained agent
+and this is one): for lifespan tasks the
 indefinite fraction and the Kaplan–Meier median of L/H, for reward tasks the retention at
 10·H (a perturbation-suite ``--env`` gives the suite's headline). The defaults are the
 task's protocol (episodes, ``max_lifetime``, seeds), so the lifetimes are those a
@@ -154,9 +155,10 @@ def _columns(task: Task, table: pd.DataFrame) -> list[tuple[str, list[str]]]:
 
 def format_report(table: pd.DataFrame, task: Task, protocol: TaskProtocol) -> str:
     """The lifetimes of ``table`` (one checkpoint's), one line each, and the task's headline
-    with its 95% CIs."""
+    (with 95% CIs only when ``table`` holds two or more trained agents, with a line that says
+    so)."""
     from timegen import metrics  # deferred with scoring: scipy, so `timegen --help` stays fast
-    from timegen.summary import summarize  # deferred with metrics
+    from timegen.summary import ci_note, summarize  # deferred with metrics
 
     records = table.fillna({"error": ""}).to_dict("records")
     columns = _columns(task, table)
@@ -169,10 +171,13 @@ def format_report(table: pd.DataFrame, task: Task, protocol: TaskProtocol) -> st
                      f"{_ended(row)}")  # fmt: skip
     summary = summarize(table, task.id, protocol)
     for name, estimate in summary["headline"].items():
-        lines.append(
-            f"{metrics.LABELS.get(name, name)}: {_fmt(estimate['value'], '.3f')} "
-            f"[{_fmt(estimate['low'], '.3f')}, {_fmt(estimate['high'], '.3f')}] (95% CI)"
+        ci = (
+            f" [{_fmt(estimate['low'], '.3f')}, {_fmt(estimate['high'], '.3f')}] (95% CI)"
+            if summary["n_agents"] > 1
+            else ""
         )
+        lines.append(f"{metrics.LABELS.get(name, name)}: {_fmt(estimate['value'], '.3f')}{ci}")
+    lines.append(ci_note(summary))
     if task.kind == "reward" and not any(math.isfinite(metrics.retention(r, 10)) for r in records):
         lines.append("(retention at 10·H needs lifetimes of 10·H steps or more and reward "
                      "within H; raise --max-lifetime)")  # fmt: skip

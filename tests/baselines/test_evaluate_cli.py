@@ -44,9 +44,10 @@ def test_lifetimes_and_headline_of_a_cartpole_checkpoint(capsys):
     ]
     assert "trained on timegen/CartPole-v1 at H = 100" in out
     # 1 of 3 censored; Kaplan–Meier: S = 2/3 after 1.10, 1/3 after 1.27, so the median is
-    # 1.27; a resample's median is 1.10, 1.27 or ∞, the interval spans the extremes
-    assert "Indefinite fraction: 0.333 [0.000, 1.000] (95% CI)" in out
-    assert "KM median L/H: 1.270 [1.100, ∞] (95% CI)" in out
+    # 1.27. One checkpoint is one trained agent, the CIs' unit: no interval, and it says so.
+    assert "\nIndefinite fraction: 0.333\n" in out
+    assert "\nKM median L/H: 1.270\n" in out
+    assert "no CI: 1 trained agent (checkpoint)" in out
     assert re.search(r"^wall time \d+\.\d s$", out, re.MULTILINE)
 
 
@@ -71,7 +72,7 @@ def test_a_reward_task_prints_returns_and_retention(capsys):
         ["0", "1000000", "45", "22.6", "0.000", "failed"],
         ["1", "1000001", "11", "5.6", "0.000", "failed"],
     ]
-    assert "Retention at 10·H: 0.000 [0.000, 0.000] (95% CI)" in out
+    assert "\nRetention at 10·H: 0.000\n" in out and "no CI: 1 trained agent" in out
 
 
 def test_a_suite_id_of_the_trained_task_gives_the_suite_headline(capsys):

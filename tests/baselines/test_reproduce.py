@@ -10,7 +10,7 @@ import pytest
 
 import timegen.baselines.report as report_module
 import timegen.baselines.reproduce as reproduce
-from timegen import plots
+from timegen import metrics, plots
 from timegen.baselines.reproduce import (
     ANT,
     ANT_QUICK,
@@ -67,6 +67,10 @@ def _check_cartpole_outputs(out, experiment, printed: str) -> None:
         assert (out / name).stat().st_size > 0
     regression = pd.read_csv(out / "regression.csv")
     assert set(regression["agent"]) == set(table["agent"])
+    # Every table with CIs says how many trained agents (the CIs' unit) they came from.
+    by_h = pd.read_csv(out / "results_by_horizon.csv")
+    assert (by_h["n_agents"] == by_h["cells"]).all()
+    assert f"CIs: {metrics.CI_METHOD}" in printed
 
 
 def test_a_tiny_grid_runs_end_to_end_from_the_cli_and_says_each_phase(

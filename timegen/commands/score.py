@@ -42,6 +42,8 @@ def _fmt(value: Any, spec: str = ",.1f") -> str:
 
 def format_summary(summary: dict[str, Any]) -> str:
     """A short text table of a summary (what ``timegen score`` prints)."""
+    from timegen.summary import ci_note  # deferred: scipy, so `timegen --help` stays fast
+
     lines = [
         f"{summary.get('submission', '?')} on {summary['env_id']} "
         f"(protocol {summary['protocol']}, {summary['lifetimes']} lifetimes)"
@@ -57,10 +59,14 @@ def format_summary(summary: dict[str, Any]) -> str:
             )
         fit = summary.get("horizon_regression") or {}
         if fit.get("A") is not None:
+            ci = (
+                f"A 95% CI [{_fmt(fit['A_low'], '.2f')}, {_fmt(fit['A_high'], '.2f')}]"
+                if fit.get("A_low") is not None
+                else "no CI for A: a horizon with one trained agent"
+            )
             lines.append(
                 f"horizon regression: mean lifespan = {fit['A']:.2f}·H + {fit['B']:.1f} "
-                f"(A 95% CI [{_fmt(fit['A_low'], '.2f')}, {_fmt(fit['A_high'], '.2f')}], "
-                f"R² {_fmt(fit['r2'], '.3f')})"
+                f"({ci}, R² {_fmt(fit['r2'], '.3f')})"
             )
     else:
         lines.append(f"{'H':>6} {'n':>4} {'rate in H':>10} {'ret. 2H':>8} {'ret. 5H':>8} "
@@ -76,7 +82,8 @@ def format_summary(summary: dict[str, Any]) -> str:
             f"headline {name}: {_fmt(est['value'], '.3f')} "
             f"[{_fmt(est['low'], '.3f')}, {_fmt(est['high'], '.3f')}]"
         )
-    return "\n".join(lines)
+    note = ci_note(summary)
+    return "\n".join([*lines, note] if note else lines)
 
 
 def run(args: argparse.Namespace) -> int:

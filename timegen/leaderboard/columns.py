@@ -121,7 +121,9 @@ def protocol_line(protocol: TaskProtocol) -> str:
     return (
         f"Protocol {protocol.version}: training horizons {', '.join(map(str, protocol.horizons))}; "
         f"{protocol.episodes} uncapped lifetimes per checkpoint; max_lifetime "
-        f"{protocol.max_lifetime:,} steps; 95% bootstrap confidence intervals."
+        f"{protocol.max_lifetime:,} steps; 95% confidence intervals from a two-stage bootstrap "
+        "that resamples trained agents (checkpoints, one per horizon and run), then lifetimes "
+        "within each: an entry with one checkpoint has none."
     )
 
 
