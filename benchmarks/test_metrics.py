@@ -2,17 +2,21 @@
 
 Run: ``pytest benchmarks/test_metrics.py --benchmark-enable`` (figures in BENCHMARKS.md,
 "Bootstrap intervals"). Data: the committed ``reproduction/cartpole/lifetimes.csv`` (the
-shipped CartPole checkpoints, 8 agents x 6 horizons x 6 lifetimes).
+shipped CartPole checkpoints, 12 agents x 6 horizons x 3 trained agents x 5 lifetimes).
+Every interval is the two-stage bootstrap (:func:`timegen.metrics.two_stage_interval`:
+trained agents, then lifetimes within each).
 
 - ``per_horizon``: :func:`timegen.metrics.lifespan_by_horizon` and
   :func:`~timegen.metrics.horizon_regression` of one agent (6 horizons, 7 intervals each,
-  plus the slope and intercept refits), as ``timegen reproduce`` computes them per agent.
-- ``pooled_km``: the Kaplan–Meier median of L/H over all 288 lifetimes with its interval
-  (the lifespan tasks' headline in ``summary.json``).
+  plus the stratified slope and intercept refits), as ``timegen reproduce`` computes them
+  per agent.
+- ``pooled_km``: the Kaplan–Meier median of L/H over all 1080 lifetimes (216 trained
+  agents) with its interval (the lifespan tasks' headline in ``summary.json``); the
+  ``unbalanced`` variant leaves out every 7th lifetime, so trained agents have 4 or 5.
 
-The old path is ``scipy.stats.bootstrap(vectorized=False)`` with the Kaplan–Meier median
-read off ``scipy.stats.ecdf``'s curve, as before the change; each benchmark checks that both
-paths give the same numbers, then times them. Ratios print at the end of the run.
+The old path calls each statistic once per resample (a statistic without ``axis``) with the
+Kaplan–Meier median read off ``scipy.stats.ecdf``'s curve; the resamples are the same, so
+each benchmark checks that both paths give the same numbers, then times them.
 """
 
 from __future__ import annotations
@@ -24,7 +28,6 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tests.reference_metrics import per_resample_interval
 from timegen import metrics
 from timegen.lifetimes import read_table
 
@@ -38,18 +41,6 @@ def _old_km_median(lifespans: np.ndarray, censored: np.ndarray) -> float:
     return float(times[below[0]]) if below.size else math.inf
 
 
-def _old_interval(statistic, *samples, paired=True, seed=0, n_resamples=metrics.N_RESAMPLES):
-    """The old :func:`timegen.metrics.interval`: the statistic called once per resample."""
-    if statistic is metrics.km_median_lifespan:
-        statistic = _old_km_median
-    value = float(statistic(*samples))
-    if min(len(s) for s in samples) < 2:
-        return metrics.Estimate(value, math.nan, math.nan)
-    low, high = per_resample_interval(statistic, *samples, paired=paired, seed=seed,
-                                      n_resamples=n_resamples)  # fmt: skip
-    return metrics.Estimate(value, float(low), float(high))
-
-
 @pytest.fixture(scope="module")
 def table() -> pd.DataFrame:
     return read_table(TABLE)
@@ -57,7 +48,9 @@ def table() -> pd.DataFrame:
 
 @pytest.fixture
 def old_path(monkeypatch):
-    monkeypatch.setattr(metrics, "interval", _old_interval)
+    """Every statistic once per resample: none is taken to accept ``axis``."""
+    monkeypatch.setattr(metrics, "_takes_axis", lambda statistic: False)
+    monkeypatch.setattr(metrics, "km_median_lifespan", _old_km_median)
 
 
 def _per_horizon(agent_table: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -66,7 +59,14 @@ def _per_horizon(agent_table: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]
 
 def _pooled_km(table: pd.DataFrame) -> metrics.Estimate:
     ratio = metrics.lifespan_ratio(table).to_numpy(float)
-    return metrics.interval(metrics.km_median_lifespan, ratio, table["censored"].to_numpy(bool))
+    censored = table["censored"].to_numpy(bool)
+    return metrics.two_stage_interval(
+        metrics.km_median_lifespan, ratio, censored, units=metrics.trained_agents(table)
+    )
+
+
+def _unbalanced(table: pd.DataFrame) -> pd.DataFrame:
+    return table[np.arange(len(table)) % 7 != 0]
 
 
 def _one_agent(table: pd.DataFrame) -> pd.DataFrame:
@@ -76,7 +76,11 @@ def _one_agent(table: pd.DataFrame) -> pd.DataFrame:
 @pytest.fixture(scope="module")
 def reference(table) -> dict:
     """The new path's numbers, which the old path must reproduce."""
-    return {"per_horizon": _per_horizon(_one_agent(table)), "pooled_km": _pooled_km(table)}
+    return {
+        "per_horizon": _per_horizon(_one_agent(table)),
+        "pooled_km": _pooled_km(table),
+        "unbalanced": _pooled_km(_unbalanced(table)),
+    }
 
 
 @pytest.mark.benchmark(group="intervals-per-horizon")
@@ -102,3 +106,15 @@ def test_pooled_km_old(benchmark, table, reference, old_path):
 def test_pooled_km_new(benchmark, table):
     benchmark.extra_info.update(baseline="test_pooled_km_old", target=10)
     benchmark.pedantic(_pooled_km, args=(table,), rounds=10, iterations=1)
+
+
+@pytest.mark.benchmark(group="intervals-pooled-km-unbalanced")
+def test_pooled_km_unbalanced_old(benchmark, table, reference, old_path):
+    result = benchmark.pedantic(_pooled_km, args=(_unbalanced(table),), rounds=2, iterations=1)
+    assert result == reference["unbalanced"]
+
+
+@pytest.mark.benchmark(group="intervals-pooled-km-unbalanced")
+def test_pooled_km_unbalanced_new(benchmark, table):
+    benchmark.extra_info.update(baseline="test_pooled_km_unbalanced_old", target=10)
+    benchmark.pedantic(_pooled_km, args=(_unbalanced(table),), rounds=10, iterations=1)
