@@ -51,6 +51,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from timegen import ends
 from timegen.files import atomic_path
 from timegen.horizon import is_censored, return_within
 from timegen.windows import checkpoint_steps
@@ -208,9 +209,11 @@ def lifetime_record(
     steps: np.ndarray,
     returns: np.ndarray,
     taken: int,
+    end: str = ends.UNKNOWN,
 ) -> dict[str, Any]:
     """The record of one lifetime that ended after ``lifespan`` steps, ``terminated`` or
-    ``truncated`` (:data:`MEASURED_COLUMNS`), from what its recorder counted.
+    ``truncated`` (:data:`MEASURED_COLUMNS` and ``end``, why: :mod:`timegen.ends`), from what
+    its recorder counted.
 
     ``total``: its return; ``at_horizon``: the return summed up to step H; ``horizon``: H
     (None or :data:`~timegen.horizon.NO_HORIZON`: not split); ``steps`` and ``returns``: its
@@ -231,19 +234,31 @@ def lifetime_record(
         "return_beyond_h": total - within,
         "checkpoint_steps": steps[:taken],
         "checkpoint_returns": returns[:taken],
+        "end": end,
     }
 
 
-def unit_reward_record(lifespan: int, horizon: int, ending: str) -> dict[str, Any]:
+_UNIT_ENDS = {"terminated": ends.UNKNOWN, "censored": ends.MAX_LIFETIME, "diverged": ends.DIVERGED}
+"""The ``end`` of each ending of :func:`unit_reward_record` (a terminated one: its cause)."""
+
+
+def unit_reward_record(lifespan: int, horizon: int, ending: str, cause: str = "") -> dict[str, Any]:
     """The record of a lifetime whose reward is 1 per step (so ``C(t) = t``), from its
-    lifespan alone; ``ending`` is ``terminated``, ``censored`` or ``diverged``.
+    lifespan alone; ``ending`` is ``terminated`` (by ``cause``, one of the task's
+    :attr:`~timegen.tasks.Task.end_causes`), ``censored`` (at ``max_lifetime``: an uncapped
+    lifetime) or ``diverged``, and the record's ``end`` says so (:mod:`timegen.ends`).
 
     What an agent that runs whole lifetimes itself (:class:`timegen.agents.RunsLifetimes`)
     returns on such a task: the recorder's record (samples at
     :func:`~timegen.windows.checkpoint_steps`) without stepping an env.
     """
-    if ending not in ("terminated", "censored", "diverged"):
+    if ending not in _UNIT_ENDS:
         raise ValueError(f"ending must be 'terminated', 'censored' or 'diverged'; got {ending!r}")
+    if (ending == "terminated") != bool(cause):
+        raise ValueError(
+            "a terminated lifetime needs its cause (one of the task's end_causes), and only a "
+            f"terminated one has one; got ending {ending!r} with cause {cause!r}"
+        )
     steps = np.append(checkpoint_steps(lifespan, horizon), 0)  # room for the last step
     record = lifetime_record(
         int(lifespan),
@@ -255,6 +270,7 @@ def unit_reward_record(lifespan: int, horizon: int, ending: str) -> dict[str, An
         steps=steps,
         returns=steps.astype(np.float64),
         taken=steps.size - 1,
+        end=cause or _UNIT_ENDS[ending],
     )
     if ending == "diverged":
         record.update(diverged=True, diverged_at=int(lifespan))

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from timegen import ends
 from timegen.horizon import NO_HORIZON
 from timegen.lifetimes import lifetime_record
 from timegen.windows import checkpoint_steps
@@ -103,9 +104,10 @@ class LifetimeCounters:
         """:func:`reset_counts`' arguments after ``i``."""
         return self.schedule, self.total, self.at_horizon, self.taken, self.next_sample
 
-    def record(self, i: int, lifespan: int, terminated: bool, truncated: bool) -> dict:
+    def record(self, i: int, lifespan: int, terminated: bool, truncated: bool,
+               end: str = ends.UNKNOWN) -> dict:  # fmt: skip
         """The record of lifetime ``i``, which ended after ``lifespan`` steps, ``terminated``
-        or ``truncated`` (:func:`~timegen.lifetimes.lifetime_record`)."""
+        or ``truncated``, by ``end`` (:func:`~timegen.lifetimes.lifetime_record`)."""
         taken = int(self.taken[i])
         return lifetime_record(
             int(lifespan),
@@ -117,12 +119,14 @@ class LifetimeCounters:
             self._schedule[i, : taken + 1].copy(),
             np.array(self.samples[i][: taken + 1], dtype=np.float64),
             taken,
+            end,
         )
 
     def records(self, ended: np.ndarray, lifespan: np.ndarray, terminated: np.ndarray,
-                truncated: np.ndarray) -> np.ndarray:  # fmt: skip
+                truncated: np.ndarray, why: np.ndarray) -> np.ndarray:  # fmt: skip
         """One record per lifetime where ``ended`` (None elsewhere), an object array: a
-        vector env's ``info["timegen"]``. The arrays have one entry per lifetime."""
+        vector env's ``info["timegen"]``. The arrays have one entry per lifetime; ``why``
+        holds each one's ``end`` (:func:`timegen.ends.ends_of`)."""
         out = np.empty(len(ended), dtype=object)  # all None
         ids = np.flatnonzero(ended)
         ended_values = zip(
@@ -131,9 +135,10 @@ class LifetimeCounters:
                                         self.at_horizon, self.horizon, self.taken)),
             self._schedule[ids],  # copies, kept by the records
             self.samples[ids],
+            np.asarray(why, dtype=object)[ids],
             strict=True,
         )  # fmt: skip
-        for i, life, term, trunc, total, at_horizon, horizon, taken, at, got in ended_values:
+        for i, life, term, trunc, total, at_horizon, horizon, taken, at, got, end in ended_values:
             out[i] = lifetime_record(life, term, trunc, total, at_horizon, horizon, at, got,
-                                     taken)  # fmt: skip
+                                     taken, str(end))  # fmt: skip
         return out

@@ -1,9 +1,10 @@
 """The task table: everything timegen knows about each registered id, in one place.
 
 A :class:`Task` holds an id's kind, entry points, fitness key, default horizon, scoring
-protocol (horizons, episodes, ``max_lifetime``), headline metrics, and for a task of the
-perturbation suite its base task and perturbation. Registration with Gymnasium, the
-protocol, the suite, the leaderboard and the ``envs`` command all read it.
+protocol (horizons, episodes, ``max_lifetime``), headline metrics, termination causes (why
+the environment can end a lifetime: the ``end`` column of :mod:`timegen.lifetimes`), and for
+a task of the perturbation suite its base task and perturbation. Registration with
+Gymnasium, the protocol, the suite, the leaderboard and the ``envs`` command all read it.
 
 The core does not list the tasks itself: packages contribute them through the
 ``timegen.tasks`` entry-point group (each entry an iterable of :class:`Task`), loaded by
@@ -19,11 +20,14 @@ from __future__ import annotations
 import difflib
 from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
+from functools import cache
 from importlib.metadata import entry_points
-from typing import Literal
+from typing import Any, Literal
 
 import gymnasium as gym
+from gymnasium.envs.registration import load_env_creator
 
+from timegen import ends
 from timegen.horizon import DEFAULT_MAX_LIFETIME
 from timegen.protocol import EVAL_SEED, PERTURBATION_VERSION, VERSION, TaskProtocol
 
@@ -82,6 +86,39 @@ class Task:
     """For a perturbation-suite task: the unperturbed id (agents are trained on it)."""
     kwargs: dict[str, object] = field(default_factory=dict, compare=False)
     """Extra keyword arguments of the entry point."""
+    end_causes: tuple[str, ...] = ()
+    """Why the environment can terminate a lifetime: the ``end`` of a terminated lifetime is
+    one of these (e.g. ``pole_angle``, ``cart_position``, ``unhealthy``); empty for a task
+    that never terminates (a continuing task). A suite task has its base task's."""
+    end_cause: str | None = None
+    """``module:callable`` telling which of :attr:`end_causes` terminated a lifetime, called
+    with the unwrapped env after the terminating step; needed (only) with two causes or more."""
+
+    def __post_init__(self) -> None:
+        clash = sorted(set(self.end_causes) & {*ends.GENERAL, ends.UNKNOWN})
+        if clash:
+            raise ValueError(
+                f"{self.id}: end_causes {list(self.end_causes)} reuse {clash}, which every "
+                f"task's ends already mean ({', '.join(ends.GENERAL)}; '' is unknown)"
+            )
+        if len(self.end_causes) > 1 and self.end_cause is None:
+            raise ValueError(
+                f"{self.id}: with end_causes {list(self.end_causes)}, end_cause must name the "
+                "'module:callable' that tells them apart"
+            )
+
+    def terminated_by(self, env: gym.Env) -> str:
+        """Which of :attr:`end_causes` ended the lifetime ``env`` has just terminated: its
+        only cause, or :attr:`end_cause`'s answer (``""`` for a task with none)."""
+        if self.end_cause is None:
+            return self.end_causes[0] if self.end_causes else ends.UNKNOWN
+        cause = _load(self.end_cause)(env.unwrapped)
+        if cause not in self.end_causes:
+            raise ValueError(
+                f"{self.id}: {self.end_cause} returned {cause!r}, which is not one of the "
+                f"task's end_causes {list(self.end_causes)}"
+            )
+        return cause
 
     @property
     def trained_on(self) -> str:
@@ -125,6 +162,12 @@ class Task:
             vector_entry_point=None,
             kwargs={**self.kwargs, "perturbation": perturbation},
         )
+
+
+@cache
+def _load(entry_point: str) -> Any:
+    """The callable named by a ``module:callable`` string (imported once)."""
+    return load_env_creator(entry_point)
 
 
 TASKS: dict[str, Task] = {}
