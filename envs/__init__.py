@@ -23,6 +23,11 @@ steps so retention up to k = 10 is defined.
 horizons (so the same checkpoints are scored) and changes the world at 2·H. Lifespan tasks
 run to 50,000 steps (CartPole, pendulums; >= 14·H_max after the change) or 10,000 (Hopper);
 Ant to 10,000 (the recovery window [2H, 3H] and 7·H_max of search for the time to recover).
+
+**Termination causes** (``end_causes``, the ``end`` of a terminated lifetime): CartPole ends
+by ``pole_angle`` or ``cart_position`` (Gymnasium's thresholds; the pole is named when both
+hold, :func:`timegen.envs.cartpole.end_causes_of_states`); the MuJoCo tasks by
+``unhealthy``; the mazes never terminate. A suite task has its base task's causes.
 """
 
 from __future__ import annotations
@@ -33,6 +38,10 @@ from timegen.tasks import Task
 
 _MUJOCO = ("mujoco",)
 _ROBOTICS = ("mujoco", "gymnasium_robotics")
+_UNHEALTHY = ("unhealthy",)
+"""Gymnasium's MuJoCo v5 tasks terminate one way, when "unhealthy" (its word): Ant and
+Hopper by their ``is_healthy`` (torso height, angle, state range, finiteness), the pendulums
+by the pole angle (or a non-finite state) and the tip height."""
 
 CARTPOLE = Task(
     "timegen/CartPole-v1", "lifespan", 500, "timegen.envs.factories:make_cartpole",
@@ -41,29 +50,33 @@ CARTPOLE = Task(
     summary="Gymnasium CartPole-v1 physics; the paper's balancing task",
     # the termination thresholds of position and angle; velocities rarely exceed 2
     observation_scale=(2.4, 2.0, 0.21, 2.0),
+    end_causes=("pole_angle", "cart_position"), end_cause="timegen.envs.cartpole:end_cause",
 )  # fmt: skip
 ANT = Task(
     "timegen/Ant-v5", "reward", 1000, "timegen.envs.mujoco:make_ant",
     horizons=(250, 500, 1000), episodes=2, max_lifetime=10_000,
     vector_entry_point="timegen.envs.mujoco:AntVectorEnv", fitness_key="reward_forward",
-    requires=_MUJOCO,
+    requires=_MUJOCO, end_causes=_UNHEALTHY,
     summary="Gymnasium MuJoCo Ant-v5; the paper's quadruped (forward progress)",
 )  # fmt: skip
 INVERTED_PENDULUM = Task(
     "timegen/InvertedPendulum-v5", "lifespan", 1000,
     "timegen.envs.mujoco:make_inverted_pendulum",
     horizons=(100, 200, 400, 800), episodes=5, max_lifetime=100_000, requires=_MUJOCO,
+    end_causes=_UNHEALTHY,
     summary="Gymnasium MuJoCo InvertedPendulum-v5; fails when the pole falls",
 )  # fmt: skip
 INVERTED_DOUBLE_PENDULUM = Task(
     "timegen/InvertedDoublePendulum-v5", "lifespan", 1000,
     "timegen.envs.mujoco:make_inverted_double_pendulum",
     horizons=(100, 200, 400, 800), episodes=5, max_lifetime=100_000, requires=_MUJOCO,
+    end_causes=_UNHEALTHY,
     summary="Gymnasium MuJoCo InvertedDoublePendulum-v5; fails when the tip drops",
 )  # fmt: skip
 HOPPER = Task(
     "timegen/Hopper-v5", "lifespan", 1000, "timegen.envs.mujoco:make_hopper",
     horizons=(250, 500, 1000), episodes=3, max_lifetime=10_000, requires=_MUJOCO,
+    end_causes=_UNHEALTHY,
     summary="Gymnasium MuJoCo Hopper-v5; fails when the hopper falls",
 )  # fmt: skip
 POINT_MAZE = Task(

@@ -17,6 +17,8 @@ from gymnasium.envs.classic_control.cartpole import CartPoleEnv as GymCartPoleEn
 from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv as GymCartPoleVectorEnv
 from gymnasium.vector import AutoresetMode
 
+from timegen import ends
+from timegen.envs import CARTPOLE
 from timegen.envs.compiled import count_step, is_truncated, reset_all, reset_counts
 from timegen.horizon import (
     DEFAULT_MAX_LIFETIME,
@@ -45,7 +47,9 @@ class CartPoleEnv(GymCartPoleEnv):
 
     ## Episode End
     Terminated when |x| > 2.4 or |theta| > 12 degrees. Truncation is timegen's: at the
-    training horizon, or at ``max_lifetime`` when uncapped (see ``timegen.horizon``).
+    training horizon, or at ``max_lifetime`` when uncapped (see ``timegen.horizon``). The
+    record's ``end`` says which: ``pole_angle`` (named first when both hold) or
+    ``cart_position`` (:func:`end_cause`), ``horizon`` or ``max_lifetime``.
 
     ## Arguments
     ``horizon`` (default 500), ``max_lifetime`` (default 10,000,000), ``training_horizon``
@@ -62,8 +66,39 @@ _NO_FRESH_STATES = np.zeros((4, 0))
 GRAVITY, MASSCART, MASSPOLE, LENGTH, FORCE_MAG, TAU = 9.8, 1.0, 0.1, 0.5, 10.0, 0.02
 TOTAL_MASS = MASSPOLE + MASSCART
 POLEMASS_LENGTH = MASSPOLE * LENGTH
-THETA_THRESHOLD = 12 * 2 * math.pi / 360
-X_THRESHOLD = 2.4
+_GYMNASIUM = GymCartPoleEnv()
+THETA_THRESHOLD = _GYMNASIUM.theta_threshold_radians
+"""Gymnasium's termination threshold of the pole angle, 12 degrees in radians."""
+X_THRESHOLD = _GYMNASIUM.x_threshold
+"""Gymnasium's termination threshold of the cart position, 2.4."""
+del _GYMNASIUM
+
+POLE_ANGLE, CART_POSITION = CARTPOLE.end_causes
+"""Why a CartPole lifetime can terminate (the task table's ``end_causes``): the pole fell
+(|theta| > :data:`THETA_THRESHOLD`), the cart left the track (|x| > :data:`X_THRESHOLD`)."""
+
+
+def end_causes_of_states(state: np.ndarray, x_threshold: float = X_THRESHOLD,
+                         theta_threshold: float = THETA_THRESHOLD) -> np.ndarray:  # fmt: skip
+    """Why each terminal CartPole state ended its lifetime: ``state (4, N)`` float64, one
+    column ``(x, x_dot, theta, theta_dot)`` per lifetime, after its terminating step.
+
+    Gymnasium's own tests on the float64 state: :data:`POLE_ANGLE` when the angle is beyond
+    ``theta_threshold``, also when the cart is off the track on the same step (the pole is
+    named first); else :data:`CART_POSITION` when the position is beyond ``x_threshold``;
+    ``""`` for a state that did not terminate. Returns an object array of str, ``(N,)``.
+    """
+    x, theta = np.asarray(state, dtype=np.float64)[[0, 2]]
+    pole = (theta < -theta_threshold) | (theta > theta_threshold)
+    cart = (x < -x_threshold) | (x > x_threshold)
+    return np.where(pole, POLE_ANGLE, np.where(cart, CART_POSITION, "")).astype(object)
+
+
+def end_cause(env: GymCartPoleEnv) -> str:
+    """The task table's ``end_cause`` of CartPole: why the lifetime that the (unwrapped)
+    ``env`` has just terminated ended, from its state and its own thresholds."""
+    state = np.reshape(np.asarray(env.state, dtype=np.float64), (4, 1))
+    return str(end_causes_of_states(state, env.x_threshold, env.theta_threshold_radians)[0])
 
 
 @numba.njit(cache=True)
@@ -137,8 +172,10 @@ class CartPoleVectorEnv(GymCartPoleVectorEnv):
     Autoreset is ``NEXT_STEP``: the step after an episode ends resets that environment and
     returns reward 0. When episodes end, ``info["timegen"]`` holds the lifetime's record,
     the one the scalar id's recorder gives (:mod:`timegen.lifetimes`: ``lifespan``,
-    ``censored``, returns split at ``training_horizon`` or the env's horizon, checkpoints),
-    in an object array valid where the mask ``info["_timegen"]`` is True.
+    ``censored``, returns split at ``training_horizon`` or the env's horizon, checkpoints,
+    ``end``: :func:`end_causes_of_states` of a terminated one, ``horizon`` or
+    ``max_lifetime`` of a truncated one), in an object array valid where the mask
+    ``info["_timegen"]`` is True.
     """
 
     metadata = {  # noqa: RUF012 (Gymnasium's convention: a class-level dict)
@@ -163,6 +200,8 @@ class CartPoleVectorEnv(GymCartPoleVectorEnv):
         self.horizons = horizons
         self.training_horizon = check_horizon(training_horizon)
         self.limits = step_limits(horizons, self.max_lifetime)
+        self.truncations = np.array([ends.truncation_end(h) for h in horizons], dtype=object)
+        """Each environment's ``end`` when it truncates (:func:`timegen.ends.truncation_end`)."""
         self._counts = LifetimeCounters(
             [self.training_horizon or h for h in horizons], int(self.limits.max())
         )
@@ -224,6 +263,18 @@ class CartPoleVectorEnv(GymCartPoleVectorEnv):
         self.prev_done = done
         info: dict[str, Any] = {}
         if done.any():
-            info["timegen"] = self._counts.records(done, self.steps, terminated, truncated)
+            why = ends.ends_of(terminated, truncated, self._causes(terminated), self.truncations)
+            info["timegen"] = self._counts.records(done, self.steps, terminated, truncated, why)
             info["_timegen"] = done.copy()
         return obs, reward, terminated, truncated, info
+
+    def _causes(self, terminated: np.ndarray) -> np.ndarray:
+        """Each environment's termination cause (:func:`end_causes_of_states`), where
+        ``terminated``; ``""`` elsewhere."""
+        causes = np.full(self.num_envs, "", dtype=object)
+        if terminated.any():
+            state = self.state[:, terminated]
+            causes[terminated] = end_causes_of_states(
+                state, self.x_threshold, self.theta_threshold_radians
+            )
+        return causes

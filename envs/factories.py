@@ -6,6 +6,7 @@ from typing import Any
 
 import gymnasium as gym
 
+from timegen.envs import CARTPOLE
 from timegen.envs.cartpole import CartPoleEnv
 from timegen.horizon import DEFAULT_MAX_LIFETIME
 from timegen.perturbations import Perturbation
@@ -26,5 +27,10 @@ def make_cartpole(
     changes the world after its step; the perturbation suite's CartPole ids set it.
     """
     return apply_horizon(
-        CartPoleEnv(**kwargs), horizon, max_lifetime, training_horizon, perturbation=perturbation
+        CartPoleEnv(**kwargs),
+        horizon,
+        max_lifetime,
+        training_horizon,
+        perturbation=perturbation,
+        task=CARTPOLE.id,
     )

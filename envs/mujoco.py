@@ -26,7 +26,8 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from timegen.envs import ANT
+from timegen import ends
+from timegen.envs import ANT, HOPPER, INVERTED_DOUBLE_PENDULUM, INVERTED_PENDULUM
 from timegen.envs.compiled import count_steps, reset_all
 from timegen.horizon import (
     DEFAULT_MAX_LIFETIME,
@@ -46,6 +47,11 @@ SeedArg = int | Sequence[int | None] | None
 ANT_REWARD_KEY = ANT.fitness_key
 """The ``info`` key whose sum is an Ant lifetime's recorded return (its forward progress):
 the task table's fitness key, so training and scoring sum the same reward."""
+
+
+(ANT_END_CAUSE,) = ANT.end_causes
+"""Why an Ant lifetime terminates, the task table's only cause (``unhealthy``): the vector
+Ant names it without asking (unpacking fails if the table gives the Ant a second one)."""
 
 
 def make_ant(
@@ -107,6 +113,7 @@ def make_ant(
         training_horizon,
         reward_key=ANT_REWARD_KEY,
         perturbation=perturbation,
+        task=ANT.id,
     )
 
 
@@ -149,6 +156,7 @@ def make_inverted_pendulum(
         max_lifetime,
         training_horizon,
         perturbation=perturbation,
+        task=INVERTED_PENDULUM.id,
     )
 
 
@@ -192,6 +200,7 @@ def make_inverted_double_pendulum(
         max_lifetime,
         training_horizon,
         perturbation=perturbation,
+        task=INVERTED_DOUBLE_PENDULUM.id,
     )
 
 
@@ -231,7 +240,12 @@ def make_hopper(
     - v5: Gymnasium MuJoCo Hopper-v5; timegen horizon semantics.
     """
     return apply_horizon(
-        HopperEnv(**kwargs), horizon, max_lifetime, training_horizon, perturbation=perturbation
+        HopperEnv(**kwargs),
+        horizon,
+        max_lifetime,
+        training_horizon,
+        perturbation=perturbation,
+        task=HOPPER.id,
     )
 
 
@@ -293,8 +307,8 @@ class AntVectorEnv(VectorEnv):
     (``x_position``, ``y_position``, ``distance_from_origin``). When episodes end,
     ``info["timegen"]`` holds each lifetime's record, the one the scalar id's recorder gives
     (:mod:`timegen.lifetimes`; returns sum ``info["reward_forward"]``, split at
-    ``training_horizon`` or the env's horizon), in an object array valid where the mask
-    ``info["_timegen"]`` is True.
+    ``training_horizon`` or the env's horizon; ``end``: ``unhealthy``, ``horizon`` or
+    ``max_lifetime``), in an object array valid where the mask ``info["_timegen"]`` is True.
 
     ``nthread`` threads (including the caller's; 0: one per CPU) run the simulations.
     ``training_horizon`` is recorded for the scorer, as on the scalar id. Other keywords go
@@ -331,6 +345,8 @@ class AntVectorEnv(VectorEnv):
         self.horizons = per_env_horizons(horizon, num_envs)
         self.training_horizon = check_horizon(training_horizon)
         self.limits = step_limits(self.horizons, self.max_lifetime)
+        self.truncations = np.array([ends.truncation_end(h) for h in self.horizons], dtype=object)
+        """Each simulation's ``end`` when it truncates (:func:`timegen.ends.truncation_end`)."""
         self._counts = LifetimeCounters(
             [self.training_horizon or h for h in self.horizons], int(self.limits.max())
         )
@@ -442,7 +458,8 @@ class AntVectorEnv(VectorEnv):
         info.update(self._position_info(np.ones(n, dtype=bool)))
         done = terminated | truncated
         if done.any():
-            info["timegen"] = self._counts.records(done, self._steps, terminated, truncated)
+            why = ends.ends_of(terminated, truncated, ANT_END_CAUSE, self.truncations)
+            info["timegen"] = self._counts.records(done, self._steps, terminated, truncated, why)
             info["_timegen"] = done.copy()
         self._autoreset = done
         return obs, reward, terminated, truncated, info

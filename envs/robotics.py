@@ -17,6 +17,7 @@ from typing import Any
 
 import gymnasium as gym
 
+from timegen.envs import ANT_MAZE, POINT_MAZE
 from timegen.horizon import DEFAULT_MAX_LIFETIME
 from timegen.wrappers import apply_horizon
 
@@ -82,7 +83,9 @@ def make_point_maze(
     - v3: gymnasium-robotics PointMaze_UMaze-v3 in continuing mode; timegen horizons.
     """
     cls = _maze_class("point_maze", "PointMazeEnv")
-    return apply_horizon(_continuing_maze(cls, kwargs), horizon, max_lifetime, training_horizon)
+    return apply_horizon(
+        _continuing_maze(cls, kwargs), horizon, max_lifetime, training_horizon, task=POINT_MAZE.id
+    )
 
 
 def make_ant_maze(
@@ -121,4 +124,6 @@ def make_ant_maze(
     - v5: gymnasium-robotics AntMaze_UMaze-v5 in continuing mode; timegen horizons.
     """
     cls = _maze_class("ant_maze_v5", "AntMazeEnv")
-    return apply_horizon(_continuing_maze(cls, kwargs), horizon, max_lifetime, training_horizon)
+    return apply_horizon(
+        _continuing_maze(cls, kwargs), horizon, max_lifetime, training_horizon, task=ANT_MAZE.id
+    )

@@ -3,7 +3,8 @@
 - :class:`TrainingHorizon` truncates every episode at exactly step ``H``.
 - :class:`Uncapped` removes every ``TimeLimit`` in the stack and truncates only at
   ``max_lifetime`` (a *censored* lifetime).
-- :class:`LifetimeRecorder` writes a per-episode record to ``info["timegen"]``.
+- :class:`LifetimeRecorder` writes a per-episode record to ``info["timegen"]``, saying
+  why the lifetime ended (its ``end``).
 - :class:`ApplyPerturbation` changes the world after step T of every lifetime
   (:mod:`timegen.perturbations`).
 
@@ -18,6 +19,7 @@ from typing import Any, SupportsFloat
 import gymnasium as gym
 from gymnasium.wrappers import TimeLimit
 
+from timegen import ends
 from timegen.horizon import (
     DEFAULT_MAX_LIFETIME,
     check_horizon,
@@ -27,6 +29,7 @@ from timegen.horizon import (
 )
 from timegen.perturbations import Perturbation, as_perturbation
 from timegen.recording import LifetimeCounters, count_step
+from timegen.tasks import get_task
 from timegen.windows import checkpoint_steps
 
 __all__ = [
@@ -38,6 +41,7 @@ __all__ = [
     "checkpoint_steps",
     "find_perturbation",
     "remove_time_limits",
+    "truncation_of",
 ]
 
 
@@ -137,8 +141,14 @@ class LifetimeRecorder(_TimegenWrapper):
     ``return_within_h`` (steps 1..H), ``return_beyond_h`` (steps after H),
     ``checkpoint_steps`` (int array) and ``checkpoint_returns`` (float array: the return
     summed over steps 1..step) at :func:`checkpoint_steps` and at the final step,
-    ``perturbation`` and ``perturbed_at``; and ``horizon`` and ``reward_key``. Memory is
-    O(log lifespan). :func:`timegen.lifetimes.row_from_record` makes it a table row.
+    ``perturbation``, ``perturbed_at`` and ``end`` (why it ended, :mod:`timegen.ends`); and
+    ``horizon`` and ``reward_key``. Memory is O(log lifespan).
+    :func:`timegen.lifetimes.row_from_record` makes it a table row.
+
+    ``end`` of a terminated lifetime is the cause the task table gives for ``task`` (an id,
+    :meth:`timegen.tasks.Task.terminated_by`; ``""`` without a task); of a truncated one,
+    ``horizon`` below a :class:`TrainingHorizon`, ``max_lifetime`` below an
+    :class:`Uncapped` (``""`` below neither).
 
     ``horizon`` is the training horizon that splits the return; with None the whole return
     counts as within the horizon. With ``reward_key``, every recorded return sums
@@ -157,14 +167,17 @@ class LifetimeRecorder(_TimegenWrapper):
         horizon: int | None = None,
         per_decade: int = 10,
         reward_key: str | None = None,
+        task: str | None = None,
     ):
         gym.utils.RecordConstructorArgs.__init__(
-            self, horizon=horizon, per_decade=per_decade, reward_key=reward_key
+            self, horizon=horizon, per_decade=per_decade, reward_key=reward_key, task=task
         )
         gym.Wrapper.__init__(self, env)
         self.horizon = check_horizon(horizon)
         self.per_decade = per_decade
         self.reward_key = reward_key
+        self.task = None if task is None else get_task(task)
+        self.truncation = truncation_of(env)
         perturber = find_perturbation(env)
         self.perturbation = "" if perturber is None else str(perturber.perturbation)
         self.perturbed_at = -1 if perturber is None else perturber.at
@@ -189,12 +202,19 @@ class LifetimeRecorder(_TimegenWrapper):
         return obs, reward, terminated, truncated, info
 
     def current_record(self) -> dict[str, Any]:
-        """The record of the lifetime so far, as if it ended now without failing."""
+        """The record of the lifetime so far, as if it ended now without failing (its
+        ``end`` unknown: the caller says why it stopped)."""
         return self._record(terminated=False, truncated=False)
 
+    def _cause(self) -> str:
+        """Which of the task's termination causes ended the lifetime just terminated."""
+        return ends.UNKNOWN if self.task is None else self.task.terminated_by(self.env)
+
     def _record(self, terminated: bool, truncated: bool) -> dict[str, Any]:
+        cause = self._cause() if terminated else ends.UNKNOWN
+        end = ends.end_of(terminated, truncated, cause, self.truncation)
         return {
-            **self._counts.record(0, self._steps, terminated, truncated),
+            **self._counts.record(0, self._steps, terminated, truncated, end),
             "perturbation": self.perturbation,
             "perturbed_at": self.perturbed_at,
             "horizon": self.horizon,
@@ -267,6 +287,20 @@ class ApplyPerturbation(_TimegenWrapper):
         super().close()
 
 
+def truncation_of(env: gym.Env) -> str:
+    """Why a lifetime of ``env`` that truncates ends (:mod:`timegen.ends`): ``horizon``
+    when its stack holds a :class:`TrainingHorizon`, ``max_lifetime`` for an
+    :class:`Uncapped`, ``""`` (unknown) for neither."""
+    layer = env
+    while isinstance(layer, gym.Wrapper):
+        if isinstance(layer, TrainingHorizon):
+            return ends.HORIZON
+        if isinstance(layer, Uncapped):
+            return ends.MAX_LIFETIME
+        layer = layer.env
+    return ends.UNKNOWN
+
+
 def find_perturbation(env: gym.Env) -> ApplyPerturbation | None:
     """The :class:`ApplyPerturbation` in ``env``'s wrapper stack (None if there is none)."""
     layer = env
@@ -284,6 +318,7 @@ def apply_horizon(
     training_horizon: int | None = None,
     reward_key: str | None = None,
     perturbation: str | Perturbation | None = None,
+    task: str | None = None,
 ) -> gym.Env:
     """Wrap ``env`` the way every ``timegen/`` id is wrapped (the id's entry points call this).
 
@@ -291,7 +326,8 @@ def apply_horizon(
     of H resolves against ``training_horizon``, default ``horizon``). Then
     ``TrainingHorizon(horizon)`` when ``horizon`` is an int, ``Uncapped(max_lifetime)`` when
     it is None, then ``LifetimeRecorder`` splitting returns at ``training_horizon``
-    (default: ``horizon``) and summing ``info[reward_key]`` when given. Without a
+    (default: ``horizon``), summing ``info[reward_key]`` when given and naming a terminated
+    lifetime's ``end`` by ``task``'s causes (an id of the task table). Without a
     perturbation the stack is exactly the unperturbed one.
     """
     horizon = check_horizon(horizon)
@@ -306,6 +342,8 @@ def apply_horizon(
         if horizon is None
         else TrainingHorizon(env, horizon)
     )
-    recorder = LifetimeRecorder(limited, horizon=training_horizon or horizon, reward_key=reward_key)
+    recorder = LifetimeRecorder(
+        limited, horizon=training_horizon or horizon, reward_key=reward_key, task=task
+    )
     limited.part_of_registered_id = recorder.part_of_registered_id = True
     return recorder
