@@ -270,8 +270,8 @@ class PlasticAgent:
         endings = ["diverged" if d else "terminated" if t else "censored"
                    for t, d in zip(out.terminated, out.diverged, strict=True)]  # fmt: skip
         return [
-            unit_reward_record(int(life), horizon, ending)
-            for life, ending in zip(out.lifespan, endings, strict=True)
+            unit_reward_record(int(life), horizon, ending, str(cause))
+            for life, ending, cause in zip(out.lifespan, endings, out.causes, strict=True)
         ]
 
     def _zero_state(self, rows: np.ndarray) -> None:

@@ -29,6 +29,7 @@ from timegen.baselines.neurons import TIE_WEIGHT, SNNSettings, encode_observatio
 from timegen.baselines.numerics import DTYPE, TINY, fast_tanh
 from timegen.baselines.rules import trace_decay
 from timegen.envs.cartpole import cartpole_step as _cartpole_step
+from timegen.envs.cartpole import end_causes_of_states
 from timegen.envs.compiled import is_truncated as _is_truncated
 from timegen.horizon import is_censored, is_truncated, step_limit
 
@@ -666,13 +667,25 @@ class CartPoleLifetimes:
     cart left the track on the last step. ``truncated``: reached the cap (``horizon``, or
     ``max_lifetime`` when uncapped: censored, not failed). ``diverged``: the plastic state
     became non-finite; the lifetime ended as a failure at step ``lifespan`` (that step was not
-    taken). Exactly one of the three flags is true.
+    taken). Exactly one of the three flags is true. ``final_state``: ``(4, P)`` float64, each
+    lifetime's CartPole state when it ended (after its terminating step), which tells the
+    pole from the cart (:attr:`causes`).
     """
 
     lifespan: np.ndarray
     terminated: np.ndarray
     truncated: np.ndarray
     diverged: np.ndarray
+    final_state: np.ndarray | None = None
+
+    @property
+    def causes(self) -> np.ndarray:
+        """Why each terminated lifetime ended, ``pole_angle`` or ``cart_position``
+        (:func:`timegen.envs.cartpole.end_causes_of_states`); ``""`` where it did not
+        terminate. An object array of str, ``(P,)``."""
+        if self.final_state is None:
+            raise ValueError("these lifetimes were built without their final states")
+        return np.where(self.terminated, end_causes_of_states(self.final_state), "")
 
     @property
     def diverged_at(self) -> np.ndarray:
@@ -734,7 +747,8 @@ def cartpole_lifetimes(
     else:
         _snn_cartpole(*net._snn_args(), state, cap, life, term, div)
     life, term, div = (from_blocks(a, n_pop) for a in (life, term, div))
-    return CartPoleLifetimes(life, term, is_censored(term | div, is_truncated(life, cap)), div)
+    truncated = is_censored(term | div, is_truncated(life, cap))
+    return CartPoleLifetimes(life, term, truncated, div, from_blocks(state, n_pop).T.copy())
 
 
 def num_threads() -> int:

@@ -523,7 +523,8 @@ def cartpole_lifetimes_single(
         consts = snn_constants(s, int(sizes[0]) // 2)
         _snn_lifetimes(code, rec, w, r, cw, cr, sizes, woff, roff, int(s.substeps), consts,
                        state, cap, life, term, div, actions)  # fmt: skip
-    res = CartPoleLifetimes(life, term, is_censored(term | div, is_truncated(life, cap)), div)
+    truncated = is_censored(term | div, is_truncated(life, cap))
+    res = CartPoleLifetimes(life, term, truncated, div, state)
     if record_actions:
         object.__setattr__(res, "actions", actions)
     return res

@@ -22,7 +22,7 @@ IDENTITY = {"agent": "a", "env_id": "timegen/CartPole-v1", "horizon": 5, "run": 
 
 def test_unit_reward_record_of_lifespan_7_at_horizon_5():
     """By hand: C(t) = t; log steps 1..6, grid every max(1, 5 // 10) = 1 step: 1..7 sampled."""
-    record = unit_reward_record(7, 5, "terminated")
+    record = unit_reward_record(7, 5, "terminated", "pole_angle")
     assert {k: record[k] for k in ("lifespan", "terminated", "censored")} == {
         "lifespan": 7,
         "terminated": True,
@@ -39,23 +39,24 @@ def test_unit_reward_record_of_lifespan_7_at_horizon_5():
 
 
 @pytest.mark.parametrize(
-    ("ending", "flags"),
+    ("ending", "cause", "flags", "end"),
     [
-        ("terminated", (True, False, False, -1)),
-        ("censored", (False, True, False, -1)),
-        ("diverged", (False, False, True, 7)),
+        ("terminated", "cart_position", (True, False, False, -1), "cart_position"),
+        ("censored", "", (False, True, False, -1), "max_lifetime"),
+        ("diverged", "", (False, False, True, 7), "diverged"),
     ],
 )
-def test_unit_reward_row_for_each_ending(ending, flags):
-    row = row_from_record(unit_reward_record(7, 5, ending), **IDENTITY)
+def test_unit_reward_row_for_each_ending(ending, cause, flags, end):
+    row = row_from_record(unit_reward_record(7, 5, ending, cause), **IDENTITY)
     assert (row["terminated"], row["censored"], row["diverged"], row["diverged_at"]) == flags
+    assert row["end"] == end
     assert row["checkpoint_steps"] == "[1, 2, 3, 4, 5, 6, 7]"
     assert (row["return_within_h"], row["return_beyond_h"]) == (5.0, 2.0)
 
 
 def test_unit_reward_record_shorter_than_the_horizon_samples_its_last_step():
     """Lifespan 12 at H = 100: log steps 1, 2, 3, 4, 5, 6, 8, 10 and the grid's 10, then 12."""
-    record = unit_reward_record(12, 100, "terminated")
+    record = unit_reward_record(12, 100, "terminated", "pole_angle")
     assert record["checkpoint_steps"].tolist() == [1, 2, 3, 4, 5, 6, 8, 10, 12]
     assert (record["return_within_h"], record["return_beyond_h"]) == (12.0, 0.0)
 
@@ -63,6 +64,21 @@ def test_unit_reward_record_shorter_than_the_horizon_samples_its_last_step():
 def test_unit_reward_record_rejects_an_unknown_ending():
     with pytest.raises(ValueError, match="ending must be"):
         unit_reward_record(7, 5, "failed")
+
+
+@pytest.mark.parametrize(("ending", "cause"), [("terminated", ""), ("censored", "pole_angle")])
+def test_unit_reward_record_needs_the_cause_of_a_termination_and_only_of_one(ending, cause):
+    with pytest.raises(ValueError, match="a terminated lifetime needs its cause"):
+        unit_reward_record(7, 5, ending, cause)
+
+
+def test_lifetime_record_keeps_its_end_and_row_from_record_defaults_it_to_unknown():
+    steps, returns = np.array([1, 0]), np.array([1.0, 0.0])
+    record = lifetime_record(1, True, False, 1.0, 0.0, 5, steps, returns, 1, "pole_angle")
+    assert record["end"] == "pole_angle"
+    assert row_from_record(record, **IDENTITY)["end"] == "pole_angle"
+    unknown = {k: v for k, v in record.items() if k != "end"}
+    assert row_from_record(unknown, **IDENTITY)["end"] == ""
 
 
 def test_lifetime_record_splits_at_the_horizon_and_appends_the_last_step():
@@ -99,7 +115,7 @@ def test_row_from_record_names_what_is_wrong():
 
 def test_write_then_read_is_the_same_table(tmp_path):
     rows = [
-        row_from_record(unit_reward_record(7, 5, "terminated"), **IDENTITY),
+        row_from_record(unit_reward_record(7, 5, "terminated", "pole_angle"), **IDENTITY),
         row_from_record(
             {
                 **unit_reward_record(30, 5, "censored"),
@@ -118,10 +134,19 @@ def test_write_then_read_is_the_same_table(tmp_path):
     assert again["perturbation"].tolist() == ["", "pole_mass:scale=2@2H", ""]
     assert again["error"].tolist() == ["", "", "boom"]
     assert again["diverged_at"].tolist() == [-1, -1, 3]
+    assert again["end"].tolist() == ["pole_angle", "max_lifetime", "diverged"]
+
+
+def test_a_table_written_before_the_end_column_reads_back_with_unknown_ends(tmp_path):
+    table = make_table([row_from_record(unit_reward_record(7, 5, "censored"), **IDENTITY)])
+    table.drop(columns=["end"]).to_csv(tmp_path / "old.csv", index=False)
+    assert read_table(tmp_path / "old.csv")["end"].tolist() == [""]
 
 
 def test_a_table_written_before_the_perturbation_columns_reads_back(tmp_path):
-    table = make_table([row_from_record(unit_reward_record(7, 5, "terminated"), **IDENTITY)])
+    table = make_table(
+        [row_from_record(unit_reward_record(7, 5, "terminated", "pole_angle"), **IDENTITY)]
+    )
     table.drop(columns=["perturbation", "perturbed_at"]).to_csv(tmp_path / "old.csv", index=False)
     again = read_table(tmp_path / "old.csv")
     assert (again["perturbation"].tolist(), again["perturbed_at"].tolist()) == ([""], [-1])
@@ -142,7 +167,7 @@ def test_make_table_checks_columns_and_keeps_empty_tables_typed():
 
 
 def test_read_table_can_decode_the_series_columns(tmp_path):
-    row = row_from_record(unit_reward_record(7, 5, "terminated"), **IDENTITY)
+    row = row_from_record(unit_reward_record(7, 5, "terminated", "pole_angle"), **IDENTITY)
     write_table(make_table([row]), tmp_path / "t.csv")
     assert isinstance(read_table(tmp_path / "t.csv")["checkpoint_steps"][0], str)
     steps = read_table(tmp_path / "t.csv", decode=True)["checkpoint_steps"][0]

@@ -51,7 +51,8 @@ def test_records_of_a_vector_env_are_none_where_no_lifetime_ended():
     for i in range(3):
         count_step(i, 1, 1.0, *counts.arguments)
     ended = np.array([False, True, False])
+    why = np.array(["a", "b", "c"], dtype=object)
     out = counts.records(ended, np.array([1, 1, 1]), np.array([False, True, False]),
-                         np.zeros(3, bool))  # fmt: skip
+                         np.zeros(3, bool), why)  # fmt: skip
     assert out[0] is None and out[2] is None
-    assert out[1]["lifespan"] == 1 and out[1]["terminated"]
+    assert out[1]["lifespan"] == 1 and out[1]["terminated"] and out[1]["end"] == "b"

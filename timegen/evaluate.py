@@ -16,6 +16,8 @@ With a ``perturbation`` (or on a perturbation-suite id) only the env-stepping pa
 perturbation lives in the Gymnasium wrapper stack.
 
 Episode ``e`` of an evaluation with seed ``s`` resets its environment with seed ``s + e``.
+Every row says why its lifetime ended (``end``, :mod:`timegen.ends`): the recorder's end
+(a termination cause of the task, or ``max_lifetime``), ``diverged`` or ``error``.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
+from timegen import ends
 from timegen.agents import Agent, Batchable, ReportsFailures, RunsLifetimes
 from timegen.horizon import DEFAULT_MAX_LIFETIME, check_horizon, check_max_lifetime
 from timegen.lifetimes import make_table, row_from_record
@@ -140,7 +143,8 @@ def evaluate(
 def _diverged_row(env: gym.Env, step: int, identity: dict[str, Any]) -> dict[str, Any]:
     record = env.get_wrapper_attr("current_record")()
     row = row_from_record(record, **identity)
-    row.update(terminated=False, censored=False, diverged=True, diverged_at=step)
+    row.update(terminated=False, censored=False, diverged=True, diverged_at=step,
+               end=ends.DIVERGED)  # fmt: skip
     return row
 
 
@@ -250,5 +254,5 @@ def run_lifetime(agent: Agent, env: gym.Env, identity: dict[str, Any], name: str
 def _error_row(env: gym.Env, identity: dict[str, Any], message: str) -> dict[str, Any]:
     record = env.get_wrapper_attr("current_record")()
     row = row_from_record(record, **identity)
-    row.update(terminated=False, censored=False, error=message)
+    row.update(terminated=False, censored=False, error=message, end=ends.ERROR)
     return row
