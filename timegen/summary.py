@@ -2,10 +2,10 @@
 ``summary.json`` of ``timegen score`` and ``timegen evaluate``.
 
 :func:`summarize` gives the task kind's metrics per horizon, the headline and what produced
-them (protocol, versions, the env spec the lifetimes ran with); a perturbation-suite task
-adds :func:`perturbation_summary`, whose headline replaces the base task's. Values are
-JSON-ready (:func:`json_ready`): an infinite value is written ``"inf"``, an undefined one
-``null``.
+them (protocol, versions, the env spec the lifetimes ran with, how many lifetimes ended
+each way); a perturbation-suite task adds :func:`perturbation_summary`, whose headline
+replaces the base task's. Values are JSON-ready (:func:`json_ready`): an infinite value is
+written ``"inf"``, an undefined one ``null``.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from typing import Any
 import gymnasium as gym
 import pandas as pd
 
-from timegen import __version__, metrics
+from timegen import __version__, ends, metrics
 from timegen.protocol import TaskProtocol
 from timegen.tasks import get_task
 
@@ -61,6 +61,9 @@ def scored_spec(env_id: str, protocol: TaskProtocol) -> dict[str, Any]:
 def summarize(table: pd.DataFrame, env_id: str, protocol: TaskProtocol) -> dict[str, Any]:
     """Every metric of the task's kind, with 95% CIs, plus what produced them.
 
+    ``ends`` counts why the lifetimes ended, ``{end: lifetimes}`` over every scored lifetime
+    (:func:`timegen.ends.count_ends`: the ``end`` column, ``""`` counted as ``unknown``).
+
     Lifespan tasks: per horizon (:func:`metrics.lifespan_by_horizon`), the horizon
     regression, and the headline pooled over all lifetimes: indefinite fraction and the
     Kaplan–Meier median of the lifespan ratio L/H. Reward tasks: per horizon
@@ -85,6 +88,7 @@ def summarize(table: pd.DataFrame, env_id: str, protocol: TaskProtocol) -> dict[
         "env_spec": scored_spec(env_id, protocol),
         "lifetimes": len(table),
         "horizons_scored": sorted(int(h) for h in table["horizon"].unique()),
+        "ends": ends.count_ends(table["end"]),
     }
     if table.empty:
         summary["headline"] = {}

@@ -3,12 +3,13 @@
 For the researcher who just trained something: it reads the checkpoint (its kind, the id it
 was trained on and its training horizon H, :func:`timegen.baselines.checkpoint.load_checkpoint`),
 evaluates it with the horizon removed (:func:`timegen.evaluate.evaluate`, as scoring does)
-and prints each lifetime and the task's headline with 95% CIs (the same numbers
-``timegen score`` computes, :func:`timegen.summary.summarize`): for lifespan tasks the
-indefinite fraction and the Kaplan–Meier median of L/H, for reward tasks the retention at
-10·H (a perturbation-suite ``--env`` gives the suite's headline). The defaults are the
-task's protocol (episodes, ``max_lifetime``, seeds), so the lifetimes are those a
-submission of this checkpoint would be scored on. Nothing is written.
+and prints each lifetime with why it ended (the table's ``end``: e.g. ``pole_angle`` or
+``cart_position`` on CartPole), how many ended each way, and the task's headline with 95%
+CIs (the same numbers ``timegen score`` computes, :func:`timegen.summary.summarize`): for
+lifespan tasks the indefinite fraction and the Kaplan–Meier median of L/H, for reward tasks
+the retention at 10·H (a perturbation-suite ``--env`` gives the suite's headline). The
+defaults are the task's protocol (episodes, ``max_lifetime``, seeds), so the lifetimes are
+those a submission of this checkpoint would be scored on. Nothing is written.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from typing import Any
 
 import pandas as pd
 
+from timegen import ends
 from timegen.agents import AgentLoadError, load_agent
 from timegen.baselines.checkpoint import Checkpoint, CheckpointError, load_checkpoint
 from timegen.commands.options import nonnegative_int, positive_int
@@ -125,11 +127,19 @@ def _fmt(value: Any, spec: str) -> str:
 
 
 def _ended(row: dict[str, Any]) -> str:
-    if row["error"]:
+    """Why the lifetime of ``row`` ended: its ``end`` (:mod:`timegen.ends`), with what that
+    means for the lifespan (censored), the step of a divergence or the error."""
+    end = row["end"] or ends.UNKNOWN_LABEL
+    if end == ends.ERROR:
         return f"error: {row['error']}"
-    if row["diverged"]:
+    if end == ends.DIVERGED:
         return f"diverged at step {row['diverged_at']:,}"
-    return "censored (reached max-lifetime)" if row["censored"] else "failed"
+    return f"{end} (censored)" if row["censored"] else end
+
+
+def _counted(counts: dict[str, int]) -> str:
+    """``summary["ends"]`` as one line: ``ends: pole_angle 2, max_lifetime 1``."""
+    return "ends: " + ", ".join(f"{end} {n}" for end, n in counts.items())
 
 
 def _columns(task: Task, table: pd.DataFrame) -> list[tuple[str, list[str]]]:
@@ -153,21 +163,22 @@ def _columns(task: Task, table: pd.DataFrame) -> list[tuple[str, list[str]]]:
 
 
 def format_report(table: pd.DataFrame, task: Task, protocol: TaskProtocol) -> str:
-    """The lifetimes of ``table`` (one checkpoint's), one line each, and the task's headline
-    with its 95% CIs."""
+    """The lifetimes of ``table`` (one checkpoint's), one line each with why it ended (its
+    ``end``), how many ended each way, and the task's headline with its 95% CIs."""
     from timegen import metrics  # deferred with scoring: scipy, so `timegen --help` stays fast
     from timegen.summary import summarize  # deferred with metrics
 
-    records = table.fillna({"error": ""}).to_dict("records")
+    records = table.fillna({"error": "", "end": ""}).to_dict("records")
     columns = _columns(task, table)
     widths = [max(len(name), 8) for name, _ in columns]
     header = " ".join(f"{name:>{w}}" for (name, _), w in zip(columns, widths, strict=True))
-    lines = [f"{'episode':>7} {'seed':>9} {'lifespan':>10} {header}  ended"]
+    lines = [f"{'episode':>7} {'seed':>9} {'lifespan':>10} {header}  end"]
     for i, row in enumerate(records):
         values = " ".join(f"{c[i]:>{w}}" for (_, c), w in zip(columns, widths, strict=True))
         lines.append(f"{row['episode']:>7} {row['seed']:>9} {row['lifespan']:>10,} {values}  "
                      f"{_ended(row)}")  # fmt: skip
     summary = summarize(table, task.id, protocol)
+    lines.append(_counted(summary["ends"]))
     for name, estimate in summary["headline"].items():
         lines.append(
             f"{metrics.LABELS.get(name, name)}: {_fmt(estimate['value'], '.3f')} "

@@ -14,7 +14,11 @@ from pathlib import Path
 
 import pytest
 
+from tests.tables import lifetime_row
+from timegen.baselines.commands.evaluate import format_report
 from timegen.cli import build_parser, main
+from timegen.lifetimes import make_table
+from timegen.tasks import get_task
 
 SHIPPED = Path(__file__).resolve().parents[2] / "baselines" / "checkpoints"
 CARTPOLE_H100 = SHIPPED / "ann-abcd-ff-h100-s0.npz"
@@ -38,10 +42,11 @@ def test_lifetimes_and_headline_of_a_cartpole_checkpoint(capsys):
     code, rows, out = evaluate(capsys, CARTPOLE_H100, "--episodes", 3, "--max-lifetime", 200)
     assert code == 0
     assert rows == [
-        ["0", "1000000", "200", "2.00", "censored (reached max-lifetime)"],  # 279 > cap
-        ["1", "1000001", "127", "1.27", "failed"],
-        ["2", "1000002", "110", "1.10", "failed"],
+        ["0", "1000000", "200", "2.00", "max_lifetime (censored)"],  # 279 > cap
+        ["1", "1000001", "127", "1.27", "pole_angle"],
+        ["2", "1000002", "110", "1.10", "pole_angle"],
     ]
+    assert "ends: pole_angle 2, max_lifetime 1" in out.splitlines()
     assert "trained on timegen/CartPole-v1 at H = 100" in out
     # 1 of 3 censored; Kaplan–Meier: S = 2/3 after 1.10, 1/3 after 1.27, so the median is
     # 1.27; a resample's median is 1.10, 1.27 or ∞, the interval spans the extremes
@@ -68,9 +73,10 @@ def test_a_reward_task_prints_returns_and_retention(capsys):
     assert code == 0
     # both died before H = 250, so no reward after H: retention 0 exactly
     assert rows == [
-        ["0", "1000000", "45", "22.6", "0.000", "failed"],
-        ["1", "1000001", "11", "5.6", "0.000", "failed"],
+        ["0", "1000000", "45", "22.6", "0.000", "unhealthy"],
+        ["1", "1000001", "11", "5.6", "0.000", "unhealthy"],
     ]
+    assert "ends: unhealthy 2" in out.splitlines()
     assert "Retention at 10·H: 0.000 [0.000, 0.000] (95% CI)" in out
 
 
@@ -106,3 +112,25 @@ def test_unusable_files_and_ids_are_clear_errors(capsys, tmp_path):
 
 def test_evaluate_is_a_timegen_command():
     assert "evaluate" in build_parser().format_help()
+
+
+def test_the_report_shows_each_lifetimes_end_and_counts_them():
+    """Constructed rows, one per kind of end: the end column and the counts line say so."""
+    rows = [
+        lifetime_row(lifespan=120, end="pole_angle"),
+        lifetime_row(lifespan=90, end="cart_position", episode=1),
+        lifetime_row(lifespan=1000, censored=True, end="max_lifetime", episode=2),
+        lifetime_row(lifespan=40, end="diverged", diverged=True, diverged_at=40, episode=3),
+        lifetime_row(lifespan=7, end="error", error="agent 'a' raised", episode=4),
+        lifetime_row(lifespan=50, episode=5),  # a table written before the end column
+    ]
+    task = get_task("timegen/CartPole-v1")
+    out = format_report(make_table(rows), task, task.protocol).splitlines()
+    assert [line.split("  ")[-1] for line in out[1:7]] == [
+        "pole_angle", "cart_position", "max_lifetime (censored)", "diverged at step 40",
+        "error: agent 'a' raised", "unknown",
+    ]  # fmt: skip
+    assert out[0].split()[-1] == "end"
+    assert out[7] == (
+        "ends: cart_position 1, diverged 1, error 1, max_lifetime 1, pole_angle 1, unknown 1"
+    )
