@@ -1,11 +1,14 @@
 """evaluate(): every path an agent can take gives the same lifetimes table."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from tests.controllers import balancing_params
 from timegen.baselines import make_agent
-from timegen.evaluate import _batched, _identity, _sequential, evaluate
+from timegen.baselines.checkpoint import load_checkpoint
+from timegen.evaluate import AgentError, _batched, _identity, _sequential, evaluate
 
 CARTPOLE = "timegen/CartPole-v1"
 
@@ -35,6 +38,7 @@ def test_a_balancing_snn_is_censored_at_max_lifetime():
     table = evaluate(agent, CARTPOLE, 400, episodes=2, max_lifetime=50_000)
     assert table["censored"].all() and (table["lifespan"] == 50_000).all()
     assert (table["return_within_h"] == 400).all() and (table["return_beyond_h"] == 49_600).all()
+    assert (table["end"] == "max_lifetime").all()  # the cap, not a termination
 
 
 def test_divergence_is_a_failure_at_its_step():
@@ -48,9 +52,10 @@ def test_divergence_is_a_failure_at_its_step():
     batched = _batched(agent, CARTPOLE, ids("ann-hebbian", 2, 1000), 100, 1000, False)
     assert kernel["diverged"].all() and not kernel["censored"].any()
     assert (kernel["lifespan"] == kernel["diverged_at"]).all()
-    assert kernel[["lifespan", "diverged", "diverged_at"]].equals(
-        batched[["lifespan", "diverged", "diverged_at"]]
+    assert kernel[["lifespan", "diverged", "diverged_at", "end"]].equals(
+        batched[["lifespan", "diverged", "diverged_at", "end"]]
     )
+    assert (kernel["end"] == "diverged").all()
 
 
 @pytest.mark.parametrize(
@@ -68,3 +73,41 @@ def test_bad_arguments_are_named(kwargs, message):
     args = {"env_id": CARTPOLE, "horizon": 100, "episodes": 1, **kwargs}
     with pytest.raises((TypeError, ValueError), match=message):
         evaluate(agent, **args)
+
+
+SHIPPED = Path(__file__).resolve().parents[1] / "baselines" / "checkpoints"
+
+
+@pytest.mark.parametrize(
+    ("name", "ends"),
+    [
+        ("ann-oja-ff-h100-s0", {"cart_position"}),  # its cart drifts off every time
+        ("snn-oja-ff-h100-s0", {"pole_angle", "cart_position"}),
+    ],
+)
+def test_the_kernel_and_the_gymnasium_path_end_a_shipped_agent_alike(name, ends):
+    """The compiled kernel (final state) and Gymnasium's env under the numpy network (the
+    recorder) give identical rows, lifespans and ends, for the protocol's seeds."""
+    checkpoint = load_checkpoint(SHIPPED / f"{name}.npz")
+    seed, episodes, cap = 1_000_000, 10, 20_000
+    kernel = evaluate(checkpoint.make_agent(backend="numba"), CARTPOLE, checkpoint.horizon,
+                      episodes, seed, cap, name=name)  # fmt: skip
+    identity = [_identity(name, CARTPOLE, checkpoint.horizon, 0, seed, e, cap)
+                for e in range(episodes)]  # fmt: skip
+    numpy_path = _batched(checkpoint.make_agent(backend="numpy"), CARTPOLE, identity,
+                          checkpoint.horizon, cap, False)  # fmt: skip
+    assert kernel.equals(numpy_path)
+    assert set(kernel["end"]) == ends and kernel["terminated"].all()
+
+
+def test_an_agent_that_raises_is_an_error_row():
+    class Raises:
+        def reset(self, seed):
+            pass
+
+        def act(self, obs):
+            raise RuntimeError("no")
+
+    with pytest.raises(AgentError) as caught:
+        evaluate(Raises(), CARTPOLE, 100, episodes=1, max_lifetime=100)
+    assert caught.value.table["end"].tolist() == ["error"]

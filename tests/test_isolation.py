@@ -307,8 +307,9 @@ def test_isolated_lifetimes_equal_in_process_ones(process, entry, local):
     assert not isolated["error"].any()
     if "random" in entry:
         assert isolated["terminated"].all()  # random CartPole falls within 1000 steps
+        assert set(isolated["end"]) <= {"pole_angle", "cart_position"}
     else:
-        assert isolated["censored"].all()
+        assert isolated["censored"].all() and (isolated["end"] == "max_lifetime").all()
 
 
 def test_a_batchable_agent_without_an_action_space_is_stepped_one_lifetime_at_a_time(process):
@@ -335,6 +336,7 @@ def test_a_failing_batch_ends_every_running_lifetime_at_that_step(what, message)
     table = caught.value.table
     assert len(table) == 3 and (table["lifespan"] == 40).all()
     assert not table["censored"].any() and not table["diverged"].any()
+    assert (table["end"] == "error").all()
     for episode, error in enumerate(table["error"]):
         assert error.startswith(f"agent 'b', episode {episode}, step 40: ")
     assert re.search(message, str(caught.value))
@@ -353,6 +355,7 @@ def test_an_invalid_action_ends_only_its_lifetime(process):
     assert table["lifespan"].tolist() == [300, 25, 300]
     assert table["censored"].tolist() == [True, False, True]
     assert [bool(e) for e in table["error"]] == [False, True, False]
+    assert table["end"].tolist() == ["max_lifetime", "error", "max_lifetime"]
 
 
 @pytest.mark.parametrize(

@@ -5,7 +5,7 @@ import pandas as pd
 import pytest
 
 import timegen  # noqa: F401  (registers the tasks)
-from tests.toy_task import TOY, LivesKTimesH
+from tests.toy_task import TOY, TWO_CAUSES, LivesKTimesH, ToyEnv
 from timegen import metrics
 from timegen.evaluate import evaluate
 from timegen.tasks import HEADLINE, SUITE_HEADLINE, TASKS, Task, get_task, register
@@ -80,6 +80,8 @@ def test_a_registered_toy_task_is_made_and_scored_end_to_end(toy_task):
     assert len(table) == 2 * len(protocol.horizons) * protocol.episodes
     three = table[table["agent"] == "three"]
     assert (three["lifespan"] == 3 * three["horizon"]).all() and three["terminated"].all()
+    assert (three["end"] == "action_0").all()  # the toy's only termination cause
+    assert (table[table["agent"] == "forever"]["end"] == "max_lifetime").all()
     assert (three["return_within_h"] == three["horizon"]).all()
     assert (three["return_beyond_h"] == 2 * three["horizon"]).all()
 
@@ -98,3 +100,44 @@ def test_register_is_idempotent_for_gymnasium(toy_task):
     spec = gym.spec(toy_task.id)
     register(toy_task)
     assert gym.spec(toy_task.id) is spec and isinstance(TASKS[toy_task.id], Task)
+
+
+@pytest.mark.parametrize("task", list(TASKS.values()), ids=list(TASKS))
+def test_every_task_says_why_it_can_terminate(task):
+    """Lifespan tasks end by failing, so they name a cause; a suite task has its base's."""
+    assert task.end_causes or task.kind == "reward"
+    if task.is_suite:
+        base = get_task(task.base_id)
+        assert (task.end_causes, task.end_cause) == (base.end_causes, base.end_cause)
+
+
+def test_the_papers_tasks_name_their_causes():
+    assert get_task("timegen/CartPole-v1").end_causes == ("pole_angle", "cart_position")
+    assert get_task("timegen/Ant-v5").end_causes == ("unhealthy",)
+    assert get_task("timegen/PointMaze_UMaze-v3").end_causes == ()  # continuing
+
+
+def test_terminated_by_asks_the_entry_point_and_checks_its_answer():
+    env = ToyEnv()
+    env.reset()
+    env.step(0)
+    assert TWO_CAUSES.terminated_by(env) == "early"
+    env._steps = 5
+    assert TWO_CAUSES.terminated_by(env) == "late"
+    assert TOY.terminated_by(env) == "action_0"  # one cause: no entry point needed
+    wrong = Task(**{**vars(TWO_CAUSES), "end_causes": ("early", "never")})
+    with pytest.raises(ValueError, match=r"returned 'late', which is not one of the task's"):
+        wrong.terminated_by(env)
+
+
+@pytest.mark.parametrize(
+    ("fields", "message"),
+    [
+        ({"end_causes": ("early", "late"), "end_cause": None}, "end_cause must name"),
+        ({"end_causes": ("horizon",), "end_cause": None}, r"reuse \['horizon'\]"),
+        ({"end_causes": ("", "late")}, r"reuse \[''\]"),
+    ],
+)
+def test_a_task_with_unusable_causes_is_refused(fields, message):
+    with pytest.raises(ValueError, match=message):
+        Task(**{**vars(TWO_CAUSES), **fields})

@@ -132,6 +132,25 @@ def test_recorder_marks_failures_uncensored():
     assert record["return_within_h"] == steps and record["return_beyond_h"] == 0
 
 
+def test_recorder_names_the_end_by_its_task_and_its_step_limit():
+    """Gymnasium's CartPole-v1 is timegen's physics, so timegen's task can name its causes;
+    without a task a termination's cause is unknown (""), the truncations are still named."""
+    drops = lambda obs: 0  # noqa: E731 (pushing left drops the pole)
+    named = LifetimeRecorder(Uncapped(gym.make("CartPole-v1")), task="timegen/CartPole-v1")
+    assert run_episode(named, drops, seed=0)[3]["timegen"]["end"] == "pole_angle"
+    drifts = LifetimeRecorder(Uncapped(gym.make("CartPole-v1")), task="timegen/CartPole-v1")
+    weak = lambda obs: linear_policy(WEAK_GAINS, obs)  # noqa: E731
+    assert run_episode(drifts, weak, seed=1)[3]["timegen"]["end"] == "cart_position"
+    unnamed = LifetimeRecorder(Uncapped(gym.make("CartPole-v1")))
+    assert run_episode(unnamed, drops, seed=0)[3]["timegen"]["end"] == ""
+    at_h = LifetimeRecorder(TrainingHorizon(gym.make("CartPole-v1"), 15))
+    assert run_episode(at_h, balance, seed=0)[3]["timegen"]["end"] == "horizon"
+    capped = LifetimeRecorder(Uncapped(gym.make("CartPole-v1"), max_lifetime=15))
+    assert run_episode(capped, balance, seed=0)[3]["timegen"]["end"] == "max_lifetime"
+    time_limit = LifetimeRecorder(gym.make("CartPole-v1", max_episode_steps=15))
+    assert run_episode(time_limit, balance, seed=0)[3]["timegen"]["end"] == ""
+
+
 def test_recorder_state_is_per_episode():
     env = LifetimeRecorder(TrainingHorizon(gym.make("CartPole-v1"), 15), horizon=15)
     first = run_episode(env, balance, seed=0)[3]["timegen"]

@@ -33,13 +33,25 @@ def make_toy(horizon: int | None = 10, max_lifetime: int = DEFAULT_MAX_LIFETIME,
              training_horizon: int | None = None, perturbation: Any = None) -> gym.Env:  # fmt: skip
     """``timegen-test/Toy-v0``: :class:`ToyEnv` under timegen's horizon wrappers."""
     return apply_horizon(ToyEnv(), horizon, max_lifetime, training_horizon,
-                         perturbation=perturbation)  # fmt: skip
+                         perturbation=perturbation, task=TOY.id)  # fmt: skip
+
+
+def early_or_late(env: ToyEnv) -> str:
+    """The ``end_cause`` of :data:`TWO_CAUSES`: ``early`` before step 3, ``late`` after."""
+    return "early" if env._steps < 3 else "late"
 
 
 TOY = Task(
     "timegen-test/Toy-v0", "lifespan", 10, "tests.toy_task:make_toy",
     horizons=(5, 10), episodes=3, max_lifetime=100, summary="a test's toy lifespan task",
+    end_causes=("action_0",),
 )  # fmt: skip
+TWO_CAUSES = Task(
+    "timegen-test/Toy-TwoCauses-v0", "lifespan", 10, "tests.toy_task:make_toy",
+    horizons=(5,), episodes=1, max_lifetime=100, end_causes=("early", "late"),
+    end_cause="tests.toy_task:early_or_late",
+)  # fmt: skip
+"""Not registered: a task whose terminations have two causes, told apart by its entry point."""
 
 
 class LivesKTimesH:

@@ -8,7 +8,7 @@ from gymnasium.envs.classic_control.cartpole import CartPoleEnv
 from tests.baselines.options import cartpole_options
 from tests.controllers import balancing_params
 from timegen.baselines import make_agent
-from timegen.baselines.kernels import cartpole_lifetimes
+from timegen.baselines.kernels import CartPoleLifetimes, cartpole_lifetimes
 from timegen.baselines.kernels_single import (
     SINGLE_MAX_POPULATION,
     cartpole_lifetimes_single,
@@ -33,7 +33,7 @@ def _population(agent, seed: int) -> np.ndarray:
 
 
 def _assert_same(a, b):
-    for field in ("lifespan", "terminated", "truncated", "diverged"):
+    for field in ("lifespan", "terminated", "truncated", "diverged", "final_state", "causes"):
         np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
 
 
@@ -121,3 +121,29 @@ def test_stdp_overflow_divergence(topology):
     got = cartpole_lifetimes_single(agent, params, horizon=300, seeds=[1, 2, 3, 4])
     _assert_same(ref, got)
     assert got.diverged.any()
+
+
+def test_the_final_state_tells_the_pole_from_the_cart():
+    """A constructed final state per lifetime: pole out, cart out, both, and not terminated."""
+    final = np.array([[0.0, 2.5, -2.5, 2.5], [0, 0, 0, 0], [0.3, 0.0, -0.3, 0.0], [0, 0, 0, 0]])
+    flags = np.array([True, True, True, False])
+    out = CartPoleLifetimes(np.ones(4, np.int64), flags, ~flags, np.zeros(4, bool), final)
+    assert out.causes.tolist() == ["pole_angle", "cart_position", "pole_angle", ""]
+
+
+def test_the_final_state_is_gymnasiums_terminal_state(agent_config):
+    """Replaying the kernel's actions on Gymnasium's CartPoleEnv ends in its final state."""
+    kind, topology, neuron = agent_config
+    agent = make_agent(kind, 4, 2, True, topology, neuron)
+    params = agent.init_population(np.random.default_rng(3), 4)
+    out = cartpole_lifetimes_single(agent, params, None, 1000, seeds=[5, 6, 7, 8],
+                                    record_actions=1000)  # fmt: skip
+    for p, seed in enumerate([5, 6, 7, 8]):
+        if not out.terminated[p]:
+            continue
+        env = CartPoleEnv()
+        env.reset(seed=seed)
+        for action in out.actions[p, : out.lifespan[p]]:
+            env.step(int(action))
+        np.testing.assert_array_equal(env.state, out.final_state[:, p])
+    assert out.terminated.any()

@@ -7,8 +7,13 @@ from gymnasium.envs.classic_control.cartpole import CartPoleEnv as GymCartPoleEn
 from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv as GymCartPoleVectorEnv
 
 import timegen  # noqa: F401
-from tests.controllers import BALANCING_GAINS, WEAK_GAINS, lifespan_on_gymnasium
-from timegen.envs.cartpole import CartPoleVectorEnv
+from tests.controllers import BALANCING_GAINS, WEAK_GAINS, lifespan_on_gymnasium, linear_policy
+from timegen.envs.cartpole import (
+    THETA_THRESHOLD,
+    X_THRESHOLD,
+    CartPoleVectorEnv,
+    end_causes_of_states,
+)
 from timegen.lifetimes import row_from_record
 
 
@@ -174,3 +179,97 @@ def test_vector_env_rejects_bad_actions():
     env.reset(seed=0)
     with pytest.raises(ValueError, match=r"action must be an int array of shape \(2,\)"):
         env.step(np.array([0, 2]))
+
+
+# ---------------------------------------------------------------- why a lifetime ended
+
+THETA_BEYOND, X_BEYOND = 0.2095, 2.4001  # just past Gymnasium's 12° (0.20944 rad) and 2.4
+
+
+@pytest.mark.parametrize(
+    ("state", "end"),
+    [
+        ((0.0, 0.0, THETA_BEYOND, 0.0), "pole_angle"),
+        ((0.0, 0.0, -THETA_BEYOND, 0.0), "pole_angle"),
+        ((X_BEYOND, 0.0, 0.0, 0.0), "cart_position"),
+        ((-X_BEYOND, 0.0, 0.1, 0.0), "cart_position"),
+        ((X_BEYOND, 0.0, -THETA_BEYOND, 0.0), "pole_angle"),  # both: the pole is named
+        ((2.4, 0.0, 0.2094, 0.0), ""),  # at the thresholds: not terminated
+    ],
+)
+def test_end_cause_of_a_constructed_terminal_state(state, end):
+    column = np.array(state, dtype=np.float64).reshape(4, 1)
+    assert end_causes_of_states(column).tolist() == [end]
+
+
+def test_the_thresholds_are_gymnasiums():
+    gymnasium = GymCartPoleEnv()
+    read = (gymnasium.x_threshold, gymnasium.theta_threshold_radians)
+    assert read == (X_THRESHOLD, THETA_THRESHOLD)
+    assert abs(THETA_THRESHOLD - 0.2095) < 1e-4  # 12° in radians
+
+
+# one step from these states: x + 0.02·ẋ and θ + 0.02·θ̇ cross exactly the named thresholds
+ONE_STEP_FROM = {
+    "pole_angle": (0.0, 0.0, 0.2, 1.0),  # θ 0.2 -> 0.22, x stays 0
+    "cart_position": (2.39, 1.0, 0.0, 0.0),  # x 2.39 -> 2.41, θ stays small
+    "both": (-2.39, -1.0, -0.2, -1.0),  # both cross: the pole is named
+}
+
+
+@pytest.mark.parametrize("which", ONE_STEP_FROM)
+def test_scalar_and_vector_envs_name_the_cause_of_a_constructed_state(which):
+    expected = "cart_position" if which == "cart_position" else "pole_angle"
+    state = np.array(ONE_STEP_FROM[which])
+    scalar = gym.make("timegen/CartPole-v1", horizon=None)
+    scalar.reset(seed=0)
+    scalar.unwrapped.state = state.copy()
+    _, _, terminated, _, info = scalar.step(0)
+    assert terminated and info["timegen"]["end"] == expected
+    assert info["timegen"]["lifespan"] == 1
+    vec = CartPoleVectorEnv(num_envs=2, horizon=None)
+    vec.reset(seed=0)
+    vec.state[:, 0] = state
+    _, _, terminated, _, info = vec.step(np.array([0, 0]))
+    assert terminated.tolist() == [True, False]
+    assert info["timegen"][0]["end"] == expected and info["timegen"][1] is None
+
+
+@pytest.mark.parametrize(
+    ("gains", "end"), [(WEAK_GAINS, "cart_position"), (0 * WEAK_GAINS, "pole_angle")]
+)
+def test_vector_and_scalar_envs_end_a_lifetime_alike(gains, end):
+    """Same seeds, same controller: the same lifespan and end; the weak controller lets the
+    cart drift off the track, pushing left always drops the pole."""
+    for seed in range(3):
+        vec = CartPoleVectorEnv(num_envs=1, horizon=None)
+        scalar = gym.make("timegen/CartPole-v1", horizon=None)
+        a, _ = vec.reset(seed=seed)
+        b, _ = scalar.reset(seed=seed)
+        for _ in range(100_000):
+            action = linear_policy(gains, b)
+            a, _, ta, _, info = vec.step(np.array([action]))
+            b, _, tb, _, record = scalar.step(action)
+            np.testing.assert_array_equal(a[0], b)
+            if tb:
+                break
+        assert ta[0] and tb
+        assert info["timegen"][0]["end"] == record["timegen"]["end"] == end
+        assert info["timegen"][0]["lifespan"] == record["timegen"]["lifespan"]
+
+
+def test_truncation_ends_at_the_horizon_or_the_cap():
+    env = gym.make_vec("timegen/CartPole-v1", num_envs=2, horizon=[3, None], max_lifetime=5)
+    obs, _ = env.reset(seed=0)
+    ended = {}
+    for _ in range(5):
+        obs, _, _, truncated, info = env.step((obs @ BALANCING_GAINS > 0).astype(np.int64))
+        for i in np.flatnonzero(truncated):
+            ended.setdefault(int(i), info["timegen"][i]["end"])
+    assert ended == {0: "horizon", 1: "max_lifetime"}
+    for horizon, cap, end in [(3, 100, "horizon"), (None, 3, "max_lifetime")]:
+        scalar = gym.make("timegen/CartPole-v1", horizon=horizon, max_lifetime=cap)
+        obs, _ = scalar.reset(seed=0)
+        for _ in range(3):
+            obs, _, _, truncated, info = scalar.step(linear_policy(BALANCING_GAINS, obs))
+        assert truncated and info["timegen"]["end"] == end and info["timegen"]["censored"]

@@ -239,3 +239,58 @@ def test_vector_ant_without_mujoco_batch_names_the_version_needed(monkeypatch):
     monkeypatch.setitem(sys.modules, "mujoco.batch", None)  # as on mujoco < 4
     with pytest.raises(ImportError, match="mujoco >= 4"):
         AntVectorEnv(num_envs=1)
+
+
+# ---------------------------------------------------------------- why a lifetime ended
+
+UNHEALTHY_QPOS = {
+    "timegen/InvertedPendulum-v5": {1: 0.5},  # pole at 0.5 rad, beyond 0.2
+    "timegen/InvertedDoublePendulum-v5": {1: 1.5},  # first pole nearly flat: tip below 1 m
+    "timegen/Hopper-v5": {2: 1.0},  # torso angle 1 rad, beyond 0.2
+    "timegen/Ant-v5": {2: 1.5},  # torso 1.5 m high, above 1.0
+}
+"""A constructed state per MuJoCo task that Gymnasium v5 calls unhealthy one step later."""
+
+
+@pytest.mark.parametrize("env_id", MUJOCO_IDS)
+def test_a_constructed_unhealthy_state_ends_as_unhealthy(env_id):
+    env = gym.make(env_id, horizon=None, max_lifetime=100)
+    zero = np.zeros(env.action_space.shape, env.action_space.dtype)
+    env.reset(seed=0)
+    _, _, terminated, _, _ = env.step(zero)
+    assert not terminated  # from its reset state the task is healthy
+    env.reset(seed=0)
+    base = env.unwrapped
+    qpos = base.data.qpos.copy()
+    for index, value in UNHEALTHY_QPOS[env_id].items():
+        qpos[index] = value
+    base.set_state(qpos, base.data.qvel.copy())
+    _, _, terminated, _, info = env.step(zero)
+    assert terminated and info["timegen"]["end"] == "unhealthy"
+    assert get_task(env_id).end_causes == ("unhealthy",)
+
+
+def test_vector_ant_ends_an_unhealthy_lifetime_as_the_scalar_id_does():
+    """A healthy range below the torso's starting height (0.75 m): unhealthy at step 1."""
+    kwargs = {"horizon": None, "max_lifetime": 100, "healthy_z_range": (0.2, 0.5)}
+    vec = AntVectorEnv(num_envs=2, **kwargs)
+    scalar = gym.make("timegen/Ant-v5", **kwargs)
+    vec.reset(seed=3)
+    scalar.reset(seed=4)
+    action = np.zeros((2, 8))
+    _, _, vec_terminated, _, info = vec.step(action)
+    _, _, terminated, _, record = scalar.step(action[1])
+    assert terminated and vec_terminated.all()
+    assert info["timegen"][1]["end"] == record["timegen"]["end"] == "unhealthy"
+    assert info["timegen"][1]["lifespan"] == record["timegen"]["lifespan"] == 1
+
+
+def test_vector_ant_truncations_end_at_the_horizon_or_the_cap():
+    vec = AntVectorEnv(num_envs=2, horizon=[None, 4], max_lifetime=6)
+    vec.reset(seed=0)
+    ended = {}
+    for _ in range(6):
+        _, _, _, truncated, info = vec.step(np.zeros((2, 8)))
+        for i in np.flatnonzero(truncated):
+            ended.setdefault(int(i), info["timegen"][i]["end"])
+    assert ended == {1: "horizon", 0: "max_lifetime"}
