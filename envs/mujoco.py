@@ -3,6 +3,8 @@
 The scalar entry points build Gymnasium's own environment classes directly (not through
 ``gym.make``, so no ``TimeLimit`` is added) and wrap them with
 :func:`timegen.wrappers.apply_horizon`; dynamics, rewards and termination are Gymnasium's.
+Gymnasium v5 terminates each of them one way, when it is "unhealthy", so a terminated
+lifetime's ``end`` is ``unhealthy`` (the task table's only cause of each).
 
 :class:`AntVectorEnv` steps a population of Ants in one ``mujoco.batch.Batch`` call on a
 thread pool and reproduces Gymnasium's Ant-v5 bit for bit (see its docstring). It stays

@@ -89,7 +89,8 @@ class RunsLifetimes(Protocol):
     def run_lifetimes(self, env_id: str, horizon: int, seeds: Sequence[int],
                       max_lifetime: int) -> list[dict[str, Any]] | None:  # fmt: skip
         """Records (:func:`timegen.lifetimes.unit_reward_record` / the recorder's) of one
-        uncapped lifetime per seed, or None when this agent cannot run ``env_id``."""
+        uncapped lifetime per seed, each with its ``end`` (the task's termination cause,
+        ``max_lifetime`` or ``diverged``), or None when this agent cannot run ``env_id``."""
         ...
 
 

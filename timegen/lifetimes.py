@@ -32,13 +32,15 @@ leaderboard) reads only this table. Columns:
 ``checkpoint_returns`` JSON list of the cumulative return at those steps
 =====================  ======================================================================
 
-Tables written before the perturbation columns existed read back with ``""`` and ``-1``.
+Tables written before the perturbation columns existed read back with ``""`` and ``-1``,
+before ``end`` existed with ``""`` (its vocabulary and rules: :mod:`timegen.ends`).
 
 A *record* is what a recorder measured of one lifetime, under the table's own column names
 (:data:`RECORD_COLUMNS`, checkpoints as arrays). Every producer builds its records with
-:func:`lifetime_record` (the scalar recorder, the vector envs, :func:`unit_reward_record`)
-and every row comes from one record and the lifetime's identity through
-:func:`row_from_record`.
+:func:`lifetime_record` (the scalar recorder, the vector envs, :func:`unit_reward_record`),
+each saying why its lifetime ended (``end``), and every row comes from one record and the
+lifetime's identity through :func:`row_from_record` (:mod:`timegen.evaluate` sets ``end``
+to ``diverged`` or ``error`` on the rows of lifetimes it stopped).
 """
 
 from __future__ import annotations
