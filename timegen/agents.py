@@ -15,7 +15,10 @@ runtime-checkable :class:`~typing.Protocol`, never against a class or an id):
 - :class:`RunsLifetimes`: ``run_lifetimes(...)`` runs whole unperturbed lifetimes itself
   (e.g. network, plasticity and physics in one compiled loop) and returns their records, or
   None for an env it cannot run. The results must equal the rollout's; only in-process
-  agents are asked (an isolated third-party agent cannot report its own lifespan).
+  agents are asked (an isolated third-party agent cannot report its own lifespan);
+- :class:`Freezable`: ``frozen()`` returns the agent's *frozen twin*, the same agent with
+  its plasticity switched off (the control every plastic agent is reported beside;
+  ``load_agent(..., frozen=True)`` asks for it).
 
 **Agent kinds** (``kind = "ann-oja"`` in a submission) come from packages through the
 ``timegen.agents`` entry-point group; each entry is an :class:`AgentKinds` object that names
@@ -93,6 +96,15 @@ class RunsLifetimes(Protocol):
         ...
 
 
+@runtime_checkable
+class Freezable(Protocol):
+    """An agent with a frozen twin: the same parameters with plasticity switched off."""
+
+    def frozen(self) -> Agent:
+        """A new agent equal to this one except that it never changes its weights."""
+        ...
+
+
 class AgentLoadError(ValueError):
     """A checkpoint could not be read or does not match what the submission says."""
 
@@ -122,12 +134,22 @@ def agent_kinds() -> dict[str, AgentKinds]:
 
 
 def load_agent(kind: str, checkpoint: Path, env_id: str, horizon: int,
-               expect: Mapping[str, Any] | None = None) -> Agent:  # fmt: skip
-    """Load an agent of a registered ``kind`` from ``checkpoint`` (see :class:`AgentKinds`)."""
+               expect: Mapping[str, Any] | None = None, frozen: bool = False) -> Agent:  # fmt: skip
+    """Load an agent of a registered ``kind`` from ``checkpoint`` (see :class:`AgentKinds`);
+    ``frozen``: its frozen twin (:class:`Freezable`; an agent that offers none is an
+    :class:`AgentLoadError`)."""
     providers = agent_kinds()
     if kind not in providers:
         raise AgentLoadError(f"unknown agent kind {kind!r}; choose from {sorted(providers)}")
-    return providers[kind].load(kind, Path(checkpoint), env_id, horizon, expect or {})
+    agent = providers[kind].load(kind, Path(checkpoint), env_id, horizon, expect or {})
+    if not frozen:
+        return agent
+    if not isinstance(agent, Freezable):
+        raise AgentLoadError(
+            f"{checkpoint}: agent kind {kind!r} offers no frozen twin (its agent has no "
+            "frozen() method), so it cannot be evaluated with plasticity switched off"
+        )
+    return agent.frozen()
 
 
 __all__ = [
@@ -136,6 +158,7 @@ __all__ = [
     "AgentLoadError",
     "Batchable",
     "BatchedAgent",
+    "Freezable",
     "ReportsFailures",
     "RunsLifetimes",
     "agent_kinds",

@@ -8,7 +8,10 @@ and prints each lifetime and the task's headline with 95% CIs (the same numbers
 indefinite fraction and the Kaplan–Meier median of L/H, for reward tasks the retention at
 10·H (a perturbation-suite ``--env`` gives the suite's headline). The defaults are the
 task's protocol (episodes, ``max_lifetime``, seeds), so the lifetimes are those a
-submission of this checkpoint would be scored on. Nothing is written.
+submission of this checkpoint would be scored on. ``--frozen`` evaluates the checkpoint's
+*frozen twin* instead: the same θ with every plasticity rate set to 0
+(:meth:`timegen.baselines.agents.PlasticAgent.frozen`), named e.g. ``ann-oja-ff (frozen)``,
+on the same seeds, so the two runs show what plasticity does. Nothing is written.
 """
 
 from __future__ import annotations
@@ -58,6 +61,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="environment seed of episode 0, episode e uses S + e (default: the protocol's, "
         "1,000,000)",
     )  # fmt: skip
+    parser.add_argument(
+        "--frozen", action="store_true",
+        help="evaluate the frozen twin: the same parameters with every plasticity rate set "
+        "to 0 (the control for what plasticity does)",
+    )  # fmt: skip
 
 
 def _fail(message: str) -> int:
@@ -98,19 +106,36 @@ def run(args: argparse.Namespace) -> int:
     )
     kind = checkpoint.spec.kind
     try:
-        agent = load_agent(kind, args.checkpoint, task.trained_on, horizon)
+        agent = load_agent(kind, args.checkpoint, task.trained_on, horizon, frozen=args.frozen)
     except AgentLoadError as exc:
         return _fail(str(exc))
+    name = agent_name(checkpoint, args.frozen)
     last = protocol.seed + protocol.episodes - 1
-    print(f"{args.checkpoint}: {kind} ({checkpoint.spec.topology}) trained on "
-          f"{checkpoint.env_id} at H = {horizon}; {protocol.episodes} lifetimes on {task.id} "
-          f"(seeds {protocol.seed}..{last}), each capped at {protocol.max_lifetime:,} steps ...",
-          flush=True)  # fmt: skip
+    print(f"{args.checkpoint}: {name} trained on {checkpoint.env_id} at H = {horizon}"
+          f"{_frozen_note(checkpoint) if args.frozen else ''}; {protocol.episodes} lifetimes "
+          f"on {task.id} (seeds {protocol.seed}..{last}), each capped at "
+          f"{protocol.max_lifetime:,} steps ...", flush=True)  # fmt: skip
     table = evaluate(agent, task.id, horizon, protocol.episodes, protocol.seed,
-                     protocol.max_lifetime, name=kind)  # fmt: skip
+                     protocol.max_lifetime, name=name)  # fmt: skip
     print(format_report(table, task, protocol))
     print(f"wall time {time.perf_counter() - start:.1f} s")
     return 1 if table["error"].fillna("").astype(bool).any() else 0
+
+
+def agent_name(checkpoint: Checkpoint, frozen: bool = False) -> str:
+    """The agent's name in the output: ``<kind>-<topology>``, with `` (frozen)`` for the
+    frozen twin (e.g. ``ann-oja-ff (frozen)``)."""
+    name = f"{checkpoint.spec.kind}-{checkpoint.spec.topology}"
+    return f"{name} (frozen)" if frozen else name
+
+
+def _frozen_note(checkpoint: Checkpoint) -> str:
+    """What ``--frozen`` changed: how many of θ's entries are rates, now 0."""
+    mask = checkpoint.make_agent().rate_mask
+    if not mask.any():
+        return f", frozen twin ({checkpoint.spec.kind} is static: no rates, the same agent)"
+    rates = f"{int(mask.sum()):,} plasticity rates of {mask.size:,} parameters"
+    return f", frozen twin: its {rates} set to 0"
 
 
 def _fmt(value: Any, spec: str) -> str:

@@ -12,8 +12,11 @@ import re
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from timegen.baselines.agents import make_agent
+from timegen.baselines.checkpoint import load_checkpoint, save_checkpoint
 from timegen.cli import build_parser, main
 
 SHIPPED = Path(__file__).resolve().parents[2] / "baselines" / "checkpoints"
@@ -106,3 +109,30 @@ def test_unusable_files_and_ids_are_clear_errors(capsys, tmp_path):
 
 def test_evaluate_is_a_timegen_command():
     assert "evaluate" in build_parser().format_help()
+
+
+def test_frozen_evaluates_the_twin_and_says_so(capsys):
+    """ann-oja-ff-h800-s0 falls after 18,698 and 18,085 steps plastic; its frozen twin
+    balances past 30,000 on the same seeds."""
+    checkpoint = SHIPPED / "ann-oja-ff-h800-s0.npz"
+    args = (checkpoint, "--episodes", 2, "--max-lifetime", 30_000)
+    code, rows, out = evaluate(capsys, *args)
+    assert code == 0 and "(frozen)" not in out
+    assert [(r[1], r[2], r[-1]) for r in rows] == [("1000000", "18698", "failed"),
+                                                   ("1000001", "18085", "failed")]  # fmt: skip
+    code, rows, out = evaluate(capsys, *args, "--frozen")
+    assert code == 0
+    assert "ann-oja-ff (frozen) trained on timegen/CartPole-v1 at H = 800" in out
+    assert "its 1,216 plasticity rates of 2,432 parameters set to 0" in out  # Oja: one α each
+    assert [(r[1], r[2]) for r in rows] == [("1000000", "30000"), ("1000001", "30000")]
+    assert all(r[-1].startswith("censored") for r in rows)
+
+
+def test_frozen_on_a_static_kind_says_it_is_the_same_agent(tmp_path, capsys):
+    spec = load_checkpoint(CARTPOLE_H100).spec
+    static = make_agent("ann-static", spec.obs_dim, spec.action_dim, True)
+    path = save_checkpoint(tmp_path / "static.npz", static, np.zeros(static.num_params),
+                           "timegen/CartPole-v1", 100)  # fmt: skip
+    code, rows, out = evaluate(capsys, path, "--episodes", 1, "--max-lifetime", 50, "--frozen")
+    assert code == 0 and len(rows) == 1
+    assert "ann-static is static: no rates, the same agent" in out
