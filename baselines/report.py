@@ -17,9 +17,12 @@ def format_report(report: dict[str, Any]) -> str:
     """The results as a short text table, then what they say, in plain words."""
     lines = []
     unjudged = report.get("cells_unjudged", 0) == report.get("cells") and report.get("cells")
+    yardsticks = report.get("yardsticks", [])
     for row in report["by_horizon"]:
         mark = ""
-        if not unjudged and row.get("cells") and row.get("cells_reached_h") != row["cells"]:
+        trained = row["agent"] not in yardsticks
+        if (trained and not unjudged and row.get("cells")
+                and row.get("cells_reached_h") != row["cells"]):  # fmt: skip
             mark = f"  (reached H: {row['cells_reached_h']} of {row['cells']} cells)"
         if "mean_lifespan" in row:
             lines.append(
@@ -50,6 +53,7 @@ def format_report(report: dict[str, Any]) -> str:
             f"{abs(fit['B']):.0f}  "
             f"(A 95% CI [{fit['A_low']:.2f}, {fit['A_high']:.2f}], R² {fit['r2']:.2f}{note})"
         )
+    lines += control_lines(report)
     lines += ["", *plain_words(report)]
     lines.append(
         f"wall time {report['wall_seconds_this_invocation']:.0f} s "
@@ -59,11 +63,105 @@ def format_report(report: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def control_lines(report: dict[str, Any]) -> list[str]:
+    """The controls, one line per configuration × H: plastic beside frozen twin
+    (``plasticity``), then the best θ beside the mean θ (``best``)."""
+    lines = []
+    plasticity, best = report.get("plasticity", []), report.get("best", [])
+    if plasticity:
+        lines.append("What plasticity does (the same θ plastic and frozen, same seeds; "
+                     "plasticity.csv):")  # fmt: skip
+    for row in plasticity:
+        lines.append(
+            f"{row['agent']:>14} H={row['horizon']:>5}  median lifespan plastic "
+            f"{row['plastic_median_lifespan']:>12,.0f}, frozen "
+            f"{row['frozen_median_lifespan']:>12,.0f}"
+            f"  plastic/frozen {row['plastic_over_frozen']:6.2f}  censored "
+            f"{row['plastic_censored']:.0%} (cap {row['plastic_cap']:,}) / "
+            f"{row['frozen_censored']:.0%} (cap {row['frozen_cap']:,})"
+            + _reward_note(row, ("plastic", "frozen"))
+        )
+    if best:
+        lines.append("The best θ beside the mean θ (the headline; best.csv):")
+    for row in best:
+        lines.append(
+            f"{row['agent']:>14} H={row['horizon']:>5}  median lifespan best "
+            f"{row['best_median_lifespan']:>12,.0f}, mean {row['mean_median_lifespan']:>12,.0f}"
+            f"  best/mean {row['best_over_mean']:6.2f}" + _reward_note(row, ("best", "mean"))
+        )
+    return lines
+
+
+def _reward_note(row: dict[str, Any], names: tuple[str, str]) -> str:
+    """A reward task's in-horizon reward rate and ``retention_10`` of both sides ('' for a
+    lifespan task's row)."""
+    if f"{names[0]}_reward_rate_within_h" not in row:
+        return ""
+    rates = " / ".join(f"{row[f'{n}_reward_rate_within_h']:.3f}" for n in names)
+    kept = " / ".join(f"{row[f'{n}_retention_10']:.2f}" for n in names)
+    return f"  reward/step in H {rates}  retention 10H {kept}"
+
+
+def _every_h(rows: list[dict[str, Any]], ratio: str) -> dict[str, list[str]]:
+    """Configurations whose ``ratio`` is above 1 at every H, below 1 at every H, or
+    neither (``above``, ``below``, ``mixed``)."""
+    by_agent: dict[str, list[float]] = {}
+    for row in rows:
+        by_agent.setdefault(row["agent"], []).append(row[ratio])
+    found: dict[str, list[str]] = {"above": [], "below": [], "mixed": []}
+    for agent, ratios in by_agent.items():
+        side = ("above" if all(r > 1 for r in ratios)
+                else "below" if all(r < 1 for r in ratios) else "mixed")  # fmt: skip
+        found[side].append(agent)
+    return found
+
+
+def controls_in_words(report: dict[str, Any]) -> list[str]:
+    """The yardsticks, what plasticity does and how the best θ compares, in plain words."""
+    lines = []
+    yardsticks = report.get("yardsticks", [])
+    rows = [r for r in report["by_horizon"] if r["agent"] in yardsticks]
+    for name in yardsticks:
+        mine = [r for r in rows if r["agent"] == name]
+        if mine and "median_lifespan" in mine[0]:
+            values = ", ".join(f"{r['median_lifespan']:,.0f}" for r in mine)
+            lines.append(f"Yardstick {name} ({mine[0]['n']} independent lifetimes per H): "
+                         f"median lifespan {values} steps at H = "
+                         f"{', '.join(str(r['horizon']) for r in mine)}")  # fmt: skip
+        elif mine:
+            values = ", ".join(f"{r['reward_rate_within_h']:.3f}" for r in mine)
+            lines.append(f"Yardstick {name} ({mine[0]['n']} independent lifetimes per H): "
+                         f"reward/step within H {values} at H = "
+                         f"{', '.join(str(r['horizon']) for r in mine)}")  # fmt: skip
+    if report.get("plasticity"):
+        found = _every_h(report["plasticity"], "plastic_over_frozen")
+        lines.append(
+            "What plasticity does (median lifespan, plastic over frozen twin): longer with "
+            f"plasticity at every H: {', '.join(found['above']) or 'none'}; shorter at every "
+            f"H (the frozen twin outlives it): {', '.join(found['below']) or 'none'}; "
+            f"neither: {', '.join(found['mixed']) or 'none'}"
+        )
+    if report.get("best"):
+        found = _every_h(report["best"], "best_over_mean")
+        lines.append(
+            "The best θ beside the mean θ (the headline stays the mean): the best lives longer "
+            f"at every H: {', '.join(found['above']) or 'none'}; shorter at every H: "
+            f"{', '.join(found['below']) or 'none'}; neither: {', '.join(found['mixed']) or 'none'}"
+        )
+    missing = report.get("cells_without_best", [])
+    if missing:
+        lines.append(f"{len(missing)} of {report['cells']} cells have no best checkpoint: their "
+                     "best θ was not evaluated")  # fmt: skip
+    return lines
+
+
 def plain_words(report: dict[str, Any]) -> list[str]:
     """Which agents outlive their horizon, which are indefinite, and the verdict on each of
     the paper's claims (the Quickstart's last lines)."""
     lines = []
-    rows = [r for r in report["by_horizon"] if "indefinite_fraction" in r]
+    yardsticks = report.get("yardsticks", [])
+    rows = [r for r in report["by_horizon"]
+            if "indefinite_fraction" in r and r["agent"] not in yardsticks]  # fmt: skip
     if rows:
         cap = report["settings"]["max_lifetime"]
         by_agent: dict[str, list[dict[str, Any]]] = {}
@@ -100,6 +198,7 @@ def plain_words(report: dict[str, Any]) -> list[str]:
         lines.append(
             f"Extensions, not in the paper (no verdict reads them): {', '.join(extensions)}"
         )
+    lines += controls_in_words(report)
     lines.append("What this says about the paper's claims:")
     found = [Verdict(**v) for v in report.get("verdicts", [])]
     for claim in by_claim(found):
@@ -111,4 +210,4 @@ def plain_words(report: dict[str, Any]) -> list[str]:
     return lines
 
 
-__all__ = ["format_report", "plain_words"]
+__all__ = ["control_lines", "controls_in_words", "format_report", "plain_words"]

@@ -8,14 +8,27 @@ Ant at horizons 250, 500, 1000 (Figures 6-7, cumulative reward over time).
 A *cell* is one (agent kind, topology, horizon, training seed): train with ES
 (:func:`timegen.baselines.agent_training.train_agent`, in-process) until the population's mean
 fitness reaches ``stop_at``·H in ``patience`` consecutive generations or ``generations`` have
-run, then evaluate the trained mean parameters θ for ``episodes`` uncapped lifetimes. Every
-cell records whether it reached H and after how many generations (``cells.csv``); cells that
-did not are kept and shown, but the horizon regression and the verdicts
-(:mod:`timegen.baselines.verdicts`) use only those that did. Cells are independent jobs spread
-over the executor (:mod:`timegen.jobs`); a finished cell leaves ``cells/<cell>.csv`` and is
-skipped when the command is run again, an interrupted one resumes its ES run. The ES
-settings of a grid are an :class:`~timegen.baselines.es.ESHyperParams`
-(:data:`~timegen.baselines.training.RECIPE` unless the grid says otherwise).
+run, then evaluate it three ways (:data:`EVALUATIONS`), each for ``episodes`` uncapped
+lifetimes on the same seeds: the trained mean parameters θ (the headline,
+``cells/<cell>.csv``), the frozen twin of that θ (plasticity rates 0, capped at
+``frozen_max_lifetime``; ``cells/<cell>-frozen.csv``) and the best candidate θ ES kept
+(``agent_best.npz``; ``cells/<cell>-best.csv``). Every cell records whether it reached H and
+after how many generations (``cells.csv``); cells that did not are kept and shown, but the
+horizon regression and the verdicts (:mod:`timegen.baselines.verdicts`) use only those that
+did. Beside the cells, the yardsticks (:mod:`timegen.baselines.yardsticks`: random and
+constant actions) live ``yardstick_episodes`` independent lifetimes at every horizon.
+
+Cells are independent jobs spread over the executor (:mod:`timegen.jobs`). Results are
+append-only: a cell is done when all its files exist (a missing best checkpoint is said and
+skipped), a rerun evaluates only what is missing (an interrupted training resumes its ES
+run; a trained one is not trained again). The ES settings of a grid are an
+:class:`~timegen.baselines.es.ESHyperParams` (:data:`~timegen.baselines.training.RECIPE`
+unless the grid says otherwise).
+
+Outputs: ``lifetimes.csv`` (the plastic mean θ and the yardsticks), ``lifetimes_frozen.csv``
+and ``lifetimes_best.csv`` (same columns and agent names, so every metric applies to each),
+``plasticity.csv`` / ``.md`` (plastic vs frozen) and ``best.csv`` / ``.md`` (best vs mean),
+:mod:`timegen.baselines.controls`, beside the results, regression, verdicts and figures.
 
 :func:`run_experiment` reports its silent phases through ``say`` (one line before the cells,
 whose first run compiles the kernels, and one before the tables and figures, whose bootstrap
@@ -34,17 +47,17 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
 from timegen import metrics, plots
-from timegen.baselines import verdicts
-from timegen.baselines.agent_training import TrainConfig, train_agent
+from timegen.baselines import controls, verdicts
+from timegen.baselines.agent_training import AGENT_FILES, TrainConfig, train_agent
+from timegen.baselines.agents import PlasticAgent
 from timegen.baselines.checkpoint import load_checkpoint
 from timegen.baselines.es import ESHyperParams
 from timegen.baselines.training import RECIPE
-from timegen.baselines.yardsticks import BASELINE_AGENTS, run_yardstick
+from timegen.baselines.yardsticks import BASELINE_AGENTS, run_yardstick, yardstick_file
 from timegen.evaluate import evaluate
 from timegen.files import write_atomic
 from timegen.jobs import iter_jobs
@@ -82,6 +95,19 @@ class Experiment:
     shipped: bool = False
     """Evaluate the checkpoints shipped in ``timegen/baselines/checkpoints`` instead of
     training (what the README's Quickstart runs)."""
+    frozen_max_lifetime: int | None = None
+    """Cap of the frozen twins' lifetimes (None: ``max_lifetime``; never above it,
+    :attr:`frozen_cap`). The full CartPole grid caps them at 10⁶: frozen ANNs balance to any
+    cap, and 144 cells × 5 lifetimes of 10⁷ steps would take hours on 2 cores."""
+    yardstick_episodes: int = 20
+    """Independent lifetimes of each yardstick (random, constant action) at each horizon:
+    20 give a bootstrap CI of their mean that a trained agent can be told apart from, in
+    seconds on CartPole and about a minute for the Ant's 10⁴-step static lifetimes."""
+
+    @property
+    def frozen_cap(self) -> int:
+        """The frozen twins' cap: ``frozen_max_lifetime``, at most ``max_lifetime``."""
+        return min(self.max_lifetime, self.frozen_max_lifetime or self.max_lifetime)
 
     def cells(self) -> list[Cell]:
         """Every (kind, topology, horizon, seed) of the grid."""
@@ -132,6 +158,7 @@ CARTPOLE = Experiment(
     generations=300,  # at most: a cell stops once it reached H
     episodes=5,
     max_lifetime=10_000_000,  # the paper's 10⁷ steps
+    frozen_max_lifetime=1_000_000,  # the frozen ANNs balance to any cap: 10⁷ would take hours
 )
 CARTPOLE_QUICK = replace(
     CARTPOLE,
@@ -210,12 +237,76 @@ def shipped_training(cell: Cell) -> dict[str, Any]:
     }
 
 
-def run_cell(job: tuple[Cell, str, str]) -> dict[str, Any]:
-    """Train one cell (resuming an interrupted run) and evaluate it; returns its timings and
-    the source commit it ran at (the job's third item: a grid resumed later may span
-    commits)."""
-    cell, out_text, commit = job
-    out = Path(out_text)
+EVALUATIONS = {"mean": "", "frozen": "-frozen", "best": "-best"}
+"""A cell's evaluations, each with the suffix of its file ``cells/<cell><suffix>.csv``: the
+plastic mean θ (the headline), its frozen twin, the plastic best θ."""
+LIFETIMES = {
+    "mean": "lifetimes.csv",
+    "frozen": "lifetimes_frozen.csv",
+    "best": "lifetimes_best.csv",
+}
+"""The lifetimes table of each evaluation in the run folder (the mean's holds the yardsticks
+too)."""
+CONTROLS = {
+    "plasticity": (
+        ("plastic", "frozen"),
+        "What plasticity does: every trained agent (its mean θ) plastic and as its frozen twin "
+        "(plasticity rates 0), on the same seeds. 95 % CIs resample trained agents, then "
+        "lifetimes within them; the ratio compares both at the lower of their caps.",
+    ),
+    "best": (
+        ("best", "mean"),
+        "The best θ ES evaluated beside the mean θ (the headline), on the same seeds. 95 % "
+        "CIs resample trained agents, then lifetimes within them.",
+    ),
+}
+"""The control tables of a run (``<name>.csv``, ``<name>.md``): which evaluations they set
+side by side (:func:`timegen.baselines.controls.comparison`) and their caption."""
+
+
+def cell_file(out: Path, cell: Cell, evaluation: str) -> Path:
+    """Where one evaluation of a cell is kept (:data:`EVALUATIONS`)."""
+    return out / "cells" / f"{cell.name}{EVALUATIONS[evaluation]}.csv"
+
+
+def timing_file(out: Path, cell: Cell) -> Path:
+    """A cell's training and evaluation record (written once it is trained)."""
+    return out / "cells" / f"{cell.name}.json"
+
+
+def mean_checkpoint(cell: Cell, out: Path) -> Path:
+    """The cell's mean θ: the shipped checkpoint, or the run's copy of ES's mean."""
+    if cell.experiment.shipped:
+        return shipped_checkpoints() / f"{cell.name}.npz"
+    return out / "checkpoints" / f"{cell.name}.npz"
+
+
+def best_checkpoint(cell: Cell, out: Path) -> Path:
+    """The cell's best θ: the shipped ``<cell>-best.npz``, or the ES run's
+    ``agent_best.npz`` (the best candidate it evaluated)."""
+    if cell.experiment.shipped:
+        return shipped_checkpoints() / f"{cell.name}-best.npz"
+    return out / "runs" / cell.name / AGENT_FILES["best"]
+
+
+def lacks_best(cell: Cell, out: Path) -> bool:
+    """Whether the cell is trained (or shipped) but has no best checkpoint to evaluate."""
+    trained = cell.experiment.shipped or timing_file(out, cell).exists()
+    return trained and not best_checkpoint(cell, out).exists()
+
+
+def pending(cell: Cell, out: Path) -> list[str]:
+    """The cell's evaluations whose file is missing (:data:`EVALUATIONS`), less the best θ's
+    when there is no best checkpoint (:func:`lacks_best`); empty: the cell is done."""
+    todo = [e for e in EVALUATIONS if not cell_file(out, cell, e).exists()]
+    return [e for e in todo if e != "best" or not lacks_best(cell, out)]
+
+
+def train_cell(cell: Cell, out: Path, commit: str) -> dict[str, Any]:
+    """The cell's training record: read back when it was trained before, else trained now
+    (resuming an interrupted ES run) or looked up for a shipped checkpoint, and written."""
+    if timing_file(out, cell).exists():
+        return json.loads(timing_file(out, cell).read_text())
     exp = cell.experiment
     run_dir = out / "runs" / cell.name
     config = TrainConfig(
@@ -233,32 +324,17 @@ def run_cell(job: tuple[Cell, str, str]) -> dict[str, Any]:
     )
     start, cpu_start = time.perf_counter(), time.process_time()
     if exp.shipped:
-        checkpoint = shipped_checkpoints() / f"{cell.name}.npz"
         training = shipped_training(cell)
     else:
         resume = (run_dir / "run.json").exists()
         result = train_agent(config, run_dir, executor="serial", resume=resume)
-        checkpoint = out / "checkpoints" / f"{cell.name}.npz"
-        checkpoint.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(run_dir / "agent_mean.npz", checkpoint)
+        mean_checkpoint(cell, out).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(run_dir / AGENT_FILES["mean"], mean_checkpoint(cell, out))
         training = {
             "generations": int(result.state.generation),
             "reached_at": result.reached_at,
             "final_mean_fitness": float(result.history["mean"][-1]),
         }
-    trained, cpu_trained = time.perf_counter(), time.process_time()
-    agent = load_checkpoint(checkpoint).make_agent()
-    table = evaluate(
-        agent,
-        exp.env_id,
-        cell.horizon,
-        episodes=exp.episodes,
-        seed=EVAL_SEED,
-        max_lifetime=exp.max_lifetime,
-        name=cell.agent,
-        run=cell.seed,
-    )
-    (out / "cells").mkdir(parents=True, exist_ok=True)
     timing = {
         "cell": cell.name,
         "agent": cell.agent,
@@ -273,14 +349,59 @@ def run_cell(job: tuple[Cell, str, str]) -> dict[str, Any]:
             else None
         ),
         "max_generations": exp.generations,
-        "train_seconds": trained - start,
-        "eval_seconds": time.perf_counter() - trained,
-        "train_cpu_seconds": cpu_trained - cpu_start,
-        "eval_cpu_seconds": time.process_time() - cpu_trained,
+        "train_seconds": time.perf_counter() - start,
+        "train_cpu_seconds": time.process_time() - cpu_start,
         "commit": commit,
     }
-    write_atomic(out / "cells" / f"{cell.name}.json", json.dumps(timing))
-    write_table(table, out / "cells" / f"{cell.name}.csv")  # last: it marks the cell done
+    write_atomic(timing_file(out, cell), json.dumps(timing))
+    return timing
+
+
+def evaluation_agent(cell: Cell, out: Path, evaluation: str) -> PlasticAgent:
+    """The agent one evaluation runs: the mean θ, its frozen twin, or the best θ."""
+    if evaluation == "best":
+        return load_checkpoint(best_checkpoint(cell, out)).make_agent()
+    return load_checkpoint(mean_checkpoint(cell, out)).make_agent(frozen=evaluation == "frozen")
+
+
+def evaluate_cell(cell: Cell, out: Path, evaluation: str, commit: str) -> dict[str, Any]:
+    """Run one evaluation of a cell on the protocol's seeds and write its file; returns its
+    timings: ``eval_seconds`` and ``eval_cpu_seconds`` for the mean θ, with ``_frozen`` or
+    ``_best`` after them (and ``commit_frozen``, ``commit_best``) for the others. The frozen
+    twin is capped at ``frozen_cap``."""
+    exp = cell.experiment
+    suffix = "" if evaluation == "mean" else f"_{evaluation}"
+    start, cpu_start = time.perf_counter(), time.process_time()
+    table = evaluate(
+        evaluation_agent(cell, out, evaluation),
+        exp.env_id,
+        cell.horizon,
+        episodes=exp.episodes,
+        seed=EVAL_SEED,
+        max_lifetime=exp.frozen_cap if evaluation == "frozen" else exp.max_lifetime,
+        name=cell.agent,
+        run=cell.seed,
+    )
+    timing = {
+        f"eval_seconds{suffix}": time.perf_counter() - start,
+        f"eval_cpu_seconds{suffix}": time.process_time() - cpu_start,
+        **({f"commit{suffix}": commit} if suffix else {}),
+    }
+    timings = {**json.loads(timing_file(out, cell).read_text()), **timing}
+    write_atomic(timing_file(out, cell), json.dumps(timings))
+    write_table(table, cell_file(out, cell, evaluation))  # last: it marks the evaluation done
+    return timing
+
+
+def run_cell(job: tuple[Cell, str, str]) -> dict[str, Any]:
+    """Train one cell if it is not trained (resuming an interrupted run), then run the
+    evaluations it lacks (:func:`pending`); returns its timings and the source commit it
+    ran at (the job's third item: a grid resumed later may span commits)."""
+    cell, out_text, commit = job
+    out = Path(out_text)
+    timing = train_cell(cell, out, commit)
+    for evaluation in pending(cell, out):
+        timing |= evaluate_cell(cell, out, evaluation, commit)
     return timing
 
 
@@ -322,7 +443,7 @@ def run_experiment(
     (out / "cells").mkdir(exist_ok=True)
     (out / "experiment.json").write_text(json.dumps(asdict(exp), indent=2) + "\n")
     cells = exp.cells()
-    todo = [c for c in cells if not (out / "cells" / f"{c.name}.csv").exists()]
+    todo = [c for c in cells if pending(c, out)]
     todo.sort(key=lambda c: -c.horizon)  # longest first, so no long cell runs alone at the end
     if todo:
         done = len(cells) - len(todo)
@@ -336,16 +457,41 @@ def run_experiment(
         for _, timing in iter_jobs(executor, run_cell, jobs, workers, address):
             bar.set_postfix_str(f"{timing['cell']} {training_note(timing)}")
             bar.update(1)
-    yardsticks = [] if exp.stop_at or exp.shipped else [
-        (exp, name, h, str(out)) for name in BASELINE_AGENTS for h in exp.horizons
-        if not (out / "cells" / f"{name}-h{h}.csv").exists()
-    ]  # fmt: skip
+    without_best = cells_without_best(exp, out)
+    if without_best:
+        say(f"no best checkpoint for {len(without_best)} of {len(cells)} cells (e.g. "
+            f"{best_checkpoint(without_best[0], out)}): their best θ is not evaluated")  # fmt: skip
+    yardsticks = [(exp, name, h, str(out)) for name in BASELINE_AGENTS for h in exp.horizons
+                  if not yardstick_file(out, name, h).exists()]  # fmt: skip
     if yardsticks:
-        say(f"evaluating the random and static yardsticks ({len(yardsticks)} jobs)...")
+        say(f"evaluating the random and static yardsticks ({len(yardsticks)} jobs of "
+            f"{exp.yardstick_episodes} lifetimes)...")  # fmt: skip
         for _ in iter_jobs(executor, run_yardstick, yardsticks, workers, address):
             pass
     say("summarising: the lifetimes table, bootstrap confidence intervals and figures...")
     return write_outputs(exp, out, start, command, commit)
+
+
+def cells_without_best(exp: Experiment, out: Path) -> list[Cell]:
+    """The trained (or shipped) cells that have no best checkpoint (:func:`lacks_best`)."""
+    return [cell for cell in exp.cells() if lacks_best(cell, out)]
+
+
+def gather(exp: Experiment, out: Path, evaluation: str) -> pd.DataFrame:
+    """The lifetimes of one evaluation of every cell (the best θ's: of those that have one);
+    the mean's with the yardsticks' after them."""
+    paths = [cell_file(out, cell, evaluation) for cell in exp.cells()]
+    if evaluation == "best":
+        paths = [path for path in paths if path.exists()]
+    if evaluation == "mean":
+        paths += [yardstick_file(out, y, h) for y in BASELINE_AGENTS for h in exp.horizons]
+    tables = [read_table(path) for path in paths]
+    return pd.concat(tables, ignore_index=True) if tables else make_table([])
+
+
+def configurations(table: pd.DataFrame) -> pd.DataFrame:
+    """The rows of trained agents: ``table`` without the yardsticks'."""
+    return table[~table["agent"].isin(BASELINE_AGENTS)]
 
 
 _FIT_COLUMNS = ("A", "A_low", "A_high", "B", "B_low", "B_high", "r2")
@@ -363,20 +509,19 @@ def no_fit_rows(regression: pd.DataFrame, table: pd.DataFrame) -> pd.DataFrame:
 
 def write_outputs(exp: Experiment, out: Path, start: float, command: str = "",
                   commit: str | None = None) -> dict[str, Any]:  # fmt: skip
-    """Gather the cells into the lifetimes table, ``cells.csv``, results tables, verdicts
-    (``verdicts.csv`` and, as Markdown, ``verdicts.md``), figures and report (whose wall
-    time runs from ``start``, a ``time.perf_counter()``, to the figures written; it records
-    ``command`` and ``commit``, the source commit of the code that wrote them, default
-    now's)."""
-    names = [c.name for c in exp.cells()]
-    if not exp.stop_at and not exp.shipped:
-        names += [f"{y}-h{h}" for y in BASELINE_AGENTS for h in exp.horizons]
-    tables = [read_table(out / "cells" / f"{name}.csv") for name in names]
-    table = pd.concat(tables, ignore_index=True) if tables else make_table([])
-    write_table(table, out / "lifetimes.csv")
-    timings = [json.loads((out / "cells" / f"{c.name}.json").read_text()) for c in exp.cells()]
+    """Gather the cells into the lifetimes tables (:data:`LIFETIMES`), ``cells.csv``,
+    results tables, the controls (``plasticity.csv``/``.md``, ``best.csv``/``.md``),
+    verdicts (``verdicts.csv`` and, as Markdown, ``verdicts.md``), figures and report (whose
+    wall time runs from ``start``, a ``time.perf_counter()``, to the figures written; it
+    records ``command`` and ``commit``, the source commit of the code that wrote them,
+    default now's)."""
+    table, frozen, best = (gather(exp, out, e) for e in EVALUATIONS)
+    for evaluation, lifetimes in zip(EVALUATIONS, (table, frozen, best), strict=True):
+        write_table(lifetimes, out / LIFETIMES[evaluation])
+    timings = [json.loads(timing_file(out, c).read_text()) for c in exp.cells()]
     cells = pd.DataFrame(timings)
     cells.to_csv(out / "cells.csv", index=False)
+    evaluated = [c for c in cells if c.startswith("eval_cpu_seconds")]
     report: dict[str, Any] = {
         "experiment": exp.name,
         "command": command,
@@ -385,31 +530,40 @@ def write_outputs(exp: Experiment, out: Path, start: float, command: str = "",
         "cells": len(cells),
         "cells_reached_h": int(cells["reached_h"].eq(True).sum()),
         "cells_unjudged": int(cells["reached_h"].isna().sum()),
+        "cells_without_best": [c.name for c in cells_without_best(exp, out)],
         "cpu_seconds_train": float(cells["train_cpu_seconds"].sum()),
-        "cpu_seconds_eval": float(cells["eval_cpu_seconds"].sum()),
+        "cpu_seconds_eval": float(cells[evaluated].sum().sum()),
         "python": platform.python_version(),
         "extension_kinds": list(exp.extensions),
+        "yardsticks": list(BASELINE_AGENTS),
+        "frozen_cap": exp.frozen_cap,
     }
+    agents = configurations(table)
     if exp.env_id.endswith("CartPole-v1"):
         kind = "lifespan"
         by_h = with_reached_counts(metrics.lifespan_by_horizon(table), cells)
         reached, _, _ = verdicts.reached_only(table, cells)
-        regression = no_fit_rows(metrics.horizon_regression(reached), table)
+        regression = no_fit_rows(metrics.horizon_regression(reached), agents)
         excluded = cells[~cells["reached_h"].eq(True)].groupby("agent").size()
         regression["cells_excluded"] = [int(excluded.get(a, 0)) for a in regression["agent"]]
         regression.to_csv(out / "regression.csv", index=False)
         report["regression"] = regression.to_dict("records")
-        found = verdicts.judge_ann_slopes(table, cells) + verdicts.judge_snn_indefinite(
-            table, cells
-        )
+        found = verdicts.judge_ann_slopes(table, cells, frozen=frozen)
+        found += verdicts.judge_snn_indefinite(table, cells, frozen=frozen)
     else:
         kind = "reward"
         by_h = metrics.reward_by_horizon(table)
-        found = ant_verdicts(table)
+        found = verdicts.judge_ant(table, cells, frozen=frozen)
     by_h.to_csv(out / "results_by_horizon.csv", index=False)
+    report["by_horizon"] = by_h.to_dict("records")
+    sides = {"plastic": agents, "mean": agents, "frozen": frozen, "best": best}
+    for name, (names, caption) in CONTROLS.items():
+        compared = controls.comparison(sides[names[0]], sides[names[1]], names, kind == "reward")
+        compared.to_csv(out / f"{name}.csv", index=False)
+        write_atomic(out / f"{name}.md", f"{caption}\n\n{controls.markdown(compared, names)}")
+        report[name] = compared.to_dict("records")
     verdicts.verdict_table(found).to_csv(out / "verdicts.csv", index=False)
     write_atomic(out / "verdicts.md", verdicts.markdown_document(found))
-    report["by_horizon"] = by_h.to_dict("records")
     report["verdicts"] = [v.to_dict() for v in found]
     for filename, groups in RULE_PANELS[exp.name].items():
         plots.panels(table, groups, out / filename, kind)
@@ -424,13 +578,3 @@ def with_reached_counts(by_h: pd.DataFrame, cells: pd.DataFrame) -> pd.DataFrame
         cells="size", cells_reached_h=lambda r: int(r.eq(True).sum())
     )
     return by_h.merge(counts.reset_index(), on=["agent", "horizon"], how="left")
-
-
-def ant_verdicts(table: pd.DataFrame) -> list[verdicts.Verdict]:
-    """Claim 3, with the random yardstick's in-horizon rate (upper end of its CI) as the
-    bar an agent must clear to count as walking."""
-    random = table[table["agent"] == "random"]
-    rates = np.array([metrics.cumulative_return(r, np.array([r["horizon"]]))[0] / r["horizon"]
-                      for r in random.to_dict("records")])  # fmt: skip
-    bar = metrics.interval(np.mean, rates).high if rates.size > 1 else math.inf
-    return verdicts.judge_ant(table, random_rate=bar)

@@ -32,6 +32,7 @@ number is seen, and stated in each verdict's ``rule``:
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -120,8 +121,10 @@ def _ci(estimate: tuple[float, float, float], digits: int = 2) -> str:
     return f"{value:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
 
 
-def judge_ann_slopes(table: pd.DataFrame, cells: pd.DataFrame) -> list[Verdict]:
-    """Claim 1, one verdict per plastic ANN configuration of :data:`PAPER_SLOPES`."""
+def judge_ann_slopes(table: pd.DataFrame, cells: pd.DataFrame,
+                     frozen: pd.DataFrame | None = None) -> list[Verdict]:  # fmt: skip
+    """Claim 1, one verdict per plastic ANN configuration of :data:`PAPER_SLOPES`;
+    ``frozen``: the frozen twins' lifetimes (same columns and agent names)."""
     verdicts = []
     for agent, paper_a in PAPER_SLOPES.items():
         claim = f"plastic ANN lifespan grows roughly linearly with H (A = {paper_a})"
@@ -161,8 +164,10 @@ def judge_ann_slopes(table: pd.DataFrame, cells: pd.DataFrame) -> list[Verdict]:
     return verdicts
 
 
-def judge_snn_indefinite(table: pd.DataFrame, cells: pd.DataFrame) -> list[Verdict]:
-    """Claim 2, one verdict per plastic SNN configuration of :data:`SNN_AGENTS`."""
+def judge_snn_indefinite(table: pd.DataFrame, cells: pd.DataFrame,
+                         frozen: pd.DataFrame | None = None) -> list[Verdict]:  # fmt: skip
+    """Claim 2, one verdict per plastic SNN configuration of :data:`SNN_AGENTS`;
+    ``frozen``: the frozen twins' lifetimes (same columns and agent names)."""
     verdicts = []
     claim = f"plastic SNNs balance indefinitely (to 10⁷ steps) for every H >= {INDEFINITE_FROM}"
     for agent in SNN_AGENTS:
@@ -219,11 +224,16 @@ def _retention_10(table: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
     return kept, rate
 
 
-def judge_ant(table: pd.DataFrame, random_rate: float, ann: str = "ann-abcd-ff",
-              snn: str = "snn-abcd-ff") -> list[Verdict]:  # fmt: skip
-    """Claim 3 from the Ant lifetimes of ``ann`` and ``snn``; ``random_rate`` is the upper
-    end of the random baseline's CI of forward reward per step within H."""
+def judge_ant(table: pd.DataFrame, cells: pd.DataFrame, frozen: pd.DataFrame | None = None,
+              ann: str = "ann-abcd-ff", snn: str = "snn-abcd-ff") -> list[Verdict]:  # fmt: skip
+    """Claim 3 from the Ant lifetimes of ``ann`` and ``snn`` in ``table``, which also holds
+    the ``random`` and ``static`` yardsticks'; ``cells``: the trained agents, ``frozen``: the
+    frozen twins' lifetimes (same columns and agent names). The bar an agent must clear to
+    count as walking is the upper end of the CI of the random yardstick's forward reward
+    per step within H (∞ with fewer than two random lifetimes)."""
     claim = CLAIMS[3]
+    _, rates = _retention_10(table[table["agent"] == "random"])
+    random_rate = metrics.interval(np.mean, rates).high if rates.size > 1 else math.inf
     judged: dict[str, str] = {}
     parts, estimates, walked, counts = [], [], True, 0
     for agent in (ann, snn):

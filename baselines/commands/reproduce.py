@@ -1,5 +1,10 @@
 """``timegen reproduce cartpole|ant [--quick | --shipped]``: the paper's experiments end to end.
 
+Every trained agent is evaluated plastic (its mean θ, the headline), as its frozen twin and
+with its best θ, beside the random and constant-action yardsticks
+(:mod:`timegen.baselines.reproduce`); ``--shipped`` evaluates the shipped checkpoints
+(``<cell>.npz`` and, where shipped, ``<cell>-best.npz``).
+
 Progress goes to stderr: the cells' bar and a line before each phase that shows none (the
 kernels' compilation on a first run, then the tables and figures); stdout has the results
 table and the wall time of the whole command.
@@ -38,7 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--max-lifetime", type=positive_int, default=None, metavar="STEPS",
         help="cap of each uncapped evaluation lifetime (default: the experiment's, "
-        "10,000,000 for the full CartPole grid)",
+        "10,000,000 for the full CartPole grid; the frozen twins' never exceeds it)",
     )  # fmt: skip
     add_executor_options(parser, "cells")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -88,5 +93,7 @@ def run(args: argparse.Namespace) -> int:
         command=args.command_line,
     )
     print(report.format_report(outcome))
-    print(f"results in {out}/: lifetimes.csv, results_by_horizon.csv, report.json, figures")
+    print(f"results in {out}/: lifetimes.csv (plastic mean θ and yardsticks), "
+          "lifetimes_frozen.csv, lifetimes_best.csv, plasticity.csv, best.csv, "
+          "results_by_horizon.csv, verdicts.md, report.json, figures")  # fmt: skip
     return 0

@@ -20,6 +20,7 @@ from timegen.baselines.reproduce import (
     RULE_PANELS,
     run_experiment,
 )
+from timegen.baselines.yardsticks import BASELINE_AGENTS
 from timegen.cli import main
 from timegen.lifetimes import read_table
 from timegen.provenance import source_commit
@@ -34,11 +35,17 @@ TINY = replace(
     es=replace(CARTPOLE_QUICK.es, population=8),
     stop_at=0.2,
     patience=1,
+    yardstick_episodes=3,
 )
-"""Two kinds at two horizons, at most 3 generations of 8 candidates, "reaching H" at 0.2·H:
-seconds, not minutes, and cells that count in the regression."""
+"""Two kinds at two horizons, at most 3 generations of 8 candidates, "reaching H" at 0.2·H,
+3 lifetimes of each yardstick per H: seconds, not minutes, and cells that count in the
+regression."""
 TINY_ANT = replace(
-    ANT_QUICK, horizons=(10, 20), max_lifetime=40, es=replace(ANT_QUICK.es, population=4)
+    ANT_QUICK,
+    horizons=(10, 20),
+    max_lifetime=40,
+    es=replace(ANT_QUICK.es, population=4),
+    yardstick_episodes=3,
 )
 """:data:`ANT_QUICK` at shorter horizons and caps."""
 
@@ -58,15 +65,28 @@ def _reproduce(experiment: str, out, *extra: str) -> list[str]:
 
 def _check_cartpole_outputs(out, experiment, printed: str) -> None:
     assert "mean uncapped lifespan" in printed and "mean lifespan =" in printed
+    assert "What plasticity does" in printed and "The best θ beside the mean θ" in printed
     table = read_table(out / "lifetimes.csv")
-    assert len(table) == len(experiment.cells()) * experiment.episodes
-    assert set(table["agent"]) == {f"{k}-ff" for k in experiment.kinds}
-    assert (table["censored"] == (table["lifespan"] == experiment.max_lifetime)).all()
+    yardstick_rows = len(BASELINE_AGENTS) * len(experiment.horizons) * experiment.yardstick_episodes
+    assert len(table) == len(experiment.cells()) * experiment.episodes + yardstick_rows
+    agents = {f"{k}-ff" for k in experiment.kinds}
+    assert set(table["agent"]) == agents | set(BASELINE_AGENTS)
+    assert (table["censored"] == (table["lifespan"] == table["max_lifetime"])).all()
+    for name in ("lifetimes_frozen.csv", "lifetimes_best.csv"):  # the same agents, plastic ones
+        other = read_table(out / name)
+        assert len(other) == len(experiment.cells()) * experiment.episodes
+        assert set(other["agent"]) == agents
     for name in ("results_by_horizon.csv", "regression.csv", "report.json", "fig_ann_ff.png",
-                 "verdicts.csv", "verdicts.md"):  # fmt: skip
+                 "verdicts.csv", "verdicts.md", "plasticity.csv", "plasticity.md", "best.csv",
+                 "best.md"):  # fmt: skip
         assert (out / name).stat().st_size > 0
     regression = pd.read_csv(out / "regression.csv")
-    assert set(regression["agent"]) == set(table["agent"])
+    assert set(regression["agent"]) == agents  # no fit for a yardstick
+    for name in ("plasticity.csv", "best.csv"):
+        compared = pd.read_csv(out / name)
+        assert sorted(zip(compared["agent"], compared["horizon"], strict=True)) == sorted(
+            (f"{k}-ff", h) for k in experiment.kinds for h in experiment.horizons
+        )
 
 
 def test_a_tiny_grid_runs_end_to_end_from_the_cli_and_says_each_phase(
@@ -96,7 +116,7 @@ def test_the_wall_time_covers_the_tables_and_figures(tmp_path, monkeypatch):
     said: list[str] = []
     report = run_experiment(TINY, tmp_path, executor="serial", progress=False, say=said.append)
     assert report["wall_seconds_this_invocation"] >= 0.1 * len(RULE_PANELS["cartpole"])
-    assert [line.split(" ")[0] for line in said] == ["running", "summarising:"]
+    assert [line.split(" ")[0] for line in said] == ["running", "evaluating", "summarising:"]
     said.clear()
     run_experiment(TINY, tmp_path, executor="serial", progress=False, say=said.append)
     assert [line.split(" ")[0] for line in said] == ["summarising:"]  # no cell left to run
@@ -123,6 +143,9 @@ def _check_ant_outputs(out, printed: str) -> None:
     table = read_table(out / "lifetimes.csv")
     assert set(table["agent"]) == {"ann-abcd-ff", "snn-abcd-ff", "random", "static"}  # yardsticks
     assert (out / "fig_ant.png").stat().st_size > 0
+    plasticity = pd.read_csv(out / "plasticity.csv")
+    for column in ("reward_rate_within_h", "retention_10"):  # a reward task's controls
+        assert {f"plastic_{column}", f"frozen_{column}"} <= set(plasticity.columns)
 
 
 def test_a_tiny_ant_grid_runs_end_to_end_from_the_cli(tmp_path, capsys, monkeypatch):

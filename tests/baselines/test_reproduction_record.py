@@ -13,7 +13,7 @@ import pandas as pd
 import pytest
 
 from timegen.baselines import verdicts
-from timegen.baselines.reproduce import CARTPOLE, ant_verdicts
+from timegen.baselines.reproduce import CARTPOLE
 from timegen.lifetimes import read_table
 
 REPO = Path(__file__).resolve().parents[2]
@@ -41,8 +41,9 @@ def test_the_committed_cartpole_verdicts_follow_from_its_lifetimes():
 
 def test_the_committed_ant_verdict_follows_from_its_lifetimes():
     table = read_table(RECORD / "ant" / "lifetimes.csv")
+    cells = pd.read_csv(RECORD / "ant" / "cells.csv")
     assert (
-        verdicts.markdown_document(ant_verdicts(table))
+        verdicts.markdown_document(verdicts.judge_ant(table, cells))
         == (RECORD / "ant" / "verdicts.md").read_text()
     )
 

@@ -119,21 +119,29 @@ def ant_rows(agent: str, keeps: bool, rate: float = 1.0) -> list[dict]:
     return rows
 
 
+RANDOM_AT_0_1 = ant_rows("random", False, 0.1)
+"""The random yardstick's rows: 0.1 reward per step within H in every lifetime, so the
+upper end of its CI, the bar to walk, is 0.1."""
+
+
 @pytest.mark.parametrize(
     ("ann_keeps", "snn_keeps", "expected"),
     [(False, True, verdicts.REPRODUCES), (True, True, verdicts.FAILS),
      (False, False, verdicts.FAILS)],
 )  # fmt: skip
 def test_claim_3_compares_the_reward_kept_after_h(ann_keeps, snn_keeps, expected):
-    table = make_table(ant_rows("ann-abcd-ff", ann_keeps) + ant_rows("snn-abcd-ff", snn_keeps))
-    (v,) = verdicts.judge_ant(table, random_rate=0.1)
+    agents = ant_rows("ann-abcd-ff", ann_keeps) + ant_rows("snn-abcd-ff", snn_keeps)
+    table = make_table(agents + RANDOM_AT_0_1)
+    (v,) = verdicts.judge_ant(table, cells_of(make_table(agents)))
     assert v.verdict == expected
     assert v.cells == 12
+    assert "random baseline <= 0.100 per step" in v.measured
 
 
 def test_agents_that_do_not_walk_make_claim_3_inconclusive():
-    table = make_table(ant_rows("ann-abcd-ff", False, 0.05) + ant_rows("snn-abcd-ff", True, 0.05))
-    (v,) = verdicts.judge_ant(table, random_rate=0.1)
+    agents = ant_rows("ann-abcd-ff", False, 0.05) + ant_rows("snn-abcd-ff", True, 0.05)
+    table = make_table(agents + RANDOM_AT_0_1)
+    (v,) = verdicts.judge_ant(table, cells_of(make_table(agents)))
     assert v.verdict == verdicts.INCONCLUSIVE and "not above random" in v.reason
 
 
