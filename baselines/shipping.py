@@ -8,7 +8,7 @@ import shutil
 from pathlib import Path
 from typing import Any
 
-from timegen.baselines.reproduce import Experiment
+from timegen.baselines.reproduce import Cell, Experiment, best_checkpoint
 from timegen.files import write_atomic
 from timegen.tasks import TASKS
 
@@ -49,14 +49,19 @@ def ship(exp: Experiment, out: Path, checkpoints: Path, submissions: Path,
          command: str) -> list[Path]:  # fmt: skip
     """Copy a finished full run's checkpoints into the package and enter them as submissions.
 
-    Writes ``checkpoints/<prefix><cell>.npz`` (prefix ``ant-`` for the Ant), records in
+    Writes ``checkpoints/<prefix><cell>.npz`` (the mean θ, prefix ``ant-`` for the Ant) and
+    ``checkpoints/<prefix><cell>-best.npz`` (the best θ, the ES run's ``agent_best.npz``;
+    a run without one for every cell is refused before anything is copied), records in
     ``checkpoints/MANIFEST.json`` the command, the experiment settings and every file's
-    cell with how its training went (generations, ``reached_at``, ``reached_h``), and writes
+    cell with how its training went (generations, ``reached_at``, ``reached_h``), which θ
+    it holds (``theta``: ``mean`` or ``best``) and its counterpart (``best`` / ``mean``:
+    the other file's name), and writes
     one ``submissions/<prefix><agent>.toml`` per (kind, topology) listing its checkpoints per
     training horizon, its description saying how it was trained and whether it reached H,
     plus the perturbation-suite entries of :data:`SUITE_AGENTS`.
     """
     prefix = "" if exp.name == "cartpole" else f"{exp.name}-"
+    check_best_checkpoints(exp, out)
     exp_settings = json.loads((out / "experiment.json").read_text())
     checkpoints.mkdir(parents=True, exist_ok=True)
     submissions.mkdir(parents=True, exist_ok=True)
@@ -66,16 +71,14 @@ def ship(exp: Experiment, out: Path, checkpoints: Path, submissions: Path,
                                                         "experiment": exp_settings}  # fmt: skip
     training: dict[str, dict[str, Any]] = {}
     for cell in exp.cells():
-        name = f"{prefix}{cell.name}.npz"
+        name, best = f"{prefix}{cell.name}.npz", f"{prefix}{cell.name}-best.npz"
         shutil.copyfile(out / "checkpoints" / f"{cell.name}.npz", checkpoints / name)
+        shutil.copyfile(best_checkpoint(cell, out), checkpoints / best)
         timing = json.loads((out / "cells" / f"{cell.name}.json").read_text())
         training[cell.name] = timing
-        manifest["files"][name] = {
-            "experiment": exp.name, "kind": cell.kind, "topology": cell.topology,
-            "horizon": cell.horizon, "seed": cell.seed,
-            **{k: timing.get(k) for k in ("generations", "reached_at", "reached_h",
-                                          "final_mean_fitness")},
-        }  # fmt: skip
+        entry = manifest_entry(exp, cell, timing)
+        manifest["files"][name] = {**entry, "theta": "mean", "best": best}
+        manifest["files"][best] = {**entry, "theta": "best", "mean": name}
     manifest.pop("command", None)  # the first format kept one command for every file
     manifest.pop("experiment", None)
     write_atomic(manifest_path, json.dumps(manifest, indent=2, default=str) + "\n")
@@ -110,6 +113,27 @@ def ship(exp: Experiment, out: Path, checkpoints: Path, submissions: Path,
     return written
 
 
+def check_best_checkpoints(exp: Experiment, out: Path) -> None:
+    """Refuse a run whose cells do not all have a best checkpoint (naming the first)."""
+    missing = [best_checkpoint(cell, out) for cell in exp.cells()
+               if not best_checkpoint(cell, out).is_file()]  # fmt: skip
+    if missing:
+        raise FileNotFoundError(
+            f"{len(missing)} of {len(exp.cells())} cells of {out} have no best checkpoint "
+            f"(e.g. {missing[0]}); ship a run whose ES run folders (runs/<cell>/) still hold "
+            "agent_best.npz beside agent_mean.npz"
+        )
+
+
+def manifest_entry(exp: Experiment, cell: Cell, timing: dict[str, Any]) -> dict[str, Any]:
+    """A shipped file's cell and how its training went (its ``MANIFEST.json`` entry)."""
+    training = ("generations", "reached_at", "reached_h", "final_mean_fitness")
+    return {
+        "experiment": exp.name, "kind": cell.kind, "topology": cell.topology,
+        "horizon": cell.horizon, "seed": cell.seed, **{k: timing.get(k) for k in training},
+    }  # fmt: skip
+
+
 def submission_toml(name: str, env_id: str, description: str, kind: str, topology: str,
                     files: dict[int, list[Path]]) -> str:  # fmt: skip
     """A reference entry's submission file: its agent kind and checkpoints per horizon."""
@@ -130,4 +154,12 @@ def submission_toml(name: str, env_id: str, description: str, kind: str, topolog
     return "\n".join(lines) + "\n"
 
 
-__all__ = ["SUITE_AGENTS", "describe_training", "ship", "submission_toml", "suite_tasks"]
+__all__ = [
+    "SUITE_AGENTS",
+    "check_best_checkpoints",
+    "describe_training",
+    "manifest_entry",
+    "ship",
+    "submission_toml",
+    "suite_tasks",
+]

@@ -7,6 +7,8 @@ from __future__ import annotations
 import json
 from dataclasses import replace
 
+import pytest
+
 from tests.baselines.test_reproduce import TINY
 from timegen.baselines.reproduce import run_experiment
 from timegen.baselines.shipping import SUITE_AGENTS, ship, suite_tasks
@@ -43,6 +45,14 @@ def test_a_shipped_run_gives_valid_entries_that_say_how_they_were_trained(tmp_pa
         entry = manifest["files"][f"{cell.name}.npz"]
         assert entry["reached_h"] == cells[cell.name]["reached_h"]
         assert entry["reached_at"] == cells[cell.name]["reached_at"]
+        best = checkpoints / f"{cell.name}-best.npz"  # the ES run's best candidate
+        assert best.read_bytes() == (out / "runs" / cell.name / "agent_best.npz").read_bytes()
+        assert (entry["theta"], entry["best"]) == ("mean", best.name)
+        best_entry = manifest["files"][best.name]
+        assert (best_entry["theta"], best_entry["mean"]) == ("best", shipped.name)
+        assert {k: v for k, v in best_entry.items() if k not in ("theta", "mean")} == {
+            k: v for k, v in entry.items() if k not in ("theta", "best")
+        }
     for path in written:
         submission = load_submission(path, root=tmp_path / "board")
         reached = sum(c["reached_h"] for name, c in cells.items()
@@ -57,3 +67,19 @@ def test_a_shipped_run_gives_valid_entries_that_say_how_they_were_trained(tmp_pa
     heavy = load_submission(submissions / f"{suite_agent}-heavypole.toml", root=tmp_path / "board")
     assert heavy.env_id == "timegen/CartPole-HeavyPole-v1"
     assert heavy.description.startswith("Perturbation suite (HeavyPole at 2H)")
+
+
+def test_a_run_without_its_best_checkpoints_is_refused_before_anything_is_copied(
+    tmp_path, monkeypatch
+):
+    monkeypatch.setattr("timegen.plots.panels", lambda *args, **kwargs: None)
+    out = tmp_path / "run"
+    run_experiment(GRID, out, executor="serial", progress=False)
+    cell = GRID.cells()[2]
+    (out / "runs" / cell.name / "agent_best.npz").unlink()
+    checkpoints = tmp_path / "board" / "baselines" / "checkpoints"
+    with pytest.raises(
+        FileNotFoundError, match=f"1 of 4 cells .* no best checkpoint .*{cell.name}"
+    ):
+        ship(GRID, out, checkpoints, tmp_path / "board" / "submissions", COMMAND)
+    assert not checkpoints.exists()
