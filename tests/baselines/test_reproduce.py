@@ -2,6 +2,7 @@
 behind ``-m slow``), resumable, same numbers on any executor, phase lines, wall time."""
 
 import json
+import math
 import time
 from dataclasses import replace
 
@@ -232,3 +233,50 @@ def test_the_report_says_in_plain_words_what_it_found():
                           "  snn-oja-ff: does not reproduce (1 failed)"]  # fmt: skip
     unjudged = report_module.plain_words({**report, "cells_unjudged": 4})
     assert "do not record whether their training reached H" in unjudged[2]
+
+
+def test_the_report_names_the_controls_and_keeps_yardsticks_apart():
+    def ratios(name: str, per_agent: dict[str, list[float]]) -> list[dict]:
+        """Rows of a control table (:func:`controls.comparison`) with these ratios."""
+        sides = {
+            f"{n}_{key}": value
+            for n in name.split("_over_")
+            for key, value in (("median_lifespan", 100.0), ("censored", 0.0), ("cap", 1000))
+        }
+        return [{"agent": a, "horizon": h, name: r, **sides} for a, rs in per_agent.items()
+                for h, r in zip((400, 800), rs, strict=True)]  # fmt: skip
+
+    # the yardstick would outlive H and be indefinite, were it counted among the agents
+    rows = [{"agent": agent, "horizon": h, "n": 20, "median_lifespan": m, "mean_lifespan": m,
+             "mean_lifespan_low": m, "mean_lifespan_high": m,
+             "median_lifespan_ratio": ratio, "indefinite_fraction": indefinite,
+             "cells": math.nan if agent == "random" else 3,
+             "cells_reached_h": math.nan if agent == "random" else 3}
+            for agent, ratio, indefinite in (("random", 5.0, 1.0), ("x", 0.5, 0.0))
+            for h, m in ((400, 21), (800, 23))]  # fmt: skip
+    report = {
+        "by_horizon": rows, "settings": {"max_lifetime": 1000}, "cells": 6,
+        "cells_reached_h": 6, "cells_unjudged": 0, "yardsticks": ["random", "static"],
+        "plasticity": ratios("plastic_over_frozen",
+                             {"x": [0.5, 0.2], "y": [2.0, 3.0], "z": [0.5, 2.0]}),
+        "best": ratios("best_over_mean", {"x": [1.5, 1.2]}),
+        "cells_without_best": ["x-h400-s0"],
+    }  # fmt: skip
+    lines = report_module.plain_words(report)
+    assert lines[0].endswith(": none") and lines[1].endswith(": none")  # not the yardstick
+    assert (
+        "Yardstick random (20 independent lifetimes per H): median lifespan 21, 23 steps at "
+        "H = 400, 800" in lines
+    )
+    (plasticity,) = [line for line in lines if line.startswith("What plasticity does")]
+    assert "longer with plasticity at every H: y;" in plasticity
+    assert "shorter at every H (the frozen twin outlives it): x;" in plasticity
+    assert plasticity.endswith("neither: z")
+    (best,) = [line for line in lines if line.startswith("The best θ beside")]
+    assert "the best lives longer at every H: x;" in best
+    assert "1 of 6 cells have no best checkpoint: their best θ was not evaluated" in lines
+    timings = {"wall_seconds_this_invocation": 1.0, "cpu_seconds_train": 0, "cpu_seconds_eval": 0}
+    printed = report_module.format_report({**report, **timings}).splitlines()
+    yardstick = [line for line in printed if line.strip().startswith("random H=")]
+    assert len(yardstick) == 2 and not any("reached H" in line for line in yardstick)
+    assert any(line.strip().startswith("x H=  400  median lifespan best") for line in printed)
