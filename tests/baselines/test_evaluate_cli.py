@@ -12,10 +12,13 @@ import re
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from tests.tables import lifetime_row
 from timegen.baselines.commands.evaluate import format_report
+from timegen.baselines.agents import make_agent
+from timegen.baselines.checkpoint import load_checkpoint, save_checkpoint
 from timegen.cli import build_parser, main
 from timegen.lifetimes import make_table
 from timegen.tasks import get_task
@@ -135,3 +138,30 @@ def test_the_report_shows_each_lifetimes_end_and_counts_them():
     assert out[7] == (
         "ends: cart_position 1, diverged 1, error 1, max_lifetime 1, pole_angle 1, unknown 1"
     )
+
+
+def test_frozen_evaluates_the_twin_and_says_so(capsys):
+    """ann-oja-ff-h800-s0 falls after 18,698 and 18,085 steps plastic; its frozen twin
+    balances past 30,000 on the same seeds."""
+    checkpoint = SHIPPED / "ann-oja-ff-h800-s0.npz"
+    args = (checkpoint, "--episodes", 2, "--max-lifetime", 30_000)
+    code, rows, out = evaluate(capsys, *args)
+    assert code == 0 and "(frozen)" not in out
+    assert [(r[1], r[2]) for r in rows] == [("1000000", "18698"), ("1000001", "18085")]
+    assert all(r[-1] in ("pole_angle", "cart_position") for r in rows)
+    code, rows, out = evaluate(capsys, *args, "--frozen")
+    assert code == 0
+    assert "ann-oja-ff (frozen) trained on timegen/CartPole-v1 at H = 800" in out
+    assert "its 1,216 plasticity rates of 2,432 parameters set to 0" in out  # Oja: one α each
+    assert [(r[1], r[2]) for r in rows] == [("1000000", "30000"), ("1000001", "30000")]
+    assert all(r[-1] == "max_lifetime (censored)" for r in rows)
+
+
+def test_frozen_on_a_static_kind_says_it_is_the_same_agent(tmp_path, capsys):
+    spec = load_checkpoint(CARTPOLE_H100).spec
+    static = make_agent("ann-static", spec.obs_dim, spec.action_dim, True)
+    path = save_checkpoint(tmp_path / "static.npz", static, np.zeros(static.num_params),
+                           "timegen/CartPole-v1", 100)  # fmt: skip
+    code, rows, out = evaluate(capsys, path, "--episodes", 1, "--max-lifetime", 50, "--frozen")
+    assert code == 0 and len(rows) == 1
+    assert "ann-static is static: no rates, the same agent" in out

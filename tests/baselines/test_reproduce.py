@@ -2,6 +2,7 @@
 behind ``-m slow``), resumable, same numbers on any executor, phase lines, wall time."""
 
 import json
+import math
 import time
 from dataclasses import replace
 
@@ -20,6 +21,7 @@ from timegen.baselines.reproduce import (
     RULE_PANELS,
     run_experiment,
 )
+from timegen.baselines.yardsticks import BASELINE_AGENTS
 from timegen.cli import main
 from timegen.lifetimes import read_table
 from timegen.provenance import source_commit
@@ -34,11 +36,17 @@ TINY = replace(
     es=replace(CARTPOLE_QUICK.es, population=8),
     stop_at=0.2,
     patience=1,
+    yardstick_episodes=3,
 )
-"""Two kinds at two horizons, at most 3 generations of 8 candidates, "reaching H" at 0.2·H:
-seconds, not minutes, and cells that count in the regression."""
+"""Two kinds at two horizons, at most 3 generations of 8 candidates, "reaching H" at 0.2·H,
+3 lifetimes of each yardstick per H: seconds, not minutes, and cells that count in the
+regression."""
 TINY_ANT = replace(
-    ANT_QUICK, horizons=(10, 20), max_lifetime=40, es=replace(ANT_QUICK.es, population=4)
+    ANT_QUICK,
+    horizons=(10, 20),
+    max_lifetime=40,
+    es=replace(ANT_QUICK.es, population=4),
+    yardstick_episodes=3,
 )
 """:data:`ANT_QUICK` at shorter horizons and caps."""
 
@@ -58,12 +66,20 @@ def _reproduce(experiment: str, out, *extra: str) -> list[str]:
 
 def _check_cartpole_outputs(out, experiment, printed: str) -> None:
     assert "mean uncapped lifespan" in printed and "mean lifespan =" in printed
+    assert "What plasticity does" in printed and "The best θ beside the mean θ" in printed
     table = read_table(out / "lifetimes.csv")
-    assert len(table) == len(experiment.cells()) * experiment.episodes
-    assert set(table["agent"]) == {f"{k}-ff" for k in experiment.kinds}
-    assert (table["censored"] == (table["lifespan"] == experiment.max_lifetime)).all()
+    yardstick_rows = len(BASELINE_AGENTS) * len(experiment.horizons) * experiment.yardstick_episodes
+    assert len(table) == len(experiment.cells()) * experiment.episodes + yardstick_rows
+    agents = {f"{k}-ff" for k in experiment.kinds}
+    assert set(table["agent"]) == agents | set(BASELINE_AGENTS)
+    assert (table["censored"] == (table["lifespan"] == table["max_lifetime"])).all()
+    for name in ("lifetimes_frozen.csv", "lifetimes_best.csv"):  # the same agents, plastic ones
+        other = read_table(out / name)
+        assert len(other) == len(experiment.cells()) * experiment.episodes
+        assert set(other["agent"]) == agents
     for name in ("results_by_horizon.csv", "regression.csv", "report.json", "fig_ann_ff.png",
-                 "verdicts.csv", "verdicts.md"):  # fmt: skip
+                 "verdicts.csv", "verdicts.md", "plasticity.csv", "plasticity.md", "best.csv",
+                 "best.md"):  # fmt: skip
         assert (out / name).stat().st_size > 0
     regression = pd.read_csv(out / "regression.csv")
     assert set(regression["agent"]) == set(table["agent"])
@@ -71,6 +87,12 @@ def _check_cartpole_outputs(out, experiment, printed: str) -> None:
     by_h = pd.read_csv(out / "results_by_horizon.csv")
     assert (by_h["n_agents"] == by_h["cells"]).all()
     assert f"CIs: {metrics.CI_METHOD}" in printed
+    assert set(regression["agent"]) == agents  # no fit for a yardstick
+    for name in ("plasticity.csv", "best.csv"):
+        compared = pd.read_csv(out / name)
+        assert sorted(zip(compared["agent"], compared["horizon"], strict=True)) == sorted(
+            (f"{k}-ff", h) for k in experiment.kinds for h in experiment.horizons
+        )
 
 
 def test_a_tiny_grid_runs_end_to_end_from_the_cli_and_says_each_phase(
@@ -100,7 +122,7 @@ def test_the_wall_time_covers_the_tables_and_figures(tmp_path, monkeypatch):
     said: list[str] = []
     report = run_experiment(TINY, tmp_path, executor="serial", progress=False, say=said.append)
     assert report["wall_seconds_this_invocation"] >= 0.1 * len(RULE_PANELS["cartpole"])
-    assert [line.split(" ")[0] for line in said] == ["running", "summarising:"]
+    assert [line.split(" ")[0] for line in said] == ["running", "evaluating", "summarising:"]
     said.clear()
     run_experiment(TINY, tmp_path, executor="serial", progress=False, say=said.append)
     assert [line.split(" ")[0] for line in said] == ["summarising:"]  # no cell left to run
@@ -127,6 +149,9 @@ def _check_ant_outputs(out, printed: str) -> None:
     table = read_table(out / "lifetimes.csv")
     assert set(table["agent"]) == {"ann-abcd-ff", "snn-abcd-ff", "random", "static"}  # yardsticks
     assert (out / "fig_ant.png").stat().st_size > 0
+    plasticity = pd.read_csv(out / "plasticity.csv")
+    for column in ("reward_rate_within_h", "retention_10"):  # a reward task's controls
+        assert {f"plastic_{column}", f"frozen_{column}"} <= set(plasticity.columns)
 
 
 def test_a_tiny_ant_grid_runs_end_to_end_from_the_cli(tmp_path, capsys, monkeypatch):
@@ -213,3 +238,50 @@ def test_the_report_says_in_plain_words_what_it_found():
                           "  snn-oja-ff: does not reproduce (1 failed)"]  # fmt: skip
     unjudged = report_module.plain_words({**report, "cells_unjudged": 4})
     assert "do not record whether their training reached H" in unjudged[2]
+
+
+def test_the_report_names_the_controls_and_keeps_yardsticks_apart():
+    def ratios(name: str, per_agent: dict[str, list[float]]) -> list[dict]:
+        """Rows of a control table (:func:`controls.comparison`) with these ratios."""
+        sides = {
+            f"{n}_{key}": value
+            for n in name.split("_over_")
+            for key, value in (("median_lifespan", 100.0), ("censored", 0.0), ("cap", 1000))
+        }
+        return [{"agent": a, "horizon": h, name: r, **sides} for a, rs in per_agent.items()
+                for h, r in zip((400, 800), rs, strict=True)]  # fmt: skip
+
+    # the yardstick would outlive H and be indefinite, were it counted among the agents
+    rows = [{"agent": agent, "horizon": h, "n": 20, "median_lifespan": m, "mean_lifespan": m,
+             "mean_lifespan_low": m, "mean_lifespan_high": m,
+             "median_lifespan_ratio": ratio, "indefinite_fraction": indefinite,
+             "cells": math.nan if agent == "random" else 3,
+             "cells_reached_h": math.nan if agent == "random" else 3}
+            for agent, ratio, indefinite in (("random", 5.0, 1.0), ("x", 0.5, 0.0))
+            for h, m in ((400, 21), (800, 23))]  # fmt: skip
+    report = {
+        "by_horizon": rows, "settings": {"max_lifetime": 1000}, "cells": 6,
+        "cells_reached_h": 6, "cells_unjudged": 0, "yardsticks": ["random", "static"],
+        "plasticity": ratios("plastic_over_frozen",
+                             {"x": [0.5, 0.2], "y": [2.0, 3.0], "z": [0.5, 2.0]}),
+        "best": ratios("best_over_mean", {"x": [1.5, 1.2]}),
+        "cells_without_best": ["x-h400-s0"],
+    }  # fmt: skip
+    lines = report_module.plain_words(report)
+    assert lines[0].endswith(": none") and lines[1].endswith(": none")  # not the yardstick
+    assert (
+        "Yardstick random (20 independent lifetimes per H): median lifespan 21, 23 steps at "
+        "H = 400, 800" in lines
+    )
+    (plasticity,) = [line for line in lines if line.startswith("What plasticity does")]
+    assert "longer with plasticity at every H: y;" in plasticity
+    assert "shorter at every H (the frozen twin outlives it): x;" in plasticity
+    assert plasticity.endswith("neither: z")
+    (best,) = [line for line in lines if line.startswith("The best θ beside")]
+    assert "the best lives longer at every H: x;" in best
+    assert "1 of 6 cells have no best checkpoint: their best θ was not evaluated" in lines
+    timings = {"wall_seconds_this_invocation": 1.0, "cpu_seconds_train": 0, "cpu_seconds_eval": 0}
+    printed = report_module.format_report({**report, **timings}).splitlines()
+    yardstick = [line for line in printed if line.strip().startswith("random H=")]
+    assert len(yardstick) == 2 and not any("reached H" in line for line in yardstick)
+    assert any(line.strip().startswith("x H=  400  median lifespan best") for line in printed)
