@@ -82,10 +82,12 @@ def _check_cartpole_outputs(out, experiment, printed: str) -> None:
                  "best.md"):  # fmt: skip
         assert (out / name).stat().st_size > 0
     regression = pd.read_csv(out / "regression.csv")
-    assert set(regression["agent"]) == set(table["agent"])
-    # Every table with CIs says how many trained agents (the CIs' unit) they came from.
+    # Every table with CIs says how many trained agents (the CIs' unit) they came from; a
+    # yardstick's lifetimes are independent draws, each its own unit.
     by_h = pd.read_csv(out / "results_by_horizon.csv")
-    assert (by_h["n_agents"] == by_h["cells"]).all()
+    trained = by_h["agent"].isin(agents)
+    assert (by_h.loc[trained, "n_agents"] == by_h.loc[trained, "cells"]).all()
+    assert (by_h.loc[~trained, "n_agents"] == by_h.loc[~trained, "n"]).all()
     assert f"CIs: {metrics.CI_METHOD}" in printed
     assert set(regression["agent"]) == agents  # no fit for a yardstick
     for name in ("plasticity.csv", "best.csv"):
