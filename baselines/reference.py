@@ -24,9 +24,9 @@ class ReferenceKinds:
     (:mod:`timegen.confine`)."""
 
     def load(self, kind: str, checkpoint: Path, env_id: str, horizon: int,
-             expect: Mapping[str, Any]) -> PlasticAgent:  # fmt: skip
+             expect: Mapping[str, Any], frozen: bool = False) -> PlasticAgent:  # fmt: skip
         """The agent in ``checkpoint``: ``kind`` trained on ``env_id`` at ``horizon``, with
-        the ``topology`` / ``neuron`` in ``expect`` (when given)."""
+        the ``topology`` / ``neuron`` in ``expect`` (when given); ``frozen``: its frozen twin."""
         loaded = load_checkpoint(checkpoint, kind=kind, env_id=env_id)
         for key in ("topology", "neuron"):
             want, have = expect.get(key), getattr(loaded.spec, key)
@@ -39,7 +39,7 @@ class ReferenceKinds:
                 f"{checkpoint}: trained at horizon {loaded.horizon} but listed under horizon "
                 f"{horizon}"
             )
-        return loaded.make_agent()
+        return loaded.make_agent(frozen=frozen)
 
 
 REFERENCE = ReferenceKinds()

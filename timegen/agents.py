@@ -104,10 +104,11 @@ class AgentKinds(Protocol):
     """The kind names, e.g. ``ann-oja``."""
 
     def load(self, kind: str, checkpoint: Path, env_id: str, horizon: int,
-             expect: Mapping[str, Any]) -> Agent:  # fmt: skip
+             expect: Mapping[str, Any], frozen: bool = False) -> Agent:  # fmt: skip
         """The agent stored in ``checkpoint``, checked to be ``kind`` trained on ``env_id``
         at ``horizon`` and to match ``expect`` (e.g. ``topology``); raises
-        :class:`AgentLoadError` (or a subclass) naming the file and the mismatch."""
+        :class:`AgentLoadError` (or a subclass) naming the file and the mismatch.
+        ``frozen``: its frozen twin (the same parameters, every plasticity rate 0)."""
         ...
 
 
@@ -122,12 +123,14 @@ def agent_kinds() -> dict[str, AgentKinds]:
 
 
 def load_agent(kind: str, checkpoint: Path, env_id: str, horizon: int,
-               expect: Mapping[str, Any] | None = None) -> Agent:  # fmt: skip
-    """Load an agent of a registered ``kind`` from ``checkpoint`` (see :class:`AgentKinds`)."""
+               expect: Mapping[str, Any] | None = None, frozen: bool = False) -> Agent:  # fmt: skip
+    """Load an agent of a registered ``kind`` from ``checkpoint`` (see :class:`AgentKinds`);
+    ``frozen``: its frozen twin (asked of the kind's provider only when true)."""
     providers = agent_kinds()
     if kind not in providers:
         raise AgentLoadError(f"unknown agent kind {kind!r}; choose from {sorted(providers)}")
-    return providers[kind].load(kind, Path(checkpoint), env_id, horizon, expect or {})
+    options = {"frozen": True} if frozen else {}  # a provider without frozen twins still loads
+    return providers[kind].load(kind, Path(checkpoint), env_id, horizon, expect or {}, **options)
 
 
 __all__ = [

@@ -56,10 +56,12 @@ class ScoreResult:
 
 def reference_agent(submission: Submission, checkpoint: Path, horizon: int) -> Any:
     """Load the agent of a ``kind = ...`` submission from one checkpoint (an installed agent
-    kind, :func:`timegen.agents.load_agent`); a suite id scores base-task agents."""
+    kind, :func:`timegen.agents.load_agent`), or its frozen twin when the submission says
+    ``frozen = true``; a suite id scores base-task agents."""
     expect = {key: submission.agent.get(key) for key in ("topology", "neuron")}
     trained_on = get_task(submission.env_id).trained_on
-    return load_agent(submission.agent["kind"], checkpoint, trained_on, horizon, expect)
+    return load_agent(submission.agent["kind"], checkpoint, trained_on, horizon, expect,
+                      frozen=submission.is_frozen)  # fmt: skip
 
 
 def _agent(submission: Submission, horizon: int, file: Path | None, step_timeout: float,

@@ -10,10 +10,15 @@ horizon. Paths are relative to the TOML file. Example (a reference agent)::
 
     [agent]
     kind = "ann-oja"                 # an installed agent kind (timegen.agents)
+    frozen = false                   # optional: true scores its frozen twin (see below)
 
     [checkpoints]                    # training horizon -> one file per training run
     "100" = ["ckpt/ann-oja-ff-h100-s0.npz", "ckpt/ann-oja-ff-h100-s1.npz"]
     "200" = ["ckpt/ann-oja-ff-h200-s0.npz"]
+
+A reference agent may say ``frozen = true`` (a TOML boolean; default false): each checkpoint
+is then scored as its *frozen twin*, the same parameters with every plasticity rate set to 0
+(``Checkpoint.make_agent(frozen=True)``), so the board shows what plasticity buys or costs.
 
 Third-party code instead gives ``entry_point = "module:callable"`` in ``[agent]`` (and
 optionally ``path``, a folder put on ``sys.path``, ``kwargs``, a table passed to the
@@ -62,7 +67,9 @@ from timegen.tasks import TASKS, task_protocol
 
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
 TOP_LEVEL = {"name", "authors", "env_id", "description", "protocol", "agent", "checkpoints"}
-AGENT_KEYS = {"kind", "topology", "neuron", "entry_point", "path", "kwargs", "requirements"}
+AGENT_KEYS = {
+    "kind", "topology", "neuron", "frozen", "entry_point", "path", "kwargs", "requirements"
+}  # fmt: skip
 
 MAX_FILE_BYTES = 256 * 1024
 """Largest submission file (a full CartPole submission with 3 runs per horizon is ~2 kB)."""
@@ -116,6 +123,11 @@ class Submission:
     def is_reference(self) -> bool:
         """True for an installed agent kind (``kind = ...``), False for third-party code."""
         return "kind" in self.agent
+
+    @property
+    def is_frozen(self) -> bool:
+        """True for a reference agent scored as its frozen twin (``frozen = true``)."""
+        return self.is_reference and self.agent.get("frozen") is True
 
     @property
     def horizons(self) -> tuple[int, ...]:
@@ -303,6 +315,8 @@ def _check_agent(agent: Any, base: Path, root: Path, problem: Problem) -> None:
         entry = agent["entry_point"]
         if not isinstance(entry, str) or not re.match(r"^[\w.]+:[\w.]+$", entry):
             problem("agent", "entry_point", "entry_point must look like 'module:callable'")
+    if "frozen" in agent:
+        _check_frozen(agent["frozen"], has_kind, problem)
     if "path" in agent:
         _check_code_folder(agent["path"], base, root, has_entry and not has_kind, problem)
     if "kwargs" in agent and not isinstance(agent["kwargs"], dict):
@@ -313,6 +327,17 @@ def _check_agent(agent: Any, base: Path, root: Path, problem: Problem) -> None:
         problem("agent", "topology", "topology must be 'ff' or 'rnn'")
     if agent.get("neuron", "lif") not in ("lif", "if"):
         problem("agent", "neuron", "neuron must be 'lif' or 'if'")
+
+
+def _check_frozen(frozen: Any, reference: bool, problem: Problem) -> None:
+    """``frozen``: a boolean, and only for a reference agent (``kind = ...``)."""
+    if not isinstance(frozen, bool):
+        problem("agent", "frozen", f"frozen must be true or false (a TOML boolean), got {frozen!r}")
+    elif not reference:
+        problem("agent", "frozen",
+                "frozen is only for a reference agent (kind = ...), whose plasticity rates "
+                "timegen knows; a third-party agent (entry_point) switches its own plasticity "
+                "off, e.g. through kwargs")  # fmt: skip
 
 
 def _check_code_folder(name: Any, base: Path, root: Path, walk: bool, problem: Problem) -> None:
