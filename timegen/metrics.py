@@ -168,6 +168,11 @@ def indefinite_fraction(censored: np.ndarray, axis: int = -1) -> float | np.ndar
     return float(fraction) if fraction.ndim == 0 else fraction
 
 
+def fell_before_horizon(table: pd.DataFrame) -> pd.Series:
+    """Per lifetime: True when it ended before its training horizon, ``L < H``."""
+    return table["lifespan"] < table["horizon"]
+
+
 def failure_fraction(table: pd.DataFrame) -> float:
     """Share of lifetimes that ended by failing (terminated or diverged)."""
     return float((table["terminated"] | table["diverged"]).mean())

@@ -61,9 +61,11 @@ def scored_spec(env_id: str, protocol: TaskProtocol) -> dict[str, Any]:
 def summarize(table: pd.DataFrame, env_id: str, protocol: TaskProtocol) -> dict[str, Any]:
     """Every metric of the task's kind, with 95% CIs, plus what produced them.
 
-    Lifespan tasks: per horizon (:func:`metrics.lifespan_by_horizon`), the horizon
-    regression, and the headline pooled over all lifetimes: indefinite fraction and the
-    Kaplan–Meier median of the lifespan ratio L/H. Reward tasks: per horizon
+    Every task: ``failure_fraction``, ``diverged_fraction`` and ``fell_before_h``
+    (:func:`horizon_counts`). Lifespan tasks: per horizon
+    (:func:`metrics.lifespan_by_horizon`), the horizon regression, and the headline pooled
+    over all lifetimes: indefinite fraction and the Kaplan–Meier median of the lifespan ratio
+    L/H. Reward tasks: per horizon
     (:func:`metrics.reward_by_horizon`) and the headline, mean retention at k = 10. A
     perturbation-suite task adds ``perturbation`` and takes its headline from
     :func:`perturbation_summary`.
@@ -91,6 +93,7 @@ def summarize(table: pd.DataFrame, env_id: str, protocol: TaskProtocol) -> dict[
         return json_ready(summary)
     summary["failure_fraction"] = metrics.failure_fraction(table)
     summary["diverged_fraction"] = float(table["diverged"].mean())
+    summary.update(horizon_counts(table))
     if task.kind == "lifespan":
         ratio = metrics.lifespan_ratio(table).to_numpy(float)
         censored = table["censored"].to_numpy(bool)
@@ -120,6 +123,13 @@ def summarize(table: pd.DataFrame, env_id: str, protocol: TaskProtocol) -> dict[
         summary["perturbation"] = perturbation_summary(table, task.kind)
         summary["headline"] = summary["perturbation"]["headline"]
     return json_ready(summary)
+
+
+def horizon_counts(table: pd.DataFrame) -> dict[str, int]:
+    """``fell_before_h``: how many lifetimes ended before their training horizon H
+    (:func:`metrics.fell_before_horizon`; the board ranks a reward-task entry with any such
+    lifetime after those that live to H)."""
+    return {"fell_before_h": int(metrics.fell_before_horizon(table).sum())}
 
 
 def perturbation_summary(table: pd.DataFrame, kind: str) -> dict[str, Any]:

@@ -33,8 +33,10 @@ from tqdm import tqdm
 import timegen
 from timegen import scoring
 from timegen.files import write_atomic
+from timegen.lifetimes import read_table
 from timegen.protocol import VERSION, TaskProtocol
 from timegen.submission import Submission, missing_runs, sha256_file
+from timegen.summary import horizon_counts
 from timegen.tasks import TASKS, get_task
 
 from . import page, readme
@@ -90,7 +92,20 @@ def stored_summary(out: Path) -> dict[str, Any] | None:
         return None
     if not summary.get("leaderboard", {}).get("cache_key"):
         return None
-    return summary if (out / "lifetimes.csv").is_file() else None
+    return with_horizon_counts(summary, out) if (out / "lifetimes.csv").is_file() else None
+
+
+def with_horizon_counts(summary: dict[str, Any], out: Path) -> dict[str, Any]:
+    """``summary`` with ``fell_before_h`` (:func:`timegen.summary.horizon_counts`) counted
+    from ``out/lifetimes.csv`` when it was scored before summaries carried it (a reward
+    task's ranking needs it)."""
+    if "fell_before_h" in summary:
+        return summary
+    try:
+        table = read_table(out / "lifetimes.csv")
+    except (OSError, ValueError):
+        return summary
+    return {**summary, **horizon_counts(table)}
 
 
 def cached_summary(out: Path, key: str) -> dict[str, Any] | None:

@@ -11,6 +11,17 @@ in turn, each best first (:data:`timegen.metrics.LOWER_IS_BETTER` ascending, the
 descending; an unknown value last); equal headline values share a rank (1, 1, 3). Tasks
 appear in the task table's order, the paper's tasks first (CartPole, then Ant), then the
 perturbation suite.
+
+**Reward tasks: living to H comes first.** On a reward task an entry *lives to H* when every
+scored lifetime lasted at least its training horizon H (``summary["fell_before_h"] == 0``,
+:func:`timegen.summary.horizon_counts`). Entries that do not are ranked after every entry
+that does, whatever their headline, and their row says why (:func:`fell_before_h_note`): a
+lifetime that ends before H earns no reward after H, so its retention (or recovery) says
+nothing about what happens after the horizon, and an agent that falls as soon as random
+actions do must not outrank one that walked past H. Ranked after, rather than listed
+apart, so that the table still shows every entry's numbers in one place. An entry whose
+summary does not say (a hand-made one) counts as living to H. Lifespan tasks are unchanged:
+their headline already measures how far past H an entry lives.
 """
 
 from __future__ import annotations
@@ -34,9 +45,32 @@ def task_order(env_id: str) -> tuple[bool, int, int]:
     return (task.is_suite, order.index(task.trained_on), order.index(env_id))
 
 
+def fell_before_h(entry: Entry) -> int:
+    """How many of the entry's lifetimes ended before their training horizon H (0 when its
+    summary does not say)."""
+    return int(entry.summary.get("fell_before_h") or 0)
+
+
+def lives_to_h(entry: Entry) -> bool:
+    """False for an entry of a reward task with a lifetime that ended before H (ranked after
+    those that live to H); True otherwise, and always on a lifespan task."""
+    return get_task(entry.submission.env_id).kind != "reward" or fell_before_h(entry) == 0
+
+
+def fell_before_h_note(entry: Entry) -> str | None:
+    """Why an entry is ranked after those that live to H, in words (None when it is not)."""
+    if lives_to_h(entry):
+        return None
+    return (
+        f"Fell before H in {fell_before_h(entry)} of {entry.summary.get('lifetimes', '?')} "
+        "lifetimes: ranked after the entries that live to H."
+    )
+
+
 def rank_key(entry: Entry) -> tuple[float, ...]:
-    """Sort key (ascending = better) from the task's headline metrics; unknown sorts last."""
-    key = []
+    """Sort key (ascending = better): on a reward task whether the entry lives to H first,
+    then the task's headline metrics; unknown sorts last."""
+    key = [0.0 if lives_to_h(entry) else 1.0]
     for name in get_task(entry.submission.env_id).headline:
         value = metric(entry.summary, name)[0]
         better_first = value if name in LOWER_IS_BETTER else -value
@@ -70,10 +104,17 @@ def incomplete(entries: Iterable[Entry]) -> list[Entry]:
 def ranking_rule(env_id: str) -> str:
     """How ``env_id`` is ranked, in words, from the facts :func:`rank_key` uses."""
     task = get_task(env_id)
+    first = "Ranked by "
+    if task.kind == "reward":
+        first = (
+            "Entries that live to H (every lifetime lasts at least its training horizon H) are "
+            "ranked first, those with a lifetime that ended before H after them (it earned no "
+            "reward after H; their row says so); within each group ranked by "
+        )
     parts = []
     for i, name in enumerate(task.headline):
         order = " (lower is better)" if name in LOWER_IS_BETTER else ""
-        parts.append(("Ranked by " if i == 0 else "then by ") + MEANINGS[name] + order)
+        parts.append((first if i == 0 else "then by ") + MEANINGS[name] + order)
     rule = ", ".join(parts) + "."
     if not task.is_suite:
         return rule
