@@ -7,9 +7,11 @@ scores every submission whose result is missing or stale, and writes into ``ROOT
   submission's own figures; ``summary.json`` carries a ``leaderboard`` record with the
   cache key, the SHA-256 of every file the result depends on and the scoring time;
 - ``results.csv``: one row per submission × task with the headline metrics and 95% CIs;
-- ``README.md``: per task a table ranked by the task's headline metrics, with CIs, links to
-  each entry's submission file and results, its description, the protocol, and captioned
-  figures; then the incomplete submissions and the problems;
+- ``README.md``: per task a table ranked by the task's headline metrics (on a reward task
+  the entries that live to H first, :mod:`.ranking`), with CIs and what they resample, links
+  to each entry's submission file and results, its description, each reference entry's
+  frozen twin (the Twin column), why its lifetimes ended (when the results count it), the
+  protocol, and captioned figures; then the incomplete submissions and the problems;
 - ``plots/*.png``: per task, lifespan vs training horizon and the survival of the ratio the
   table ranks by (lifespan tasks), reward over time (reward tasks);
 - ``index.html``: the same, tables sortable by clicking a column header; no network needed.

@@ -22,16 +22,16 @@ from .columns import (
     code_spans,
     columns,
     kept_note,
-    protocol_line,
     relative_problem,
     results_href,
     slug,
     submission_href,
     task_heading,
+    task_text,
 )
 from .entry import Entry
 from .figures import task_figures
-from .ranking import completeness_rule, incomplete, ranking_rule
+from .ranking import fell_before_h_note, incomplete
 from .readme import INCOMPLETE_INTRO, SUITE_INTRO, SUITE_TITLE
 
 esc = html.escape
@@ -58,17 +58,21 @@ def _sort_value(value: float | str) -> str:
 
 
 def entry_cell(entry: Entry, root: Path, text: str) -> str:
-    """The Submission cell: the name linked to the file, the results, the description."""
+    """The Submission cell: the name linked to the file, the results, why it is ranked
+    after others (if it is), the description."""
     cell = (
         f'<a href="{esc(submission_href(entry, root))}">{esc(text)}</a> · '
         f'<a class="results" href="{esc(results_href(entry))}">results</a>'
     )
+    note = fell_before_h_note(entry)
+    if note:
+        cell += f'<div class="note">{esc(note)}</div>'
     description = html_inline(entry.submission.description)
     return f'{cell}<div class="description">{description}</div>' if description else cell
 
 
 def _table(task: str, rows: Sequence[tuple[int, Entry]], root: Path) -> list[str]:
-    cols = columns(task)
+    cols = columns(task, rows)
     head = "".join(
         f'<th scope="col" data-type="{"number" if c.numeric else "text"}"'
         f"{' aria-sort=ascending' if c.header == 'Rank' else ''}>{esc(c.header)}</th>"
@@ -162,10 +166,7 @@ def render_html(
             out.append(f"<p class=rule>{html_inline(SUITE_INTRO)}</p>")
         level = "h3" if in_suite else "h2"
         out.append(f'<section id="{esc(slug(task))}"><{level}>{esc(task_heading(task))}</{level}>')
-        rule = " ".join(
-            (ranking_rule(task), protocol_line(protocols[task]), completeness_rule(protocols[task]))
-        )
-        out.append(f'<p class="rule">{html_inline(rule)}</p>')
+        out.append(f'<p class="rule">{html_inline(task_text(task, rows, protocols[task]))}</p>')
         out += _table(task, rows, root)
         out += _figures(root, task)
         out.append("</section>")

@@ -21,15 +21,15 @@ from .columns import (
     code_spans,
     columns,
     kept_note,
-    protocol_line,
     relative_problem,
     results_href,
     submission_href,
     task_heading,
+    task_text,
 )
 from .entry import Entry
 from .figures import task_figures
-from .ranking import completeness_rule, incomplete, ranking_rule
+from .ranking import fell_before_h_note, incomplete
 
 SUITE_TITLE = f"Perturbation suite (protocol {PERTURBATION_VERSION}): an extension beyond the paper"
 SUITE_INTRO = (
@@ -88,14 +88,16 @@ def md_inline(text: str) -> str:
 
 
 def entry_cell(entry: Entry, root: Path, text: str) -> str:
-    """The Submission cell: the name linked to the file, the results, the description."""
+    """The Submission cell: the name linked to the file, the results, why it is ranked
+    after others (if it is), the description."""
     cell = f"[{md_text(text)}]({submission_href(entry, root)}) · [results]({results_href(entry)})"
-    description = md_inline(entry.submission.description)
-    return f"{cell}<br>{description}" if description else cell
+    note = fell_before_h_note(entry)
+    parts = [cell, f"**{md_text(note)}**" if note else "", md_inline(entry.submission.description)]
+    return "<br>".join(p for p in parts if p)
 
 
 def _table(task: str, rows: Sequence[tuple[int, Entry]], root: Path) -> list[str]:
-    cols = columns(task)
+    cols = columns(task, rows)
     lines = ["| " + " | ".join(c.header for c in cols) + " |"]
     lines.append("|" + "|".join(" ---: " if c.numeric else " --- " for c in cols) + "|")
     for r, entry in rows:
@@ -118,7 +120,7 @@ def _task_section(
         "",
         f"{level} {task_heading(task)}",
         "",
-        " ".join((ranking_rule(task), protocol_line(protocol), completeness_rule(protocol))),
+        task_text(task, rows, protocol),
         "",
         *_table(task, rows, root),
         "",

@@ -2,8 +2,12 @@
 
 ``status`` is ``ok`` (ranked), ``incomplete`` (scored, but some protocol horizon lacks
 runs: ``missing`` says which), ``failed-kept`` (the latest rebuild failed, ``error`` says
-why; the metrics are the previous result's) or ``failed`` (no result). Infinite values are
-written ``inf``, unknown ones empty.
+why; the metrics are the previous result's) or ``failed`` (no result). ``frozen`` is true
+for a reference agent scored as its frozen twin; ``fell_before_h`` counts the lifetimes that
+ended before their training horizon H (on a reward task, an entry with any is ranked after
+those without); ``ends`` says why the lifetimes ended (``cause=count; ...``, most frequent
+first; empty for results scored before that was counted). Infinite values are written
+``inf``, unknown ones empty.
 """
 
 from __future__ import annotations
@@ -29,8 +33,11 @@ CSV_COLUMNS: tuple[str, ...] = (
     "submission",
     "authors",
     "agent",
+    "frozen",
     "horizons",
     "lifetimes",
+    "fell_before_h",
+    "ends",
     "status",
     *(f"{m}{s}" for m in LABELS for s in ("", "_low", "_high")),
     "protocol",
@@ -47,6 +54,12 @@ def agent_id(entry: Entry) -> str:
     return str(agent.get("kind") or agent.get("entry_point") or "")
 
 
+def ends_field(summary: dict[str, Any]) -> str:
+    """``summary["ends"]`` as ``cause=count; ...``, most frequent first (empty if absent)."""
+    ends = sorted((summary.get("ends") or {}).items(), key=lambda item: (-int(item[1]), item[0]))
+    return "; ".join(f"{cause}={int(n)}" for cause, n in ends)
+
+
 def result_row(entry: Entry, position: int | None) -> dict[str, Any]:
     """The ``results.csv`` row of an entry."""
     sub, summary = entry.submission, entry.summary
@@ -57,8 +70,11 @@ def result_row(entry: Entry, position: int | None) -> dict[str, Any]:
         "submission": sub.name,
         "authors": "; ".join(sub.authors),
         "agent": agent_id(entry),
+        "frozen": sub.is_frozen,
         "horizons": " ".join(map(str, sub.horizons)),
         "lifetimes": summary.get("lifetimes"),
+        "fell_before_h": summary.get("fell_before_h"),
+        "ends": ends_field(summary),
         "status": entry.state,
         "protocol": summary.get("protocol", VERSION),
         "timegen_version": summary.get("timegen_version"),
@@ -84,7 +100,8 @@ def results_frame(entries: Sequence[Entry]) -> pd.DataFrame:
     rows += [result_row(e, None) for e in others]
     frame = pd.DataFrame(rows, columns=list(CSV_COLUMNS))
     frame["rank"] = frame["rank"].astype("Int64")
-    frame["lifetimes"] = frame["lifetimes"].astype("Int64")
+    for column in ("lifetimes", "fell_before_h"):
+        frame[column] = frame[column].astype("Int64")
     return frame
 
 
@@ -97,4 +114,5 @@ def write_csv(entries: Sequence[Entry], path: Path) -> Path:
 
 def read_results(path: Path) -> pd.DataFrame:
     """Read a ``results.csv`` back (``inf`` parses as infinity)."""
-    return pd.read_csv(path, dtype={"rank": "Int64", "lifetimes": "Int64"}, keep_default_na=True)
+    integers = dict.fromkeys(("rank", "lifetimes", "fell_before_h"), "Int64")
+    return pd.read_csv(path, dtype={**integers, "ends": str}, keep_default_na=True)
