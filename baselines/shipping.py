@@ -53,8 +53,9 @@ def ship(exp: Experiment, out: Path, checkpoints: Path, submissions: Path,
     ``checkpoints/MANIFEST.json`` the command, the experiment settings and every file's
     cell with how its training went (generations, ``reached_at``, ``reached_h``), and writes
     one ``submissions/<prefix><agent>.toml`` per (kind, topology) listing its checkpoints per
-    training horizon, its description saying how it was trained and whether it reached H,
-    plus the perturbation-suite entries of :data:`SUITE_AGENTS`.
+    training horizon, its description saying how it was trained and whether it reached H;
+    beside each its frozen twin ``<prefix><agent>-frozen.toml`` (:func:`frozen_twin`); plus
+    the perturbation-suite entries of :data:`SUITE_AGENTS` (without twins).
     """
     prefix = "" if exp.name == "cartpole" else f"{exp.name}-"
     exp_settings = json.loads((out / "experiment.json").read_text())
@@ -95,24 +96,39 @@ def ship(exp: Experiment, out: Path, checkpoints: Path, submissions: Path,
                 ]
                 for horizon in exp.horizons
             }
-            entries = [(f"{prefix}{agent}", exp.env_id, description)]
+            name = f"{prefix}{agent}"
+            twin, twin_description = frozen_twin(name, description)
+            entries = [(name, exp.env_id, description, False),
+                       (twin, exp.env_id, twin_description, True)]  # fmt: skip
             if agent == suite_agent:
                 entries += [
-                    (f"{prefix}{agent}-{p.lower()}", suite_id,
+                    (f"{name}-{p.lower()}", suite_id,
                      f"Perturbation suite ({p} at 2H), trained on the unperturbed task. "
-                     f"{description}")
+                     f"{description}", False)
                     for p, suite_id in suite_tasks(exp.env_id)
                 ]  # fmt: skip
-            for name, env_id, text in entries:
-                path = submissions / f"{name}.toml"
-                write_atomic(path, submission_toml(name, env_id, text, kind, topology, files))
+            for entry, env_id, text, frozen in entries:
+                path = submissions / f"{entry}.toml"
+                toml = submission_toml(entry, env_id, text, kind, topology, files, frozen)
+                write_atomic(path, toml)
                 written.append(path)
     return written
 
 
+def frozen_twin(name: str, description: str) -> tuple[str, str]:
+    """The name and description of reference entry ``name``'s frozen twin (its submission
+    says ``frozen = true``): ``<name>-frozen``, the same checkpoints with plasticity off."""
+    return (
+        f"{name}-frozen",
+        f"Frozen twin of {name}: the same checkpoints with every plasticity rate set to 0 "
+        f"(everything else kept), to show what plasticity buys or costs. {description}",
+    )
+
+
 def submission_toml(name: str, env_id: str, description: str, kind: str, topology: str,
-                    files: dict[int, list[Path]]) -> str:  # fmt: skip
-    """A reference entry's submission file: its agent kind and checkpoints per horizon."""
+                    files: dict[int, list[Path]], frozen: bool = False) -> str:  # fmt: skip
+    """A reference entry's submission file: its agent kind (scored as its frozen twin when
+    ``frozen``) and checkpoints per horizon."""
     lines = [
         f'name = "{name}"',
         'authors = ["timegen reference agents"]',
@@ -122,6 +138,7 @@ def submission_toml(name: str, env_id: str, description: str, kind: str, topolog
         "[agent]",
         f'kind = "{kind}"',
         f'topology = "{topology}"',
+        *(["frozen = true"] if frozen else []),
         "",
         "[checkpoints]",
     ]
@@ -130,4 +147,11 @@ def submission_toml(name: str, env_id: str, description: str, kind: str, topolog
     return "\n".join(lines) + "\n"
 
 
-__all__ = ["SUITE_AGENTS", "describe_training", "ship", "submission_toml", "suite_tasks"]
+__all__ = [
+    "SUITE_AGENTS",
+    "describe_training",
+    "frozen_twin",
+    "ship",
+    "submission_toml",
+    "suite_tasks",
+]
