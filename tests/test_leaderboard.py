@@ -7,6 +7,7 @@ import json
 import math
 import re
 import shutil
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -14,13 +15,14 @@ import pytest
 
 import timegen
 from timegen import leaderboard, scoring
-from timegen.baselines import checkpoint, make_agent
+from timegen.baselines import checkpoint, make_agent, shipping
 from timegen.cli import main
 from timegen.leaderboard import Entry, build, rank, read_results
 from timegen.leaderboard import board as board_module
 from timegen.lifetimes import read_table
 from timegen.protocol import VERSION, TaskProtocol
 from timegen.submission import Submission, load_submission
+from timegen.tasks import get_task
 
 CARTPOLE = "timegen/CartPole-v1"
 EXAMPLE_AGENTS = Path(__file__).parents[1] / "leaderboard" / "agents"
@@ -299,6 +301,26 @@ def test_leaderboard_requirements_command(tmp_path, capsys):
 def test_the_shipped_submissions_are_valid():
     root = Path(__file__).parents[1] / "leaderboard"
     assert leaderboard.validate(leaderboard.submission_files(root)) == []
+
+
+def test_every_shipped_reference_entry_has_its_frozen_twin_as_shipping_writes_it():
+    """Each reference entry of CartPole and the Ant (not the suite's, not the example) has a
+    ``<name>-frozen.toml`` that is exactly what :func:`shipping.submission_toml` writes."""
+    root = Path(__file__).parents[1] / "leaderboard"
+    subs, _ = leaderboard.load_all(leaderboard.submission_files(root), root)
+    plastic = [s for s in subs if s.is_reference and not s.is_frozen
+               and not get_task(s.env_id).is_suite]  # fmt: skip
+    assert len(plastic) == 14 and "example-linear-controller" not in {s.name for s in plastic}
+    assert sorted(s.name for s in subs if s.is_frozen) == sorted(
+        f"{s.name}-frozen" for s in plastic
+    )
+    for sub in plastic:
+        data = tomllib.loads(sub.path.read_text())
+        name, description = shipping.frozen_twin(sub.name, sub.description)
+        kind, topology = sub.agent["kind"], sub.agent["topology"]
+        files = data["checkpoints"]
+        twin = shipping.submission_toml(name, sub.env_id, description, kind, topology, files, True)
+        assert (root / "submissions" / f"{name}.toml").read_text() == twin
 
 
 def test_a_failing_build_deletes_no_result(tmp_path, monkeypatch):

@@ -1,6 +1,7 @@
 """Shipping a finished run: checkpoints copied byte for byte, the manifest recording each
 file's training, and valid leaderboard entries whose descriptions say how they were trained
-and whether they reached H (including the perturbation-suite entries)."""
+and whether they reached H (including the perturbation-suite entries), each reference entry
+beside its frozen twin."""
 
 from __future__ import annotations
 
@@ -30,7 +31,7 @@ def test_a_shipped_run_gives_valid_entries_that_say_how_they_were_trained(tmp_pa
     perturbations = [p for p, _ in suite_tasks("timegen/CartPole-v1")]
     assert perturbations == ["LongPole", "HeavyPole", "WeakPush", "SensorNoise", "SensorBias"]
     names = sorted(p.stem for p in written)
-    expected = [f"{k}-ff" for k in GRID.kinds]
+    expected = [f"{k}-ff{twin}" for k in GRID.kinds for twin in ("", "-frozen")]
     expected += [f"{suite_agent}-{p.lower()}" for p in perturbations]
     assert names == sorted(expected)
     cells = {c.name: json.loads((out / "cells" / f"{c.name}.json").read_text())
@@ -57,3 +58,15 @@ def test_a_shipped_run_gives_valid_entries_that_say_how_they_were_trained(tmp_pa
     heavy = load_submission(submissions / f"{suite_agent}-heavypole.toml", root=tmp_path / "board")
     assert heavy.env_id == "timegen/CartPole-HeavyPole-v1"
     assert heavy.description.startswith("Perturbation suite (HeavyPole at 2H)")
+    for kind in GRID.kinds:  # each reference entry's frozen twin, beside it
+        plastic = load_submission(submissions / f"{kind}-ff.toml", root=tmp_path / "board")
+        twin = load_submission(submissions / f"{kind}-ff-frozen.toml", root=tmp_path / "board")
+        assert twin.is_frozen and not plastic.is_frozen and twin.name == f"{kind}-ff-frozen"
+        assert twin.checkpoints == plastic.checkpoints and twin.env_id == plastic.env_id
+        assert {**twin.agent, "frozen": False} == {**plastic.agent, "frozen": False}
+        assert twin.description == (
+            f"Frozen twin of {kind}-ff: the same checkpoints with every plasticity rate set to "
+            f"0 (everything else kept), to show what plasticity buys or costs. "
+            f"{plastic.description}"
+        )
+    assert not any(p.stem.endswith("-frozen") for p in written if "pole" in p.stem)  # no suite

@@ -28,7 +28,8 @@ def entry(name, env_id=CARTPOLE, agent=None, authors=("a",), description="", **k
                       {"retention_10": (0.3, 0.1, 0.5)})  # fmt: skip
     path = kw.pop("path", Path(f"/board/submissions/{name}.toml"))
     sub = Submission(path, name, tuple(authors), env_id, description,
-                     agent or {"kind": "ann-oja", "topology": "ff"}, {})  # fmt: skip
+                     agent or {"kind": "ann-oja", "topology": "ff"},
+                     kw.pop("checkpoints", {}))  # fmt: skip
     summary = {
         "lifetimes": 10,
         "headline": {
