@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 from tests.tables import lifetime_row
-from timegen.baselines.commands.evaluate import format_report
 from timegen.baselines.agents import make_agent
 from timegen.baselines.checkpoint import load_checkpoint, save_checkpoint
+from timegen.baselines.commands.evaluate import format_report
 from timegen.cli import build_parser, main
 from timegen.lifetimes import make_table
 from timegen.tasks import get_task
