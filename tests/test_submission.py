@@ -74,7 +74,7 @@ def test_unknown_env_id_points_at_its_line(tmp_path):
 def test_horizon_outside_the_protocol_points_at_its_line(tmp_path):
     found = problems(tmp_path, GOOD.replace('"400" = []', '"450" = []'))
     assert found == [
-        f"{tmp_path / 'sub.toml'}:11: horizon 450 is not in protocol v2 for timegen/CartPole-v1 "
+        f"{tmp_path / 'sub.toml'}:11: horizon 450 is not in protocol v3 for timegen/CartPole-v1 "
         "(horizons: 100, 200, 400, 800, 1600, 3000)"
     ]
 
@@ -115,23 +115,23 @@ def test_entry_point_and_kind_are_exclusive(tmp_path):
 
 
 def test_the_completeness_rule_is_protocol_v2():
-    assert (VERSION, PERTURBATION_VERSION, MIN_RUNS_PER_HORIZON) == ("v2", "perturb-v2", 1)
+    assert (VERSION, PERTURBATION_VERSION, MIN_RUNS_PER_HORIZON) == ("v3", "perturb-v3", 1)
 
 
 def test_a_submission_declaring_an_older_protocol_is_refused(tmp_path):
     found = problems(tmp_path, GOOD.replace('env_id = "', 'protocol = "v1"\nenv_id = "'))
     assert found == [
-        f"{tmp_path / 'sub.toml'}:3: protocol must be 'v2' (the current one), got 'v1'"
+        f"{tmp_path / 'sub.toml'}:3: protocol must be 'v3' (the current one), got 'v1'"
     ]
 
 
 def test_a_suite_submission_may_declare_the_suite_protocol(tmp_path):
     text = GOOD.replace("CartPole-v1", "CartPole-HeavyPole-v1").replace(
-        'env_id = "', 'protocol = "perturb-v2"\nenv_id = "'
+        'env_id = "', 'protocol = "perturb-v3"\nenv_id = "'
     )
-    assert load_submission(write(tmp_path, text)).protocol == "perturb-v2"
-    found = problems(tmp_path, text.replace('"perturb-v2"', '"v2"'))
-    assert found[0].endswith("protocol must be 'perturb-v2' (the current one), got 'v2'")
+    assert load_submission(write(tmp_path, text)).protocol == "perturb-v3"
+    found = problems(tmp_path, text.replace('"perturb-v3"', '"v3"'))
+    assert found[0].endswith("protocol must be 'perturb-v3' (the current one), got 'v3'")
 
 
 # ------------------------------------------------------------------ completeness
@@ -195,7 +195,7 @@ def test_too_many_lifetimes_in_all_point_at_the_checkpoints_table(tmp_path):
     found = problems(tmp_path, checkpoints(**{f"h{h}": seven for h in CARTPOLE_HORIZONS}))
     assert found == [
         f"{tmp_path / 'sub.toml'}:9: 42 runs × 5 episodes = 210 lifetimes to score under "
-        "protocol v2; at most 200"
+        "protocol v3; at most 200"
     ]
 
 

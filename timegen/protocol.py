@@ -9,17 +9,21 @@ of the task table (:class:`timegen.tasks.Task`: ``horizons``, ``episodes``,
 **Versions.** v1 ranked any subset of a task's horizons on the pooled headline, so a
 submission could leave out the horizons it did badly at; v2 ranks only complete submissions
 (:data:`MIN_RUNS_PER_HORIZON`). The perturbation suite follows the same rule, so it went from
-perturb-v1 to perturb-v2. Results scored under an earlier version are not comparable (the
-leaderboard's cached results are keyed by the version, so they are scored again).
+perturb-v1 to perturb-v2. v3 (and perturb-v3) makes the trained agent the statistical unit:
+every CI resamples trained agents (checkpoints), then lifetimes within each; each lifetime
+records why it ended (the table's ``end``); and on a reward task an entry with a lifetime
+that ended before H is ranked after every entry that lives to H. Results scored under an
+earlier version are not comparable (the leaderboard's cached results are keyed by the
+version, so they are scored again).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-VERSION = "v2"
+VERSION = "v3"
 """Protocol version of the tasks outside the perturbation suite."""
-PERTURBATION_VERSION = "perturb-v2"
+PERTURBATION_VERSION = "perturb-v3"
 """Protocol version of the perturbation suite (scored and ranked separately)."""
 
 MIN_RUNS_PER_HORIZON = 1

@@ -212,9 +212,9 @@ def test_the_cis_unit_is_stated_next_to_the_ranking_rule():
     a, b = with_summary(entry("a"), ci=CI), with_summary(entry("b"), ci=CI)
     readme, page = render([a, b])
     rule = ranking_rule(CARTPOLE)
-    assert f"{rule} 95% CIs: {CI}. Protocol v2:" in readme
+    assert f"{rule} 95% CIs: {CI}. Protocol v3:" in readme
     assert f"95% CIs: {CI}." in page
     readme, _ = render([entry("old")])
-    assert f"{rule} {UNRECORDED_CI} Protocol v2:" in readme
+    assert f"{rule} {UNRECORDED_CI} Protocol v3:" in readme
     readme, _ = render([a, entry("old")])  # mixed: each sentence names its entries
     assert f"{rule} a: 95% CIs: {CI}. old: {UNRECORDED_CI} Protocol" in readme
