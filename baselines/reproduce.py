@@ -34,7 +34,6 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
@@ -427,12 +426,8 @@ def with_reached_counts(by_h: pd.DataFrame, cells: pd.DataFrame) -> pd.DataFrame
     return by_h.merge(counts.reset_index(), on=["agent", "horizon"], how="left")
 
 
-def ant_verdicts(table: pd.DataFrame) -> list[verdicts.Verdict]:
-    """Claim 3, with the random yardstick's in-horizon rate (upper end of its CI) as the
-    bar an agent must clear to count as walking."""
-    random = table[table["agent"] == "random"]
-    rates = np.array([metrics.cumulative_return(r, np.array([r["horizon"]]))[0] / r["horizon"]
-                      for r in random.to_dict("records")])  # fmt: skip
-    # The yardstick is untrained, its lifetimes independent draws: a one-stage bootstrap.
-    bar = metrics.interval(np.mean, rates).high if rates.size > 1 else math.inf
-    return verdicts.judge_ant(table, random_rate=bar)
+def ant_verdicts(table: pd.DataFrame, cells: pd.DataFrame | None = None,
+                 frozen: pd.DataFrame | None = None) -> list[verdicts.Verdict]:  # fmt: skip
+    """Claim 3 (:func:`verdicts.judge_ant`: the yardsticks are ``table``'s ``random`` and
+    ``static`` rows)."""
+    return verdicts.judge_ant(table, cells, frozen)

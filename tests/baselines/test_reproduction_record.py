@@ -32,17 +32,30 @@ def test_each_run_records_its_command_and_a_clean_commit(name):
     assert re.fullmatch(r"[0-9a-f]{40}", report["commit"]), report["commit"]
 
 
+FROZEN = "frozen_lifetimes.csv"
+"""The frozen twins' lifetimes beside ``lifetimes.csv`` (absent from a record that predates
+the frozen-twin control: its verdicts then read "no frozen-twin control")."""
+
+
+def _record(name: str) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame | None]:
+    """The committed lifetimes, cells and (if recorded) frozen-twin lifetimes of ``name``."""
+    folder = RECORD / name
+    frozen = read_table(folder / FROZEN) if (folder / FROZEN).exists() else None
+    return read_table(folder / "lifetimes.csv"), pd.read_csv(folder / "cells.csv"), frozen
+
+
 def test_the_committed_cartpole_verdicts_follow_from_its_lifetimes():
-    table = read_table(RECORD / "cartpole" / "lifetimes.csv")
-    cells = pd.read_csv(RECORD / "cartpole" / "cells.csv")
-    found = verdicts.judge_ann_slopes(table, cells) + verdicts.judge_snn_indefinite(table, cells)
+    table, cells, frozen = _record("cartpole")
+    found = verdicts.judge_ann_slopes(table, cells, frozen) + verdicts.judge_snn_indefinite(
+        table, cells, frozen
+    )
     assert verdicts.markdown_document(found) == (RECORD / "cartpole" / "verdicts.md").read_text()
 
 
 def test_the_committed_ant_verdict_follows_from_its_lifetimes():
-    table = read_table(RECORD / "ant" / "lifetimes.csv")
+    table, cells, frozen = _record("ant")
     assert (
-        verdicts.markdown_document(ant_verdicts(table))
+        verdicts.markdown_document(ant_verdicts(table, cells, frozen))
         == (RECORD / "ant" / "verdicts.md").read_text()
     )
 
