@@ -12,6 +12,8 @@ from timegen.baselines import verdicts
 from timegen.lifetimes import make_table
 
 HORIZONS = (400, 800, 1600)
+CONTROLLER = verdicts.inconclusive(verdicts.CONTROLLER)
+UNDER_TRAINED = verdicts.inconclusive(verdicts.UNDER_TRAINED)
 
 
 Curve = tuple[list[int], list[float]]
@@ -302,12 +304,15 @@ def test_agents_that_do_not_beat_a_yardstick_leave_claim_3_untested(random, stat
     assert ({"random", "static"} - {beaten}).pop() + "'s" not in v.reason
 
 
-def test_a_rate_level_with_a_yardstick_does_not_beat_it():
-    # the agents' CI is [1, 1] and random's reaches 1.1: not above it
-    v = judge_claim_3(ant_rows("ann-abcd-ff", False), ant_rows("snn-abcd-ff", True),
-                      yardstick_rows("random", 1.0), yardstick_rows("static", -0.01))  # fmt: skip
-    assert v.verdict == verdicts.inconclusive(verdicts.UNDER_TRAINED)
-    assert "does not clear random's" in v.reason and "static" not in v.reason
+@pytest.mark.parametrize(("random", "expected"), [(0.97, UNDER_TRAINED),
+                                                   (0.95, verdicts.REPRODUCES)])  # fmt: skip
+def test_an_agent_beats_a_yardstick_only_above_the_high_end_of_its_ci(random, expected):
+    # the agents' CI is [1, 1]; random's mean is below 1 either way, its CI's high end is
+    # 1.02 at 0.97 (not cleared) and 0.997 at 0.95 (cleared)
+    yardsticks = yardstick_rows("random", random) + yardstick_rows("static", -0.01)
+    v = judge_claim_3(ant_rows("ann-abcd-ff", False), ant_rows("snn-abcd-ff", True), yardsticks)
+    assert v.verdict == expected
+    assert ("does not clear random's (1.01" in v.reason) == (random == 0.97)
 
 
 def test_one_trained_agent_per_agent_has_no_ci_and_clears_no_yardstick():
@@ -361,10 +366,6 @@ def test_an_snn_living_five_horizons_reports_its_median_lifespan_as_a_multiple_o
 def verdict(number: int, outcome: str, agent: str = "a") -> verdicts.Verdict:
     return verdicts.Verdict(number, "claim", agent, "m", f"{agent} estimate", outcome, "r", 3, 1,
                             15)  # fmt: skip
-
-
-CONTROLLER = verdicts.inconclusive(verdicts.CONTROLLER)
-UNDER_TRAINED = verdicts.inconclusive(verdicts.UNDER_TRAINED)
 
 
 @pytest.mark.parametrize(
