@@ -245,33 +245,33 @@ def agent_median_lifespan(rows: pd.DataFrame) -> float:
     return float(rows.groupby(_CELL)["lifespan"].median().median())
 
 
-def frozen_medians(frozen: pd.DataFrame | None, agent: str,
-                   cells: pd.DataFrame) -> dict[int, float]:  # fmt: skip
-    """Per horizon of ``agent``'s reached ``cells``: its frozen twin's
-    :func:`agent_median_lifespan` over those cells (horizons without frozen rows left out)."""
+def frozen_rows(frozen: pd.DataFrame | None, agent: str, cells: pd.DataFrame) -> pd.DataFrame:
+    """The frozen twin's lifetimes of ``agent``'s reached ``cells`` (none without ``frozen``)."""
     if frozen is None:
-        return {}
-    kept, _, _ = reached_only(frozen[frozen["agent"] == agent], cells)
-    return {int(h): agent_median_lifespan(g) for h, g in kept.groupby("horizon", sort=True)}
+        return pd.DataFrame(columns=[*_CELL, "lifespan", "censored", "max_lifetime"])
+    return reached_only(frozen[frozen["agent"] == agent], cells)[0]
+
+
+def frozen_medians(rows: pd.DataFrame) -> dict[int, float]:
+    """Per horizon of the frozen twin's lifetimes ``rows`` (:func:`frozen_rows`): its
+    :func:`agent_median_lifespan`."""
+    return {int(h): agent_median_lifespan(g) for h, g in rows.groupby("horizon", sort=True)}
 
 
 def _balances(median: float) -> bool:
     return bool(median >= FROZEN_BALANCE)
 
 
-def frozen_context(frozen: pd.DataFrame | None, agent: str, cells: pd.DataFrame) -> str:
-    """Claim 1's context: the frozen twin's median lifespan (over trained agents), its share
-    of lifetimes at its cap and the horizons at which it balances (:data:`FROZEN_BALANCE`)."""
-    kept = pd.DataFrame() if frozen is None else reached_only(
-        frozen[frozen["agent"] == agent], cells
-    )[0]  # fmt: skip
-    if kept.empty:
+def frozen_context(rows: pd.DataFrame) -> str:
+    """Claim 1's context from the frozen twin's lifetimes ``rows``: its median lifespan
+    (over trained agents), its share of lifetimes at its cap and the horizons at which it
+    balances (:data:`FROZEN_BALANCE`)."""
+    if rows.empty:
         return NO_CONTROL
-    medians = frozen_medians(frozen, agent, cells)
-    balanced = [h for h, m in medians.items() if _balances(m)]
-    return (f"frozen twin: median lifespan {agent_median_lifespan(kept):,.0f}, "
-            f"{kept['censored'].mean():.0%} of {len(kept)} lifetimes at its cap "
-            f"{int(kept['max_lifetime'].min()):,}, balances (median >= {FROZEN_BALANCE:,}) at "
+    balanced = [h for h, m in frozen_medians(rows).items() if _balances(m)]
+    return (f"frozen twin: median lifespan {agent_median_lifespan(rows):,.0f}, "
+            f"{rows['censored'].mean():.0%} of {len(rows)} lifetimes at its cap "
+            f"{int(rows['max_lifetime'].min()):,}, balances (median >= {FROZEN_BALANCE:,}) at "
             f"H = {_horizons(balanced) or 'none'}")  # fmt: skip
 
 
@@ -295,7 +295,7 @@ def judge_ann_slopes(table: pd.DataFrame, cells: pd.DataFrame,
         indefinite = float(kept["censored"].mean())
         measured = (f"A = {_ci(a)} (trained-agent CI), R² = {row['r2']:.2f} over H = "
                     f"{_horizons(horizons)}; {indefinite:.0%} of lifetimes reach the cap; "
-                    f"{frozen_context(frozen, agent, grid)}")  # fmt: skip
+                    f"{frozen_context(frozen_rows(frozen, agent, grid))}")  # fmt: skip
         verdict, reason = _slope_verdict(a, paper_a, indefinite)
         verdicts.append(Verdict(1, claim, agent, measured, f"A = {_ci(a)}", verdict, reason,
                                 n_cells, excluded, len(kept)))  # fmt: skip
@@ -330,7 +330,7 @@ def judge_snn_indefinite(table: pd.DataFrame, cells: pd.DataFrame,
         grid = _cells_of(cells, agent)
         grid = grid[grid["horizon"] >= INDEFINITE_FROM]
         kept, n_cells, excluded = reached_only(mine, grid)
-        medians = frozen_medians(frozen, agent, grid)
+        medians = frozen_medians(frozen_rows(frozen, agent, grid))
         estimate, measured = _indefinite_measured(kept, medians)
         verdict, reason = _indefinite_verdict(kept, grid, frozen is not None, medians)
         verdicts.append(Verdict(2, claim, agent, measured, estimate, verdict, reason, n_cells,
@@ -619,7 +619,9 @@ __all__ = [
     "Verdict",
     "agent_median_lifespan",
     "by_claim",
+    "frozen_context",
     "frozen_medians",
+    "frozen_rows",
     "in_horizon_rate",
     "inconclusive",
     "is_inconclusive",
