@@ -44,7 +44,8 @@ The rules, fixed here before the rerun with the controls, and stated in each ver
 - **claim 1**, per plastic ANN configuration: *reproduces* when the 95 % trained-agent CI of
   A lies above 0 and contains the paper's A; *does not reproduce* when it does not, or when
   most (>= 50 %) lifetimes reach the cap (the ANN did not collapse at all, so A is only a
-  lower bound); *inconclusive (under-trained)* with reached cells at fewer than two horizons.
+  lower bound); *inconclusive (under-trained)* with reached cells at fewer than two horizons,
+  *inconclusive (too few trained agents)* when the CI of A is undefined (NaN).
   With the frozen table given, ``measured`` also reports the frozen twin's median lifespan
   (the median over trained agents of each one's median), its share of lifetimes at its cap
   and the horizons at which it balances (the gate of claim 2 below). The verdict does

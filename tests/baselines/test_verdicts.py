@@ -67,6 +67,14 @@ def test_an_ann_that_never_collapses_does_not_reproduce_claim_1():
     assert v.verdict == verdicts.FAILS and "does not collapse" in v.reason
 
 
+def test_one_trained_agent_with_one_lifetime_per_horizon_leaves_a_without_a_ci():
+    table = make_table(row("ann-oja-ff", h, 0, 0, 2 * h, False) for h in HORIZONS)
+    (v,) = [v for v in verdicts.judge_ann_slopes(table, cells_of(table))
+            if v.agent == "ann-oja-ff"]  # fmt: skip
+    assert v.verdict == "inconclusive (too few trained agents)"
+    assert v.estimate == "A = 2.00 [nan, nan]"
+
+
 def test_cells_that_did_not_reach_h_are_excluded_and_counted():
     table = ann_table("ann-abcd-rnn", 1.29, np.random.default_rng(3))
     unreached = tuple(("ann-abcd-rnn", h, r) for h in (800, 1600) for r in range(3))
