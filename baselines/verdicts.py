@@ -107,7 +107,6 @@ The rules, fixed here before the rerun with the controls, and stated in each ver
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -161,7 +160,7 @@ CLAIMS: dict[int, str] = {
 }
 """The paper's three claims, in its words and numbers (one row each of the summary)."""
 
-_CELL = ["agent", "horizon", "run"]
+_CELL = list(metrics.TRAINED_AGENT)
 
 
 def inconclusive(why: str) -> str:
@@ -229,14 +228,6 @@ def _ci(estimate: metrics.Estimate, digits: int = 2) -> str:
 
 def _horizons(values: object) -> str:
     return ", ".join(str(int(h)) for h in values)
-
-
-def trained_agent_interval(statistic: Callable[..., float], rows: pd.DataFrame,
-                           *columns: np.ndarray) -> metrics.Estimate:  # fmt: skip
-    """``statistic(*columns)`` with the two-stage CI whose unit is the trained agent, the
-    cell ``(agent, horizon, run)`` of each row of ``rows`` (``columns`` run along them)."""
-    units = rows.groupby(_CELL, sort=True).ngroup().to_numpy()
-    return metrics.two_stage_interval(statistic, *columns, units=units)
 
 
 def agent_median_lifespan(rows: pd.DataFrame) -> float:
@@ -345,8 +336,11 @@ def _indefinite_measured(kept: pd.DataFrame, medians: dict[int, float]) -> tuple
     if kept.empty:
         return "-", "-"
     censored = kept["censored"].to_numpy(bool)
-    fraction = trained_agent_interval(metrics.indefinite_fraction, kept, censored)
-    ratio = trained_agent_interval(np.median, kept, metrics.lifespan_ratio(kept).to_numpy())
+    units = metrics.trained_agents(kept)
+    fraction = metrics.two_stage_interval(metrics.indefinite_fraction, censored, units=units)
+    ratio = metrics.two_stage_interval(
+        np.median, metrics.lifespan_ratio(kept).to_numpy(), units=units
+    )
     estimate = f"indefinite fraction {_ci(fraction)}"
     frozen = "; ".join(f"H = {h}: {m:,.0f}" for h, m in medians.items()) or NO_CONTROL
     measured = (f"{estimate} ({int(censored.sum())} of {len(kept)} lifetimes); median "
@@ -434,12 +428,10 @@ class _Walk:
         if rows.empty:
             nan = metrics.Estimate(np.nan, np.nan, np.nan)
             return cls(rows, nan, None)
-        kept = _retention_10(rows)
-        finite = np.isfinite(kept)
-        retention = None if not finite.any() else trained_agent_interval(
-            np.mean, rows[finite], kept[finite]
-        )  # fmt: skip
-        return cls(rows, trained_agent_interval(np.mean, rows, in_horizon_rate(rows)), retention)
+        units = metrics.trained_agents(rows)
+        retention = metrics.defined_interval(np.mean, _retention_10(rows), units)
+        rate = metrics.two_stage_interval(np.mean, in_horizon_rate(rows), units=units)
+        return cls(rows, rate, None if np.isnan(retention.value) else retention)
 
     @property
     def lived(self) -> int:
@@ -633,7 +625,6 @@ __all__ = [
     "markdown_document",
     "markdown_table",
     "reached_only",
-    "trained_agent_interval",
     "verdict_table",
     "why_inconclusive",
     "yardstick_rate",

@@ -213,7 +213,7 @@ def test_the_indefinite_fraction_has_the_trained_agent_ci():
             for h in HORIZONS for run in range(3) for e in range(5)]  # fmt: skip
     table = make_table(rows)
     v = judge_snn(table, "snn-oja-ff")
-    units = table.groupby(["horizon", "run"]).ngroup().to_numpy()
+    units = metrics.trained_agents(table)
     expected = metrics.two_stage_interval(
         metrics.indefinite_fraction, table["censored"].to_numpy(bool), units=units
     )
