@@ -32,7 +32,7 @@ def test_each_run_records_its_command_and_a_clean_commit(name):
     assert re.fullmatch(r"[0-9a-f]{40}", report["commit"]), report["commit"]
 
 
-FROZEN = "frozen_lifetimes.csv"
+FROZEN = "lifetimes_frozen.csv"
 """The frozen twins' lifetimes beside ``lifetimes.csv`` (absent from a record that predates
 the frozen-twin control: its verdicts then read "no frozen-twin control")."""
 
