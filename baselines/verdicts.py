@@ -34,6 +34,8 @@ so that a test that did not happen is never read as a failed one:
   measures the controller, not its plasticity;
 - ``no frozen-twin control``: that control was not evaluated;
 - ``cap below 10⁷``: the evaluation stopped before the paper's 10⁷ steps;
+- ``frozen cap below 10⁶``: the frozen twin lived to a cap below claim 2's gate (e.g. the
+  Quickstart's 10⁵), so whether it balances is not known;
 - ``too few trained agents``: one trained agent, so no CI between trained agents;
 - ``no yardstick``: a yardstick has fewer than two lifetimes at the agent's horizons;
 - ``retention unclear``: claim 3's retention CI straddles 0.5 (or is undefined).
@@ -65,9 +67,11 @@ The rules, fixed here before the rerun with the controls, and stated in each ver
   dominate; a frozen cap below 10⁶ cannot clear it. Then, per horizon with a failed
   lifetime: *does not reproduce* when at one such H the frozen twin balances (the
   controller balances and plasticity makes it fall: the claim is refuted at that H);
-  otherwise *inconclusive (controller)* when the frozen twin was evaluated at every such H
-  and falls there, and *inconclusive (no frozen-twin control)* when it was not (``frozen``
-  is None, or lacks a failing horizon's cells). With no failure: *inconclusive
+  otherwise *inconclusive (no frozen-twin control)* when it was not evaluated at every such
+  H (``frozen`` is None, or lacks a failing horizon's cells), *inconclusive (frozen cap
+  below 10⁶)* when at such an H its median reached a cap below the gate (not known to
+  balance, not seen to fall), and *inconclusive (controller)* when it falls at every such
+  H (median below the gate and below its cap). With no failure: *inconclusive
   (under-trained)* when a horizon >= 400 has no reached cell, *inconclusive (cap below
   10⁷)* when the cap is below 10⁷. ``measured`` reports the indefinite fraction (share of
   lifetimes censored) and the median L/H, both with the trained-agent CI, and the frozen
@@ -145,6 +149,7 @@ UNDER_TRAINED = "under-trained"
 CONTROLLER = "controller"
 NO_CONTROL = "no frozen-twin control"
 SHORT_CAP = "cap below 10⁷"
+SHORT_FROZEN_CAP = "frozen cap below 10⁶"
 FEW_AGENTS = "too few trained agents"
 NO_YARDSTICK = "no yardstick"
 UNCLEAR = "retention unclear"
@@ -322,9 +327,11 @@ def judge_snn_indefinite(table: pd.DataFrame, cells: pd.DataFrame,
         grid = _cells_of(cells, agent)
         grid = grid[grid["horizon"] >= INDEFINITE_FROM]
         kept, n_cells, excluded = reached_only(mine, grid)
-        medians = frozen_medians(frozen_rows(frozen, agent, grid))
+        twins = frozen_rows(frozen, agent, grid)
+        medians = frozen_medians(twins)
+        caps = {int(h): int(g["max_lifetime"].min()) for h, g in twins.groupby("horizon")}
         estimate, measured = _indefinite_measured(kept, medians)
-        verdict, reason = _indefinite_verdict(kept, grid, frozen is not None, medians)
+        verdict, reason = _indefinite_verdict(kept, grid, frozen is not None, medians, caps)
         verdicts.append(Verdict(2, claim, agent, measured, estimate, verdict, reason, n_cells,
                                 excluded, len(kept)))  # fmt: skip
     return verdicts
@@ -350,9 +357,10 @@ def _indefinite_measured(kept: pd.DataFrame, medians: dict[int, float]) -> tuple
 
 
 def _indefinite_verdict(kept: pd.DataFrame, grid: pd.DataFrame, controlled: bool,
-                        medians: dict[int, float]) -> tuple[str, str]:  # fmt: skip
-    """Claim 2's rule: failures first (judged against the frozen twin's medians per H,
-    ``controlled`` when a frozen table was given), then missing horizons, then the cap."""
+                        medians: dict[int, float],
+                        caps: dict[int, int]) -> tuple[str, str]:  # fmt: skip
+    """Claim 2's rule: failures first (judged against the frozen twin's medians and caps per
+    H, ``controlled`` when a frozen table was given), then missing horizons, then the cap."""
     failed = [int(h) for h in sorted(kept.loc[~kept["censored"], "horizon"].unique())]
     if failed:
         lost = f"{int((~kept['censored']).sum())} lifetime(s) failed, at H = {_horizons(failed)}"
@@ -365,6 +373,13 @@ def _indefinite_verdict(kept: pd.DataFrame, grid: pd.DataFrame, controlled: bool
             where = "" if not controlled else f" at H = {_horizons(unchecked)}"
             return inconclusive(NO_CONTROL), (f"{lost}; no frozen twin was evaluated{where}, "
                                               "so the controller may be what fails")  # fmt: skip
+        short = [h for h in failed if caps[h] < FROZEN_BALANCE and medians[h] >= caps[h]]
+        if short:
+            return inconclusive(SHORT_FROZEN_CAP), (
+                f"{lost}; the frozen twin lived to its cap {min(caps[h] for h in short):,} at "
+                f"H = {_horizons(short)}, below the {FROZEN_BALANCE:,}-step gate: whether it "
+                "balances is not known"
+            )
         return inconclusive(CONTROLLER), (f"{lost}; the frozen twin falls too (median < "
                                           f"{FROZEN_BALANCE:,} there): the controller fails, "
                                           "not its plasticity")  # fmt: skip
@@ -606,6 +621,7 @@ __all__ = [
     "PAPER_SLOPES",
     "REPRODUCES",
     "SHORT_CAP",
+    "SHORT_FROZEN_CAP",
     "SNN_AGENTS",
     "UNCLEAR",
     "UNDER_TRAINED",

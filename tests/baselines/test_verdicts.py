@@ -162,6 +162,19 @@ def test_a_plastic_snn_that_fails_while_its_frozen_twin_falls_too_is_the_control
     assert "H = 400: 1,100; H = 800: 1,100; H = 1600: 1,100" in v.measured
 
 
+def test_a_frozen_twin_that_lives_to_a_cap_below_the_gate_is_not_known_to_balance():
+    """The Quickstart caps the twins at 10⁵: a twin censored there neither balances (the
+    gate is 10⁶) nor falls; one that falls below that cap is still the controller's."""
+    lives = [100_000] * 5
+    frozen = frozen_table("snn-stdp-ff", {h: lives for h in HORIZONS}, cap=100_000)
+    v = judge_snn(failing_snn("snn-stdp-ff"), "snn-stdp-ff", frozen=frozen)
+    assert v.verdict == "inconclusive (frozen cap below 10⁶)"
+    assert "the frozen twin lived to its cap 100,000 at H = 400, 800, 1600" in v.reason
+    frozen = frozen_table("snn-stdp-ff", {h: FALLS for h in HORIZONS}, cap=100_000)
+    v = judge_snn(failing_snn("snn-stdp-ff"), "snn-stdp-ff", frozen=frozen)
+    assert v.verdict == "inconclusive (controller)"
+
+
 def test_a_failing_snn_without_a_frozen_twin_is_inconclusive_for_want_of_the_control():
     v = judge_snn(snn_table("snn-oja-rnn", failures=1), "snn-oja-rnn")
     assert v.verdict == "inconclusive (no frozen-twin control)"
