@@ -104,18 +104,29 @@ def _reward_note(row: dict[str, Any], names: tuple[str, str]) -> str:
     return f"  reward/step in H {rates}  retention 10H {kept}"
 
 
-def _every_h(rows: list[dict[str, Any]], ratio: str) -> dict[str, list[str]]:
-    """Configurations whose ``ratio`` is above 1 at every H, below 1 at every H, or
-    neither (``above``, ``below``, ``mixed``)."""
-    by_agent: dict[str, list[float]] = {}
+def _clear_horizons(rows: list[dict[str, Any]], ratio: str) -> dict[str, list[str]]:
+    """Per side of 1, the configurations whose ``ratio``'s 95 % CI lies wholly above or below
+    1, each with the horizons where it does: ``{"above": ["x at H = 400, 800"], "below": [...]}``.
+    A row without CI bounds (one trained agent) counts by its estimate."""
+    found: dict[str, dict[str, list[int]]] = {"above": {}, "below": {}}
     for row in rows:
-        by_agent.setdefault(row["agent"], []).append(row[ratio])
-    found: dict[str, list[str]] = {"above": [], "below": [], "mixed": []}
-    for agent, ratios in by_agent.items():
-        side = ("above" if all(r > 1 for r in ratios)
-                else "below" if all(r < 1 for r in ratios) else "mixed")  # fmt: skip
-        found[side].append(agent)
-    return found
+        low, high = row.get(f"{ratio}_low", row[ratio]), row.get(f"{ratio}_high", row[ratio])
+        low, high = (row[ratio], row[ratio]) if low != low or high != high else (low, high)
+        side = "above" if low > 1 else "below" if high < 1 else None
+        if side:
+            found[side].setdefault(row["agent"], []).append(int(row["horizon"]))
+    return {side: [f"{a} at H = {', '.join(map(str, hs))}" for a, hs in agents.items()]
+            for side, agents in found.items()}  # fmt: skip
+
+
+def _compared(rows: list[dict[str, Any]], ratio: str, intro: str, above: str,
+              below: str) -> str:  # fmt: skip
+    """One plain-words line of a control table: where its ``ratio`` is clearly above and
+    clearly below 1 (:func:`_clear_horizons`)."""
+    found = _clear_horizons(rows, ratio)
+    return (f"{intro} (95 % CI over trained agents): {above}: "
+            f"{'; '.join(found['above']) or 'nowhere'}; {below}: "
+            f"{'; '.join(found['below']) or 'nowhere'}; elsewhere the CI contains 1")  # fmt: skip
 
 
 def controls_in_words(report: dict[str, Any]) -> list[str]:
@@ -136,20 +147,17 @@ def controls_in_words(report: dict[str, Any]) -> list[str]:
                          f"reward/step within H {values} at H = "
                          f"{', '.join(str(r['horizon']) for r in mine)}")  # fmt: skip
     if report.get("plasticity"):
-        found = _every_h(report["plasticity"], "plastic_over_frozen")
-        lines.append(
-            "What plasticity does (median lifespan, plastic over frozen twin): longer with "
-            f"plasticity at every H: {', '.join(found['above']) or 'none'}; shorter at every "
-            f"H (the frozen twin outlives it): {', '.join(found['below']) or 'none'}; "
-            f"neither: {', '.join(found['mixed']) or 'none'}"
-        )
+        lines.append(_compared(
+            report["plasticity"], "plastic_over_frozen",
+            "What plasticity does (median lifespan, plastic over frozen twin)",
+            "longer with plasticity", "shorter with plasticity (the frozen twin outlives it)",
+        ))  # fmt: skip
     if report.get("best"):
-        found = _every_h(report["best"], "best_over_mean")
-        lines.append(
-            "The best θ beside the mean θ (the headline stays the mean): the best lives longer "
-            f"at every H: {', '.join(found['above']) or 'none'}; shorter at every H: "
-            f"{', '.join(found['below']) or 'none'}; neither: {', '.join(found['mixed']) or 'none'}"
-        )
+        lines.append(_compared(
+            report["best"], "best_over_mean",
+            "The best θ beside the mean θ (median lifespan, best over mean; the headline stays "
+            "the mean)", "the best lives longer", "the best lives shorter",
+        ))  # fmt: skip
     missing = report.get("cells_without_best", [])
     if missing:
         lines.append(f"{len(missing)} of {report['cells']} cells have no best checkpoint: their "

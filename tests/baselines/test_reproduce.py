@@ -250,7 +250,8 @@ def test_the_report_names_the_controls_and_keeps_yardsticks_apart():
             for n in name.split("_over_")
             for key, value in (("median_lifespan", 100.0), ("censored", 0.0), ("cap", 1000))
         }
-        return [{"agent": a, "horizon": h, name: r, **sides} for a, rs in per_agent.items()
+        return [{"agent": a, "horizon": h, name: r, f"{name}_low": r * 0.8,
+                 f"{name}_high": r * 1.2, **sides} for a, rs in per_agent.items()
                 for h, r in zip((400, 800), rs, strict=True)]  # fmt: skip
 
     # the yardstick would outlive H and be indefinite, were it counted among the agents
@@ -265,7 +266,7 @@ def test_the_report_names_the_controls_and_keeps_yardsticks_apart():
         "by_horizon": rows, "settings": {"max_lifetime": 1000}, "cells": 6,
         "cells_reached_h": 6, "cells_unjudged": 0, "yardsticks": ["random", "static"],
         "plasticity": ratios("plastic_over_frozen",
-                             {"x": [0.5, 0.2], "y": [2.0, 3.0], "z": [0.5, 2.0]}),
+                             {"x": [0.5, 0.2], "y": [2.0, 3.0], "z": [0.5, 0.9]}),
         "best": ratios("best_over_mean", {"x": [1.5, 1.2]}),
         "cells_without_best": ["x-h400-s0"],
     }  # fmt: skip
@@ -276,11 +277,13 @@ def test_the_report_names_the_controls_and_keeps_yardsticks_apart():
         "H = 400, 800" in lines
     )
     (plasticity,) = [line for line in lines if line.startswith("What plasticity does")]
-    assert "longer with plasticity at every H: y;" in plasticity
-    assert "shorter at every H (the frozen twin outlives it): x;" in plasticity
-    assert plasticity.endswith("neither: z")
+    # clear only where the CI (here ±20 %) lies wholly on one side of 1: z's 0.9 does not
+    assert "longer with plasticity: y at H = 400, 800;" in plasticity
+    assert ("shorter with plasticity (the frozen twin outlives it): x at H = 400, 800; z at "
+            "H = 400; elsewhere the CI contains 1") in plasticity  # fmt: skip
     (best,) = [line for line in lines if line.startswith("The best θ beside")]
-    assert "the best lives longer at every H: x;" in best
+    assert "the best lives longer: x at H = 400;" in best  # 1.2 ± 20 % contains 1
+    assert "the best lives shorter: nowhere;" in best
     assert "1 of 6 cells have no best checkpoint: their best θ was not evaluated" in lines
     timings = {"wall_seconds_this_invocation": 1.0, "cpu_seconds_train": 0, "cpu_seconds_eval": 0}
     printed = report_module.format_report({**report, **timings}).splitlines()
