@@ -169,7 +169,7 @@ def test_the_cache_key_covers_protocol_and_timegen_versions(tmp_path, monkeypatc
     assert key == leaderboard.cache_key(sub, TINY[CARTPOLE])
     longer = TaskProtocol(CARTPOLE, (100, 200), episodes=2, max_lifetime=900, seed=50)
     assert leaderboard.cache_key(sub, longer) != key
-    monkeypatch.setattr(board_module, "VERSION", "v3")
+    monkeypatch.setattr(board_module, "VERSION", "v-next")
     assert leaderboard.cache_key(sub, TINY[CARTPOLE]) != key
     monkeypatch.undo()
     monkeypatch.setattr(timegen, "__version__", "9.9.9")

@@ -160,10 +160,12 @@ def test_index_html_sorts_by_a_clicked_header(tmp_path, browser):
     assert by_name == sorted(ranked) and by_name != ranked
     click_header(page, "Submission")
     assert names(page) == sorted(ranked, reverse=True)
-    assert page.js(
+    sorted_by = page.js(
         "Array.from(document.querySelectorAll('#table-CartPole-v1 th'))"
-        ".map(h => h.getAttribute('aria-sort'))"
-    ) == [None, "descending", None, None, None, None, None]
+        ".map(h => [h.textContent.trim(), h.getAttribute('aria-sort')])"
+    )
+    assert [name for name, sort in sorted_by if sort] == ["Submission"]  # only the clicked one
+    assert dict(sorted_by)["Submission"] == "descending"
 
     click_header(page, "Rank")
     assert names(page) == ranked

@@ -5,6 +5,7 @@ table on constructed lifetimes."""
 
 from __future__ import annotations
 
+import shutil
 from dataclasses import replace
 
 import gymnasium as gym
@@ -26,6 +27,7 @@ from timegen.baselines.reproduce import (
     EVALUATIONS,
     cell_file,
     run_experiment,
+    shipped_checkpoints,
 )
 from timegen.baselines.yardsticks import (
     BASELINE_AGENTS,
@@ -148,7 +150,14 @@ def test_a_missing_best_checkpoint_is_said_and_skipped(tmp_path, evaluations):
     assert not ((best["agent"] == cell.agent) & (best["horizon"] == cell.horizon)).any()
 
 
-def test_shipped_checkpoints_without_a_best_file_are_evaluated_plastic_and_frozen(tmp_path):
+def test_shipped_checkpoints_without_a_best_file_are_evaluated_plastic_and_frozen(
+    tmp_path, monkeypatch
+):
+    shipped = tmp_path / "shipped"  # the shipped mean checkpoint, without its best beside it
+    shipped.mkdir()
+    for name in ("ann-oja-ff-h800-s0.npz", "MANIFEST.json"):
+        shutil.copyfile(shipped_checkpoints() / name, shipped / name)
+    monkeypatch.setattr("timegen.baselines.reproduce.shipped_checkpoints", lambda: shipped)
     exp = replace(CARTPOLE_SHIPPED, kinds=("ann-oja",), topologies=("ff",), horizons=(800,),
                   seeds=(0,), episodes=1, max_lifetime=25_000, frozen_max_lifetime=20_000,
                   yardstick_episodes=2)  # fmt: skip
