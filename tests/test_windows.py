@@ -89,3 +89,11 @@ def test_collapse_time_sees_a_dip_between_the_tenths_of_the_horizon():
 
 def test_windows_module_has_no_other_constants_for_the_multiples():
     assert max(RETENTION_KS) == windows.REWARD_SPAN
+
+
+def test_a_lifetime_of_no_steps_has_no_checkpoint_steps():
+    """A lifetime that diverged before its first step is sampled nowhere (log10(0) is -inf)."""
+    for horizon in (None, 100):
+        steps = windows.checkpoint_steps(0, horizon)
+        assert steps.dtype == np.int64 and steps.size == 0
+    assert windows.checkpoint_steps(1).tolist() == [1]

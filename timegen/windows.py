@@ -77,8 +77,11 @@ def checkpoint_steps(
 
     With a perturbation at step T, also ``T ± H``, ``T ± W`` (:func:`perturbation_window`),
     the edges of :func:`recovery_windows` and ``T - j · w`` for j = 1 ... 10 (those >= 1);
-    without H, ``w = max(1, T // 10)`` and the recovery blocks use it.
+    without H, ``w = max(1, T // 10)`` and the recovery blocks use it. A ``limit`` below 1
+    (a lifetime that diverged before its first step, e.g. from NaN parameters) has none.
     """
+    if limit < 1:
+        return np.empty(0, dtype=np.int64)
     count = int(np.floor(np.log10(limit) * per_decade)) + 1
     parts = [np.round(10.0 ** (np.arange(count) / per_decade)).astype(np.int64)]
     if horizon is not None:

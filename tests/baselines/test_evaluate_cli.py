@@ -165,3 +165,18 @@ def test_frozen_on_a_static_kind_says_it_is_the_same_agent(tmp_path, capsys):
     code, rows, out = evaluate(capsys, path, "--episodes", 1, "--max-lifetime", 50, "--frozen")
     assert code == 0 and len(rows) == 1
     assert "ann-static is static: no rates, the same agent" in out
+
+
+@pytest.mark.parametrize("value", [np.nan, 1e300])
+def test_parameters_that_diverge_at_once_are_diverged_lifetimes_not_a_crash(
+    tmp_path, capsys, value
+):
+    """NaN or huge θ make the network non-finite before its first action: each lifetime is
+    recorded as diverged at step 0 (it crashed with an OverflowError from log10(0))."""
+    spec = load_checkpoint(CARTPOLE_H100).spec
+    params = np.full(make_agent(**spec.to_dict()).num_params, value)
+    path = save_checkpoint(tmp_path / "bad.npz", spec, params, "timegen/CartPole-v1", 100)
+    code, rows, out = evaluate(capsys, path, "--episodes", 2, "--max-lifetime", 500)
+    assert code == 0
+    assert [(r[2], r[-1]) for r in rows] == [("0", "diverged at step 0")] * 2
+    assert "ends: diverged 2" in out.splitlines()
