@@ -33,6 +33,7 @@ The child's standard output and error never reach timegen's: each build names it
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 from collections.abc import Sequence
@@ -84,6 +85,10 @@ class IsolatedAgent:
     def __init__(self, process: AgentProcess, *, name: str = "agent",
                  step_timeout: float = DEFAULT_STEP_TIMEOUT,
                  lifetime_timeout: float = DEFAULT_LIFETIME_TIMEOUT) -> None:  # fmt: skip
+        if not (math.isfinite(step_timeout) and step_timeout > 0):
+            raise ValueError(
+                f"step_timeout must be a finite number of seconds > 0, got {step_timeout!r}"
+            )
         self.process = process
         self.name = name
         self.step_timeout = step_timeout

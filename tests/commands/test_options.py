@@ -9,12 +9,14 @@ from typing import Literal
 
 import pytest
 
+from timegen.cli import main
 from timegen.commands.options import (
     add_dataclass_options,
     dataclass_values,
     field_docs,
     help_text,
     positive_int,
+    positive_seconds,
 )
 
 
@@ -131,3 +133,21 @@ def test_a_field_type_with_no_command_line_form_is_named():
 
     with pytest.raises(TypeError, match="field 'table' of type"):
         add_dataclass_options(argparse.ArgumentParser(), Odd)
+
+
+@pytest.mark.parametrize("text", ["nan", "inf", "-1", "0", "ten"])
+def test_a_step_timeout_must_be_a_finite_positive_number_of_seconds(text):
+    """nan switched both the step and lifetime limits off, -1 ended calls at random steps."""
+    with pytest.raises(argparse.ArgumentTypeError, match="finite number of seconds > 0"):
+        positive_seconds(text)
+    assert positive_seconds("2.5") == 2.5
+
+
+@pytest.mark.parametrize("command", [["score", "x.toml", "--out", "o"], ["leaderboard", "build"]])
+def test_score_and_build_refuse_a_step_timeout_of_nan(command, capsys):
+    with pytest.raises(SystemExit) as stop:
+        main([*command, "--step-timeout", "nan"])
+    assert stop.value.code == 2
+    assert "--step-timeout: must be a finite number of seconds > 0, got 'nan'" in (
+        capsys.readouterr().err
+    )

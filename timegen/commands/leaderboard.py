@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 from timegen import leaderboard
-from timegen.commands.options import add_executor_options, executor_problem
+from timegen.commands.options import add_executor_options, executor_problem, positive_seconds
 
 HELP = "validate submissions and build the leaderboard"
 """One line for ``timegen --help``."""
@@ -63,7 +63,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     build.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     build.add_argument(
         "--step-timeout",
-        type=float,
+        type=positive_seconds,
         default=10.0,
         help="seconds a third-party agent may take for one action (default 10)",
     )

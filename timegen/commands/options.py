@@ -20,6 +20,7 @@ import dataclasses
 import importlib.util
 import inspect
 import itertools
+import math
 import re
 import textwrap
 import typing
@@ -51,6 +52,18 @@ positive_int = _int_at_least(1, "a positive int")
 """argparse type: an int >= 1."""
 nonnegative_int = _int_at_least(0, "an int >= 0")
 """argparse type: an int >= 0."""
+
+
+def positive_seconds(text: str) -> float:
+    """argparse type: a finite number of seconds > 0 (``nan`` would switch a time limit off,
+    a negative one would end every call at once)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number of seconds > 0, got {text!r}")
+    return value
 
 
 def add_executor_options(parser: Any, work: str) -> None:

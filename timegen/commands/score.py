@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from timegen.commands.options import add_executor_options, executor_problem
+from timegen.commands.options import add_executor_options, executor_problem, positive_seconds
 
 HELP = "score a submission for generalisation to time"
 """One line for ``timegen --help``."""
@@ -23,7 +23,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, required=True, help="folder for the results")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.add_argument(
-        "--step-timeout", type=float, default=10.0,
+        "--step-timeout", type=positive_seconds, default=10.0,
         help="seconds a third-party agent may take for one action (default 10)",
     )  # fmt: skip
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
