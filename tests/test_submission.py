@@ -209,8 +209,23 @@ def test_requirements_are_bounded_and_cannot_pass_pip_options(tmp_path):
         tmp_path, GOOD.replace("[checkpoints]", f"requirements = {bad}\n[checkpoints]")
     )
     assert len(found) == 1 and found[0].startswith(
-        f"{tmp_path / 'sub.toml'}:9: '--extra-index-url http://example.com' is not a pip "
+        f"{tmp_path / 'sub.toml'}:9: '--extra-index-url http://example.com' is not a plain "
+        "requirement (pip option, URL or malformed): give a package name"
     )
+
+
+@pytest.mark.parametrize(("requirement", "why"), [
+    ("git+https://example.com/pkg.git", "pip option, URL or malformed"),
+    ("pkg @ https://example.com/pkg-1.0.tar.gz", "a direct reference"),
+    ("pkg[extra]>=1", "extras and markers are not allowed"),
+    ("pkg; python_version > '3'", "extras and markers are not allowed"),
+    ("-r other.txt", "pip option, URL or malformed"),
+])  # fmt: skip
+def test_requirements_are_names_and_version_specifiers_only(tmp_path, requirement, why):
+    text = GOOD.replace("[checkpoints]", f'requirements = ["numpy>=1.26", "{requirement}"]\n'
+                                         "[checkpoints]")  # fmt: skip
+    (found,) = problems(tmp_path, text)
+    assert f"{requirement!r} is not a plain requirement ({why})" in found
 
 
 def test_a_flood_of_problems_is_cut_after_fifty(tmp_path):

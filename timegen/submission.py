@@ -55,6 +55,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from packaging.requirements import InvalidRequirement, Requirement
+
 from timegen.agents import agent_kinds
 from timegen.confine import (
     resolve_inside,
@@ -365,15 +367,30 @@ def _check_requirements(requirements: Any, problem: Problem) -> None:
             "agent", "requirements", f"{len(requirements)} requirements; at most {MAX_REQUIREMENTS}"
         )
     for requirement in requirements:
-        if (
-            len(requirement) > MAX_REQUIREMENT_CHARS
-            or not re.match(r"^[A-Za-z0-9]", requirement)
-            or any(c in requirement for c in "\r\n\\")
-        ):
+        why = _requirement_problem(requirement)
+        if why:
             problem("agent", "requirements",
-                    f"{requirement[:60]!r} is not a pip requirement (a package name, optionally "
-                    f"with extras and versions, on one line, at most {MAX_REQUIREMENT_CHARS} "
-                    "characters; no pip options)")  # fmt: skip
+                    f"{requirement[:60]!r} is not a plain requirement ({why}): give a package "
+                    f"name with optional version specifiers, e.g. 'numpy>=1.26', on one line, "
+                    f"at most {MAX_REQUIREMENT_CHARS} characters")  # fmt: skip
+
+
+def _requirement_problem(text: str) -> str | None:
+    """Why ``text`` is not a package name with version specifiers only (PEP 508, parsed by
+    ``packaging`` as pip parses it), or None: no pip options, URLs, direct references
+    (``name @ url``), extras or environment markers, so that what the scorer installs is a
+    released package from the index it is configured with."""
+    if len(text) > MAX_REQUIREMENT_CHARS or any(c in text for c in "\r\n\\"):
+        return "too long or not one line"
+    try:
+        parsed = Requirement(text)
+    except InvalidRequirement:
+        return "pip option, URL or malformed"
+    if parsed.url:
+        return "a direct reference"
+    if parsed.extras or parsed.marker:
+        return "extras and markers are not allowed"
+    return None
 
 
 def _check_checkpoints(table: Any, base: Path, root: Path, env_id: str | None, agent: Any,
