@@ -400,3 +400,19 @@ def test_a_board_built_on_a_process_pool_equals_the_serial_one(board, tmp_path):
     for name in [*REFERENCES, THIRD_PARTY]:
         serial = read_table(root / "results" / name / "lifetimes.csv")
         assert read_table(pooled / "results" / name / "lifetimes.csv").equals(serial)
+
+
+def test_a_symlink_in_results_is_removed_not_followed(tmp_path):
+    """A link planted in results/ (to a folder outside, with a summary of its own) crashed the
+    build in rmtree; it is unlinked, its target kept, and the board is written."""
+    root = make_board(tmp_path / "board")
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (outside / "summary.json").write_text("{}")
+    (root / "results").mkdir()
+    (root / "results" / "planted").symlink_to(outside, target_is_directory=True)
+    report = build(root, protocols=TINY, figures=False)
+    assert report.ok, report.problems
+    assert not (root / "results" / "planted").exists()
+    assert (outside / "summary.json").read_text() == "{}"
+    assert (root / "README.md").is_file() and (root / "index.html").is_file()

@@ -209,13 +209,15 @@ def previous_entry(path: Path, root: Path, problem: str) -> Entry | None:
 
 def prune_results(root: Path, keep: set[str]) -> None:
     """Remove ``results/<name>/`` folders (and scratch folders) of submissions that are no
-    longer on the board."""
+    longer on the board. A symbolic link there is not the board's: it is removed itself,
+    never followed (its target, wherever it points, is left alone)."""
     for folder in (root / "results").glob("*/"):
         name = folder.name
-        if name.startswith(".") and name.endswith((".new", ".old")):
-            if name[1:-4] not in keep:
-                shutil.rmtree(folder)
-        elif name not in keep and (folder / "summary.json").is_file():
+        stale = (name[1:-4] not in keep if name.startswith(".") and name.endswith((".new", ".old"))
+                 else name not in keep and (folder / "summary.json").is_file())  # fmt: skip
+        if folder.is_symlink() and (stale or name in keep):
+            folder.unlink()
+        elif stale:
             shutil.rmtree(folder)
 
 
