@@ -291,21 +291,22 @@ def truncation_of(env: gym.Env) -> str:
     """Why a lifetime of ``env`` that truncates ends (:mod:`timegen.ends`): ``horizon``
     when its stack holds a :class:`TrainingHorizon`, ``max_lifetime`` for an
     :class:`Uncapped`, ``""`` (unknown) for neither."""
-    layer = env
-    while isinstance(layer, gym.Wrapper):
-        if isinstance(layer, TrainingHorizon):
-            return ends.HORIZON
-        if isinstance(layer, Uncapped):
-            return ends.MAX_LIFETIME
-        layer = layer.env
-    return ends.UNKNOWN
+    limit = outermost(env, (TrainingHorizon, Uncapped))
+    if limit is None:
+        return ends.UNKNOWN
+    return ends.HORIZON if isinstance(limit, TrainingHorizon) else ends.MAX_LIFETIME
 
 
 def find_perturbation(env: gym.Env) -> ApplyPerturbation | None:
     """The :class:`ApplyPerturbation` in ``env``'s wrapper stack (None if there is none)."""
+    return outermost(env, (ApplyPerturbation,))
+
+
+def outermost(env: gym.Env, kinds: tuple[type, ...]) -> Any:
+    """The outermost layer of ``env``'s wrapper stack that is one of ``kinds`` (None if none)."""
     layer = env
     while isinstance(layer, gym.Wrapper):
-        if isinstance(layer, ApplyPerturbation):
+        if isinstance(layer, kinds):
             return layer
         layer = layer.env
     return None
