@@ -89,16 +89,25 @@ def end_causes_of_states(state: np.ndarray, x_threshold: float = X_THRESHOLD,
     ``""`` for a state that did not terminate. Returns an object array of str, ``(N,)``.
     """
     x, theta = np.asarray(state, dtype=np.float64)[[0, 2]]
-    pole = (theta < -theta_threshold) | (theta > theta_threshold)
-    cart = (x < -x_threshold) | (x > x_threshold)
-    return np.where(pole, POLE_ANGLE, np.where(cart, CART_POSITION, "")).astype(object)
+    pairs = zip(x.tolist(), theta.tolist(), strict=True)
+    return np.array([_cause(a, b, x_threshold, theta_threshold) for a, b in pairs], dtype=object)
+
+
+def _cause(x: float, theta: float, x_threshold: float, theta_threshold: float) -> str:
+    """:func:`end_causes_of_states` of one state (plain floats: it runs at every lifetime's
+    end in the scalar recorder, where numpy's per-call cost is a CartPole episode's)."""
+    if theta < -theta_threshold or theta > theta_threshold:
+        return POLE_ANGLE
+    if x < -x_threshold or x > x_threshold:
+        return CART_POSITION
+    return ""
 
 
 def end_cause(env: GymCartPoleEnv) -> str:
     """The task table's ``end_cause`` of CartPole: why the lifetime that the (unwrapped)
     ``env`` has just terminated ended, from its state and its own thresholds."""
-    state = np.reshape(np.asarray(env.state, dtype=np.float64), (4, 1))
-    return str(end_causes_of_states(state, env.x_threshold, env.theta_threshold_radians)[0])
+    x, _, theta, _ = (float(v) for v in env.state)
+    return _cause(x, theta, env.x_threshold, env.theta_threshold_radians)
 
 
 @numba.njit(cache=True)
