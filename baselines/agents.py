@@ -22,8 +22,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from timegen.baselines.kernels import KernelPopulation
-from timegen.baselines.kernels_single import fastest_cartpole_lifetimes
+from timegen.baselines.kernels import KernelPopulation, fastest_cartpole_lifetimes
 from timegen.baselines.networks import (
     ANN_RULES,
     SNN_RULES,

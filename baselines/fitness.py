@@ -40,7 +40,7 @@ import numpy as np
 from gymnasium import spaces
 
 from timegen.baselines.agents import AGENTS, CARTPOLE_ID, make_agent
-from timegen.baselines.kernels_single import fastest_cartpole_lifetimes
+from timegen.baselines.kernels import fastest_cartpole_lifetimes
 from timegen.horizon import check_horizon
 from timegen.rollout import run_batched
 from timegen.tasks import get_task

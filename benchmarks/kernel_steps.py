@@ -20,8 +20,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the tests' fixtures
 from tests.controllers import balancing_params
 from timegen.baselines import make_agent
-from timegen.baselines.kernels import cartpole_lifetimes
-from timegen.baselines.kernels_single import cartpole_lifetimes_single
+from timegen.baselines.kernels import cartpole_lifetimes, cartpole_lifetimes_single
 
 
 def steps_per_second(kind: str) -> tuple[float, float]:

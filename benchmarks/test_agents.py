@@ -10,7 +10,7 @@ Run: ``pytest benchmarks/test_agents.py --benchmark-enable``
 - ``test_kernel[...]``: whole lifetimes of a population in compiled code on all cores, in
   either kernel: ``block`` (:func:`timegen.baselines.cartpole_lifetimes`, individuals
   innermost in vectorised blocks) or ``single``
-  (:func:`timegen.baselines.kernels_single.cartpole_lifetimes_single`, one individual per
+  (:func:`timegen.baselines.kernels.cartpole_lifetimes_single`, one individual per
   thread; sparse for SNNs). Training and evaluation use whichever is faster
   (``fastest_cartpole_lifetimes``: ANNs above 16 individuals ``block``, else ``single``).
   Individuals are the hand-wired balancers of ``tests/controllers.py`` (rule
@@ -26,16 +26,15 @@ Run: ``pytest benchmarks/test_agents.py --benchmark-enable``
 
 from __future__ import annotations
 
-import itertools
 import time
 
 import numpy as np
 import pytest
-from gymnasium.envs.classic_control.cartpole import CartPoleEnv
 
 from tests.controllers import balancing_params
+from tests.naive import naive_loop
 from timegen.baselines import cartpole_lifetimes, make_agent
-from timegen.baselines.kernels_single import cartpole_lifetimes_single
+from timegen.baselines.kernels import cartpole_lifetimes_single
 
 NAIVE_STEPS = 3_000
 NAIVE = "test_naive_loop_ann_oja"
@@ -66,36 +65,10 @@ def _agents_table(end_of_run_section):
     end_of_run_section("timegen-agents-table", "timegen agents (same run)", agents_table)
 
 
-class NaiveOjaAgent:
-    """A textbook numpy Oja ANN, one individual: the peer of the naive loop."""
-
-    def __init__(self, rng: np.random.Generator, sizes=(4, 32, 32, 2), alpha=0.01):
-        self.w = [rng.normal(0, 1 / np.sqrt(a), (b, a)) for a, b in itertools.pairwise(sizes)]
-        self.alpha = alpha
-
-    def act(self, obs: np.ndarray) -> int:
-        x = obs
-        for k, w in enumerate(self.w):
-            y = np.tanh(w @ x)
-            self.w[k] = (1 - self.alpha) * w + self.alpha * np.outer(y, x - w.T @ y)
-            x = y
-        return int(np.argmax(x))
-
-
-def _naive_loop(steps: int) -> None:
-    env = CartPoleEnv()
-    agent = NaiveOjaAgent(np.random.default_rng(0))
-    obs, _ = env.reset(seed=0)
-    for _ in range(steps):
-        obs, _, terminated, _, _ = env.step(agent.act(obs))
-        if terminated:
-            obs, _ = env.reset()
-
-
 @pytest.mark.benchmark(group="agents-cartpole")
 def test_naive_loop_ann_oja(benchmark):
     benchmark.extra_info["items"] = NAIVE_STEPS
-    benchmark.pedantic(_naive_loop, args=(NAIVE_STEPS,), rounds=3, iterations=1)
+    benchmark.pedantic(naive_loop, args=(NAIVE_STEPS,), rounds=3, iterations=1)
 
 
 @pytest.mark.benchmark(group="agents-cartpole")
@@ -177,11 +150,11 @@ def test_targets_interleaved(rounds: int = 9):
     under the same load. Reports the median over ``rounds`` of each round's ratio and rate.
     """
     cases = {key: kernel_case(*key)[:2] for key in TARGETS}
-    _naive_loop(300)  # warm up
+    naive_loop(300)  # warm up
     naive, rates = [], {key: [] for key in cases}
     for _ in range(rounds):
         start = time.perf_counter()
-        _naive_loop(NAIVE_STEPS)
+        naive_loop(NAIVE_STEPS)
         naive.append(NAIVE_STEPS / (time.perf_counter() - start))
         for key, (run, steps) in cases.items():
             start = time.perf_counter()
@@ -211,3 +184,15 @@ def test_float32_gemm(benchmark):
     b = rng.random((GEMM_N, GEMM_N), dtype=np.float32)
     benchmark.extra_info.update(items=1, flops_per_item=2 * GEMM_N**3)
     benchmark.pedantic(np.dot, args=(a, b), rounds=10, iterations=1, warmup_rounds=1)
+
+
+def test_kernel_ratios():
+    """Each kind's ratio to the naive loop, one thread, CPU time (the regression guard's
+    measure, ``tests/baselines/test_kernel_speed.py``); run with ``-s`` to see them."""
+    from tests.baselines.test_kernel_speed import RECORDED
+    from tests.kernel_speed import CASES, ratios
+
+    measured = ratios(CASES, rounds=5)
+    print("\nkernel / naive loop, one thread, CPU time (recorded in the guard):")
+    for name, value in measured.items():
+        print(f"  {name:30s} x{value:6.1f}   (recorded x{RECORDED[name]})")

@@ -4,7 +4,7 @@ Run: ``pytest benchmarks/test_kernels_single.py --benchmark-enable``
 
 - ``test_single_10m[snn-stdp]``: a 10,000,000-step uncapped lifetime (``horizon=None``) of
   the hand-wired balancer (``tests/controllers.py``) as ``snn-stdp`` ff (LIF, 4
-  sub-steps) in :func:`~timegen.baselines.kernels_single.cartpole_lifetimes_single`; the
+  sub-steps) in :func:`~timegen.baselines.kernels.cartpole_lifetimes_single`; the
   target is under 60 s (``extra_info["target_s"]``).
 - ``test_throughput_p1[kind]`` / ``test_single_p1[kind]``: the same shorter lifetime in the
   throughput kernel (``cartpole_lifetimes``, P = 1) and in the latency kernel; the ratio
@@ -18,7 +18,7 @@ import pytest
 
 from tests.controllers import balancing_params
 from timegen.baselines import cartpole_lifetimes, make_agent
-from timegen.baselines.kernels_single import cartpole_lifetimes_single
+from timegen.baselines.kernels import cartpole_lifetimes_single
 
 LONG = 10_000_000
 SHORT = {"snn-stdp": 300_000, "ann-abcd": 500_000, "ann-oja": 500_000}

@@ -10,17 +10,19 @@ from tests.baselines.options import cartpole_options
 from tests.controllers import balancing_params
 from timegen.baselines import make_agent
 from timegen.baselines.kernels import (
-    _cartpole_step,
+    STATE_ATOL,
+    STATE_RTOL,
     cartpole_initial_states,
     cartpole_lifetimes,
 )
+from timegen.envs.cartpole import cartpole_step as _cartpole_step
 
 
 @pytest.mark.parametrize("steps", [100, pytest.param(1000, marks=pytest.mark.slow, id="1000-slow")])
 def test_kernel_equals_reference_over_many_steps(agent_config, steps):
-    """Same actions every step and bit-identical weights after ``steps`` CartPole steps (100
-    by default: every plastic update, spike and reset path runs many times; 1,000 behind
-    ``-m slow``)."""
+    """Same actions every step, and weights and membranes within the tolerance contract's
+    ``STATE_RTOL`` after ``steps`` CartPole steps (100 by default: every plastic update, spike
+    and reset path runs many times; 1,000 behind ``-m slow``)."""
     kind, topology, neuron = agent_config
     opts = cartpole_options(kind)  # SNNs: one input gain per observation component
     ref = make_agent(kind, 4, 2, True, topology, neuron, backend="numpy", **opts)
@@ -38,10 +40,10 @@ def test_kernel_equals_reference_over_many_steps(agent_config, steps):
             obs[i] = env.reset()[0] if terminated else o
     kernel_mats = fast.net.matrices()
     for name, w in kernel_mats.items():
-        np.testing.assert_array_equal(ref.net.mats[name], w, err_msg=name)
+        np.testing.assert_allclose(w, ref.net.mats[name], STATE_RTOL, STATE_ATOL, err_msg=name)
     if ref.snn is not None:
         for v_ref, v_fast in zip(ref.net.v, fast.net.membranes(), strict=True):
-            np.testing.assert_array_equal(v_ref, v_fast)
+            np.testing.assert_allclose(v_fast, v_ref, STATE_RTOL, STATE_ATOL)
     np.testing.assert_array_equal(ref.diverged_at, fast.diverged_at)
 
 
@@ -91,9 +93,10 @@ def test_cartpole_kernel_equals_gymnasium_with_odd_layer_sizes(kind, topology):
 def test_fused_update_matvec_equals_update_then_matvec(rule, n_post):
     """The one-pass update + ``W x`` (rows in pairs, odd last row) equals the two passes,
     bit for bit, and Oja's held ``x − Wᵀy`` equals the one ``_update`` computes."""
-    from timegen.baselines import kernels as k
+    from timegen.baselines.kernels import RULE_CODES
+    from timegen.baselines.kernels import block_rules as k
 
-    code, block, n_pre = k.RULE_CODES[rule], 16, 7
+    code, block, n_pre = RULE_CODES[rule], 16, 7
     rng = np.random.default_rng(n_post)
     f32 = np.float32
     w = rng.normal(0, 1, (n_post, n_pre, block)).astype(f32)

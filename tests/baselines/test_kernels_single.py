@@ -8,9 +8,10 @@ from gymnasium.envs.classic_control.cartpole import CartPoleEnv
 from tests.baselines.options import cartpole_options
 from tests.controllers import balancing_params
 from timegen.baselines import make_agent
-from timegen.baselines.kernels import CartPoleLifetimes, cartpole_lifetimes
-from timegen.baselines.kernels_single import (
+from timegen.baselines.kernels import (
     SINGLE_MAX_POPULATION,
+    CartPoleLifetimes,
+    cartpole_lifetimes,
     cartpole_lifetimes_single,
     fastest_cartpole_lifetimes,
 )

@@ -1,0 +1,172 @@
+"""Throughput kernels of the plastic SNNs: one env step (all sub-steps) of a block, every
+block in parallel, and whole CartPole lifetimes (layout:
+:mod:`~timegen.baselines.kernels.block_rules`)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import prange
+
+from timegen.baselines.kernels.block_rules import _cartpole_env_step, _matvec, _update
+from timegen.baselines.kernels.common import (
+    ABCD,
+    GAINS,
+    OJA,
+    ONE,
+    STDP,
+    ZERO,
+    _flush,
+    _score,
+    kernel,
+)
+from timegen.envs.compiled import is_truncated as _is_truncated
+
+
+@kernel()
+def _stdp(w, c, pre_s, post_s, pre_x, post_y):
+    """``W += A₊ (s_post x_preᵀ) − A₋ (y_post s_preᵀ)`` (as ``rules.stdp``)."""
+    nb = w.shape[2]
+    for i in range(w.shape[0]):
+        for j in range(w.shape[1]):
+            for p in range(nb):
+                w[i, j, p] = (
+                    w[i, j, p]
+                    + c[0, i, j, p] * (post_s[i, p] * pre_x[j, p])
+                    - c[1, i, j, p] * (post_y[i, p] * pre_s[j, p])
+                )
+
+
+@kernel()
+def _fire(v, cur, new, consts, free, keep):
+    """Membrane step ``V = decay V + gain I + bias`` (flushed), spike where ``V > V_th``, reset.
+
+    With ``keep``, the potentials before the reset are left in ``free`` (for the score).
+    """
+    decay, gain, bias, v_th, v_rest = consts[0], consts[1], consts[2], consts[3], consts[4]
+    nb = v.shape[1]
+    for i in range(v.shape[0]):
+        for p in range(nb):
+            vv = _flush(decay * v[i, p] + gain * cur[i, p] + bias)
+            if keep:
+                free[i, p] = vv
+            spike = vv > v_th
+            new[i, p] = ONE if spike else ZERO
+            v[i, p] = v_rest if spike else vv
+
+
+@kernel()
+def _trace(x, s, d):
+    """``x = flush(d x + s)`` (as ``rules.stdp_trace``)."""
+    nb = x.shape[1]
+    for i in range(x.shape[0]):
+        for p in range(nb):
+            x[i, p] = _flush(d * x[i, p] + s[i, p])
+
+
+@kernel()
+def _snn_step(
+    rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv, rt, acc, acc2, ydec, u,
+    chk, sc, substeps, consts, b,
+):  # fmt: skip
+    """One env step (``substeps`` sub-steps) of the SNN for block ``b``.
+
+    ``cur0[b]`` holds the input currents; leaves spike counts in ``cnt``, the output scores
+    in ``sc[b]`` (and, for the rate rules, rates in ``rt`` and delivered recurrent rates in
+    ``dlv``). ``consts`` = (decay, gain, bias, v_th, v_rest, d_plus, d_minus, 1/N, input
+    gain of each observation component).
+    """
+    n_layers = len(ws)
+    d_plus, d_minus, inv_n = consts[5], consts[6], consts[7]
+    ac, ac2, yd, ub, ck = acc[b], acc2[b], ydec[b], u[b], chk[b]
+    nb = ck.shape[0]
+    for p in range(nb):
+        ck[p] = ZERO
+    for k in range(n_layers + 1):
+        c, d = cnt[k][b], dlv[k][b]
+        for i in range(c.shape[0]):
+            for p in range(nb):
+                c[i, p] = ZERO
+                d[i, p] = ZERO
+    for _ in range(substeps):
+        _fire(v[0][b], cur0[b], new[0][b], consts, sc[b], False)
+        if rule == STDP:
+            _trace(xp[0][b], new[0][b], d_plus)
+        for k in range(1, n_layers + 1):
+            _matvec(ws[k - 1][b], new[k - 1][b], ac)
+            if rec:
+                _matvec(rs[k - 1][b], spk[k][b], ac2)
+            n = v[k].shape[1]
+            for i in range(n):
+                for p in range(nb):
+                    a = ac[i, p] + ac2[i, p] if rec else ac[i, p]
+                    ck[p] += a - a
+                    ac[i, p] = a
+            _fire(v[k][b], ac, new[k][b], consts, sc[b], k == n_layers)
+            if rule == STDP:
+                y = ym[k][b]
+                for i in range(n):
+                    for p in range(nb):
+                        yd[i, p] = _flush(d_minus * y[i, p] + ZERO)
+                s_pre, s_post = new[k - 1][b], new[k][b]
+                _stdp(ws[k - 1][b], cw[k - 1][b], s_pre, s_post, xp[k - 1][b], yd)
+                if rec:
+                    _stdp(rs[k - 1][b], cr[k - 1][b], spk[k][b], s_post, xp[k][b], yd)
+                _trace(xp[k][b], s_post, d_plus)
+                _trace(y, s_post, d_minus)
+        for k in range(n_layers + 1):
+            c, d, s_old, s_new = cnt[k][b], dlv[k][b], spk[k][b], new[k][b]
+            for i in range(c.shape[0]):
+                for p in range(nb):
+                    c[i, p] += s_new[i, p]
+                    d[i, p] += s_old[i, p]
+                    s_old[i, p] = s_new[i, p]
+    if rule in (OJA, ABCD):
+        for k in range(n_layers + 1):
+            c, d, r = cnt[k][b], dlv[k][b], rt[k][b]
+            for i in range(c.shape[0]):
+                for p in range(nb):
+                    r[i, p] = c[i, p] * inv_n
+                    d[i, p] = d[i, p] * inv_n
+        for k in range(n_layers):
+            _update(rule, ws[k][b], cw[k][b], rt[k][b], rt[k + 1][b], ub)
+            if rec:
+                _update(rule, rs[k][b], cr[k][b], dlv[k + 1][b], rt[k + 1][b], ub)
+    c, so = cnt[n_layers][b], sc[b]  # sc held the output potentials before the last reset
+    for i in range(c.shape[0]):
+        for p in range(nb):
+            so[i, p] = _score(c[i, p], so[i, p])
+
+
+@kernel(parallel=True)
+def _snn_step_all(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv, rt, acc, acc2,
+                  ydec, u, chk, sc, substeps, consts):  # fmt: skip
+    """One env step of the SNN for every block (in parallel)."""
+    for b in prange(chk.shape[0]):
+        _snn_step(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv, rt, acc, acc2,
+                  ydec, u, chk, sc, substeps, consts, b)  # fmt: skip
+
+
+@kernel(parallel=True)
+def _snn_cartpole(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv, rt, acc, acc2,
+                  ydec, u, chk, sc, substeps, consts, state, cap, life, term, div):  # fmt: skip
+    """Whole CartPole lifetimes of an SNN population (see :func:`cartpole_lifetimes`)."""
+    for b in prange(chk.shape[0]):
+        st, lf, cur, out = state[b], life[b], cur0[b], sc[b]
+        nb = lf.shape[0]
+        alive = 0
+        for p in range(nb):
+            alive += lf[p] < 0
+        t = 0
+        while not _is_truncated(t, cap) and alive > 0:
+            for k in range(4):
+                for p in range(nb):
+                    o, g = np.float32(st[k, p]), consts[GAINS + k]
+                    cur[k, p] = max(o, ZERO) * g
+                    cur[k + 4, p] = max(-o, ZERO) * g
+            _snn_step(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv, rt, acc,
+                      acc2, ydec, u, chk, sc, substeps, consts, b)  # fmt: skip
+            alive -= _cartpole_env_step(st, out, chk[b], lf, term[b], div[b], t)
+            t += 1
+        for p in range(nb):
+            if lf[p] < 0:
+                lf[p] = t
