@@ -217,7 +217,7 @@ def test_removed_submissions_leave_the_board(tmp_path):
     (tmp_path / "results" / "gone").mkdir(parents=True)
     (tmp_path / "results" / "gone" / "summary.json").write_text("{}")
     build(tmp_path, protocols=TINY, figures=False)
-    assert [p.name for p in (tmp_path / "results").iterdir()] == ["kept"]
+    assert [p.name for p in (tmp_path / "results").glob("*/")] == ["kept"]
 
 
 def entry(name: str, env_id: str, **headline) -> Entry:
@@ -328,7 +328,7 @@ def test_a_failing_build_deletes_no_result(tmp_path, monkeypatch):
     results folders; only a removed submission file's folder goes."""
     root = make_board(tmp_path)
     build(root, protocols=TINY, figures=False)
-    before = {p.name: (p / "lifetimes.csv").read_text() for p in (root / "results").iterdir()}
+    before = {p.name: (p / "lifetimes.csv").read_text() for p in (root / "results").glob("*/")}
     assert sorted(before) == sorted([*REFERENCES, THIRD_PARTY])
     (root / "submissions" / "ckpt" / "ann-oja-h200.npz").unlink()  # ref-ann-oja: invalid now
     import timegen.scoring
@@ -337,19 +337,18 @@ def test_a_failing_build_deletes_no_result(tmp_path, monkeypatch):
         raise RuntimeError("the machine ran out of disk")
 
     monkeypatch.setattr(timegen.scoring, "score_submission", broken)
-    (root / "submissions" / f"{THIRD_PARTY}.toml").write_text(
-        (root / "submissions" / f"{THIRD_PARTY}.toml").read_text() + "\n# changed\n"
-    )  # stale: rescored, and the rescoring raises
+    with (root / "agents" / "linear_controller.py").open("a") as code:
+        code.write("\n# changed\n")  # stale: rescored, and the rescoring raises
     report = build(root, protocols=TINY, figures=False)
     problems = "\n".join(report.problems)
     assert "ann-oja-h200.npz" in problems
     assert "the machine ran out of disk (the previous result is kept)" in problems
-    after = {p.name: (p / "lifetimes.csv").read_text() for p in (root / "results").iterdir()}
+    after = {p.name: (p / "lifetimes.csv").read_text() for p in (root / "results").glob("*/")}
     assert after == before  # nothing deleted, nothing half-written
     (root / "submissions" / "ref-snn-stdp.toml").unlink()
     monkeypatch.undo()
     build(root, protocols=TINY, figures=False)
-    assert sorted(p.name for p in (root / "results").iterdir()) == ["ref-ann-oja", THIRD_PARTY]
+    assert sorted(p.name for p in (root / "results").glob("*/")) == ["ref-ann-oja", THIRD_PARTY]
 
 
 def test_an_unreadable_submission_file_stops_pruning(tmp_path):

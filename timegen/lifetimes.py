@@ -105,6 +105,8 @@ _DTYPES: dict[str, Any] = {
     "checkpoint_steps": str,
     "checkpoint_returns": str,
 }
+COLUMN_TYPES = _DTYPES
+"""The type of each column (what :func:`make_table` casts to and a stored table must hold)."""
 
 
 DEFAULTS: dict[str, Any] = {"perturbation": "", "perturbed_at": -1, "end": ""}

@@ -22,7 +22,7 @@ import sys
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import gymnasium as gym
 import pandas as pd
@@ -37,7 +37,7 @@ from timegen.jobs import iter_jobs
 from timegen.lifetimes import make_table, read_table, write_table
 from timegen.protocol import TaskProtocol
 from timegen.submission import Submission, sha256_file
-from timegen.summary import summarize
+from timegen.summary import summarize, summary_json
 from timegen.tasks import get_task, task_protocol
 
 
@@ -153,6 +153,19 @@ LOGS_FOLDER = "agent-logs"
 """... and a third-party agent's output in ``DIR/agent-logs/h<H>-run<k>.log``."""
 
 
+class RunLedger(Protocol):
+    """Which saved run files a scoring may read back, told of each one it writes (the
+    leaderboard's manifest, :class:`timegen.leaderboard.evidence.Scratch`)."""
+
+    def trusts(self, path: Path) -> bool:
+        """True when the run file ``path`` may be read back instead of evaluated."""
+        ...
+
+    def saved(self, path: Path) -> None:
+        """The run file ``path`` has just been written."""
+        ...
+
+
 def shared_key(submission: Submission) -> str:
     """What every run of ``submission`` depends on: the SHA-256 of the submission file, of a
     third-party agent's code and timegen's version (see :func:`run_key`)."""
@@ -181,6 +194,7 @@ def score_submission(
     address: str | None = None,
     out: Path | None = None,
     on_run: Callable[[pd.DataFrame], None] | None = None,
+    ledger: RunLedger | None = None,
 ) -> ScoreResult:
     """Evaluate every checkpoint of ``submission`` under ``protocol`` (default: v1's).
 
@@ -197,6 +211,8 @@ def score_submission(
     run already there is read instead of evaluated (an interrupted scoring resumes, losing
     only the runs in flight), and a third-party agent's output goes to ``out/agent-logs/``.
     ``on_run(table)`` is called with each run's lifetimes as it completes (or is read back).
+    With a ``ledger``, a saved run is read back only when the ledger trusts it, and the
+    ledger is told of each run written.
     """
 
     protocol = protocol or task_protocol(submission.env_id)
@@ -221,8 +237,7 @@ def score_submission(
     shared = None if runs is None else shared_key(submission)
     saved = [None if runs is None else runs / f"{run_key(job, shared)}.csv" for job in jobs]
     results: list[tuple[pd.DataFrame, str | None, bool] | None] = [
-        (read_table(path), None, True) if path is not None and path.is_file() else None
-        for path in saved
+        (read_table(path), None, True) if _reusable(path, ledger) else None for path in saved
     ]
     reused = sum(r is not None for r in results)
     todo = [i for i, r in enumerate(results) if r is None]
@@ -242,6 +257,8 @@ def score_submission(
         results[index] = result
         if saved[index] is not None and result[1] is None:  # a complete run: kept at once
             write_table(result[0], saved[index])
+            if ledger is not None:
+                ledger.saved(saved[index])
         counted(result[0])
 
     try:
@@ -268,6 +285,11 @@ def score_submission(
     return ScoreResult(table, summary, error, reused=reused, runs=len(jobs))
 
 
+def _reusable(path: Path | None, ledger: RunLedger | None) -> bool:
+    """True when the saved run ``path`` exists and may be read back (``ledger`` trusts it)."""
+    return path is not None and path.is_file() and (ledger is None or ledger.trusts(path))
+
+
 class _Progress:
     """The overall bar of a scoring (on stderr): lifetimes done of all, steps they lived."""
 
@@ -291,7 +313,7 @@ def write_results(result: ScoreResult, out: Path, figures: bool = True) -> list[
     out.mkdir(parents=True, exist_ok=True)
     write_table(result.table, out / "lifetimes.csv")
     summary_path = out / "summary.json"
-    write_atomic(summary_path, json.dumps(result.summary, indent=2, sort_keys=True) + "\n")
+    write_atomic(summary_path, summary_json(result.summary))
     written = [out / "lifetimes.csv", summary_path]
     if figures and not result.table.empty:
         from timegen import plots  # deferred: matplotlib, only when figures are drawn

@@ -53,6 +53,11 @@ def json_ready(obj: Any) -> Any:
     return obj
 
 
+def summary_json(summary: dict[str, Any]) -> str:
+    """The text of a ``summary.json`` (indented, sorted keys, a final newline)."""
+    return json.dumps(summary, indent=2, sort_keys=True) + "\n"
+
+
 def scored_spec(env_id: str, protocol: TaskProtocol) -> dict[str, Any]:
     """The registered spec of ``env_id`` with the keyword arguments the lifetimes were
     actually run with (uncapped, the protocol's cap, split at each training horizon)."""
@@ -205,4 +210,12 @@ def _lifespan_headline(
     }
 
 
-__all__ = ["INFINITY", "ci_note", "json_ready", "perturbation_summary", "scored_spec", "summarize"]
+__all__ = [
+    "INFINITY",
+    "ci_note",
+    "json_ready",
+    "perturbation_summary",
+    "scored_spec",
+    "summarize",
+    "summary_json",
+]

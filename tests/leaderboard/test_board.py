@@ -72,10 +72,10 @@ def kept_board(tmp_path: Path, monkeypatch) -> tuple[Path, dict[str, str]]:
     invalid (a checkpoint went missing) and the balancer's rescoring raises."""
     root = make_board(tmp_path)
     build(root, protocols=TINY, figures=False)
-    before = {p.name: (p / "summary.json").read_text() for p in (root / "results").iterdir()}
+    before = {p.name: (p / "summary.json").read_text() for p in (root / "results").glob("*/")}
     (root / "submissions" / "ckpt" / "ann-oja-h200.npz").unlink()
-    toml = root / "submissions" / f"{THIRD_PARTY}.toml"
-    toml.write_text(toml.read_text() + "\n# changed: stale\n")
+    with (root / "agents" / "linear_controller.py").open("a") as code:
+        code.write("\n# changed: stale (the cache keys by content)\n")
 
     def broken(*args, **kwargs):
         raise RuntimeError("the machine ran out of disk")
@@ -96,7 +96,7 @@ def test_a_failed_rebuild_keeps_the_previous_result_on_the_board_marked(tmp_path
     }
     ranked = [e.name for _, e in rank(report.entries)[CARTPOLE]]
     assert sorted(ranked) == sorted([*REFERENCES, THIRD_PARTY])  # nobody vanished
-    after = {p.name: (p / "summary.json").read_text() for p in (root / "results").iterdir()}
+    after = {p.name: (p / "summary.json").read_text() for p in (root / "results").glob("*/")}
     assert after == before
 
     readme = (root / "README.md").read_text()

@@ -3,7 +3,6 @@ after those that live to H, with the reason in its row; a reference entry's froz
 its own row and each twin names the other; why the lifetimes ended and what the CIs resample
 are shown when the results say."""
 
-import json
 import os
 import re
 from pathlib import Path
@@ -12,12 +11,9 @@ import numpy as np
 import pytest
 
 from tests.leaderboard.test_render import ANT, CARTPOLE, entry, render
-from tests.tables import lifetime_row
 from timegen.baselines.checkpoint import load_checkpoint
 from timegen.leaderboard import rank, ranking_rule, results_frame
-from timegen.leaderboard.board import stored_summary
 from timegen.leaderboard.columns import UNRECORDED_CI, ends_text, twins
-from timegen.lifetimes import make_table, write_table
 from timegen.scoring import reference_agent
 from timegen.submission import SubmissionError, load_submission
 
@@ -86,16 +82,6 @@ def test_the_rule_and_the_reason_are_on_the_page_and_in_the_readme():
     assert rows["fell"].startswith("| 2 | [fell]") and rows["lived"].startswith("| 1 | [lived]")
     assert "| 0 of 6 |" in rows["fell"] and "| 6 of 6 |" in rows["lived"]  # Lived to H
     assert f'<div class="note">{FELL}</div>' in page
-
-
-def test_an_old_result_gets_its_count_of_lifetimes_before_h_from_its_lifetimes(tmp_path):
-    rows = [lifetime_row(horizon=100, lifespan=n) for n in (40, 99, 100, 500)]
-    write_table(make_table(rows), tmp_path / "lifetimes.csv")
-    old = {"lifetimes": 4, "headline": {}, "leaderboard": {"cache_key": "k"}}
-    (tmp_path / "summary.json").write_text(json.dumps(old))
-    assert stored_summary(tmp_path)["fell_before_h"] == 2  # 40 and 99 < H = 100
-    (tmp_path / "summary.json").write_text(json.dumps({**old, "fell_before_h": 0}))
-    assert stored_summary(tmp_path)["fell_before_h"] == 0  # a summary that says is believed
 
 
 # ------------------------------------------------------------------- frozen twins

@@ -5,7 +5,10 @@ scores every submission whose result is missing or stale, and writes into ``ROOT
 
 - ``results/<name>/``: ``lifetimes.csv`` and ``summary.json`` (the raw material) and the
   submission's own figures; ``summary.json`` carries a ``leaderboard`` record with the
-  cache key, the SHA-256 of every file the result depends on and the scoring time;
+  cache key and the scoring time;
+- ``results/MANIFEST.json``: what the build wrote (:mod:`.evidence`): per entry its cache
+  key, content key, protocol and the SHA-256 of its lifetimes; the board believes only
+  lifetimes it vouches for and computes every summary again from them;
 - ``results.csv``: one row per submission × task with the headline metrics and 95% CIs;
 - ``README.md``: per task a table ranked by the task's headline metrics (on a reward task
   the entries that live to H first, :mod:`.ranking`), with CIs and what they resample, links
@@ -25,7 +28,7 @@ tables show), :mod:`.figures`, :mod:`.readme` (README.md), :mod:`.page` (index.h
 
 from __future__ import annotations
 
-from .board import build, cache_key, cached_summary, file_digests, score_entry
+from .board import build, cache_key, cached_summary, score_entry
 from .columns import fmt, fmt_estimate
 from .entry import BuildReport, Entry, metric
 from .load import load_all, names_to_keep, requirements, submission_files, validate
@@ -40,7 +43,6 @@ __all__ = [
     "build",
     "cache_key",
     "cached_summary",
-    "file_digests",
     "fmt",
     "fmt_estimate",
     "load_all",

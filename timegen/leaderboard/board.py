@@ -1,9 +1,11 @@
 """Building a board: cache keys, scoring what is stale, keeping what a failure did not
 replace, and writing the board's files.
 
-**Cache.** A stored result is reused only when its cache key matches: the SHA-256 over the
-submission file, its checkpoints, the ``.py`` files of a third-party agent's ``path``
-folder, the protocol version and settings, and timegen's version. A result whose scoring
+**Cache.** A stored result is reused only when its cache key matches (:func:`cache_key`:
+the SHA-256 of the agent's content, :func:`timegen.content.agent_key`, the protocol version
+and settings, and timegen's version; by content, so a board folder copied elsewhere keeps
+its keys) and its lifetimes verify against the manifest this build writes
+(:mod:`.evidence`); its summary is then computed again from them. A result whose scoring
 failed is never reused.
 
 **Nothing is lost.** A new result is scored into ``results/.<name>.new/`` (each finished run
@@ -16,9 +18,6 @@ submission file declares ``name`` any more (valid or not).
 
 from __future__ import annotations
 
-import hashlib
-import json
-import os
 import shutil
 import sys
 from collections.abc import Callable, Mapping, Sequence
@@ -32,15 +31,16 @@ from tqdm import tqdm
 
 import timegen
 from timegen import scoring
+from timegen.content import agent_key, digest
 from timegen.files import write_atomic
-from timegen.lifetimes import read_table
 from timegen.protocol import VERSION, TaskProtocol
-from timegen.submission import Submission, missing_runs, sha256_file
-from timegen.summary import horizon_counts
+from timegen.submission import Submission, missing_runs
+from timegen.summary import summary_json
 from timegen.tasks import TASKS, get_task
 
 from . import page, readme
 from .entry import BuildReport, Entry
+from .evidence import Evidence, Manifest, Scratch, result_record, summary_of, verified
 from .figures import write_plots
 from .load import (
     declared_name,
@@ -65,53 +65,48 @@ def now() -> str:
 # ------------------------------------------------------------------------ cache
 
 
-def file_digests(submission: Submission) -> dict[str, str]:
-    """Path (relative to the TOML's folder) -> SHA-256 of every dependency."""
-    base = submission.path.parent
-    return {
-        Path(os.path.relpath(f, base)).as_posix(): sha256_file(f) for f in submission.dependencies()
-    }
+def key_of(agent: str, protocol: TaskProtocol) -> str:
+    """The cache key of an agent's content key ``agent`` under ``protocol``."""
+    return digest({"agent": agent, "protocol": [VERSION, *map(str, astuple(protocol))],
+                   "timegen": timegen.__version__})  # fmt: skip
 
 
 def cache_key(submission: Submission, protocol: TaskProtocol) -> str:
-    """SHA-256 of the dependencies' digests, the protocol (version, settings), timegen's version."""
-    record = {
-        "files": file_digests(submission),
-        "protocol": [VERSION, *map(str, astuple(protocol))],
-        "timegen": timegen.__version__,
-    }
-    return hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()
+    """SHA-256 of the agent's content (:func:`timegen.content.agent_key`: checkpoint bytes,
+    agent table, code), the protocol (version, settings) and timegen's version; where the
+    board folder lies does not enter it."""
+    return key_of(agent_key(submission), protocol)
 
 
-def stored_summary(out: Path) -> dict[str, Any] | None:
-    """The complete result stored in ``out`` (its summary), or None: none, unreadable, or
-    one whose scoring failed (a failed scoring stores no cache key)."""
-    try:
-        summary = json.loads((out / "summary.json").read_text())
-    except (OSError, ValueError):
-        return None
-    if not summary.get("leaderboard", {}).get("cache_key"):
-        return None
-    return with_horizon_counts(summary, out) if (out / "lifetimes.csv").is_file() else None
+def verified_summary(
+    out: Path, submission: Submission, manifest: Manifest
+) -> dict[str, Any] | None:
+    """The summary of the result in ``out``, computed again from its lifetimes when the
+    board's manifest vouches for them (:func:`.evidence.verified`), else None."""
+    found = verified(out.parent, out.name, manifest)
+    return summary_of(found, submission) if isinstance(found, Evidence) else None
 
 
-def with_horizon_counts(summary: dict[str, Any], out: Path) -> dict[str, Any]:
-    """``summary`` with ``fell_before_h`` (:func:`timegen.summary.horizon_counts`) counted
-    from ``out/lifetimes.csv`` when it was scored before summaries carried it (a reward
-    task's ranking needs it)."""
-    if "fell_before_h" in summary:
-        return summary
-    try:
-        table = read_table(out / "lifetimes.csv")
-    except (OSError, ValueError):
-        return summary
-    return {**summary, **horizon_counts(table)}
-
-
-def cached_summary(out: Path, key: str) -> dict[str, Any] | None:
-    """The stored summary in ``out`` when its cache key is ``key`` (else None)."""
-    summary = stored_summary(out)
-    return summary if summary and summary["leaderboard"]["cache_key"] == key else None
+def cached_summary(
+    out: Path, submission: Submission, key: str, manifest: Manifest
+) -> tuple[dict[str, Any] | None, str]:
+    """``(summary, note)``: the stored result in ``out`` when its cache key is ``key`` and its
+    lifetimes verify, its summary computed from them (a ``summary.json`` that differs is
+    written again, and ``note`` says so); else ``(None, why)`` (``why`` empty when there is
+    simply no result of this key)."""
+    record = manifest.entries.get(out.name)
+    if record is None or record.get("cache_key") != key:
+        return None, ""
+    found = verified(out.parent, out.name, manifest)
+    if not isinstance(found, Evidence):
+        return None, f"its stored result is not reused: {found}"
+    summary = summary_of(found, submission)
+    text = summary_json(summary)
+    path = out / "summary.json"
+    if not path.is_file() or path.read_text(errors="replace") != text:
+        write_atomic(path, text)
+        return summary, "summary.json differed from what its lifetimes give; written again"
+    return summary, ""
 
 
 # ---------------------------------------------------------------------- scoring
@@ -147,6 +142,7 @@ def score_entry(
     workers: int | None = None,
     on_run: Callable[[pd.DataFrame], None] | None = None,
     address: str | None = None,
+    manifest: Manifest | None = None,
 ) -> Entry:
     """Score one submission into ``out`` (its runs on ``executor``, ``on_run`` told of each
     as it completes, see :func:`timegen.scoring.score_submission`); never raises.
@@ -155,38 +151,41 @@ def score_entry(
     scoring that raises, or one that records an error while ``out`` holds a complete earlier
     result, leaves that result in place and on the entry (``previous``).
     """
-    key = cache_key(submission, protocol)
+    manifest = manifest or Manifest.load(out.parent)
+    agent = agent_key(submission)
+    key = key_of(agent, protocol)
     new = scratch_folder(out)
-    previous = stored_summary(out)
+    previous = verified_summary(out, submission, manifest)
     kept = " (the previous result is kept)" if previous else ""
     try:
         result = scoring.score_submission(
             submission, protocol=protocol, step_timeout=step_timeout, out=new,
             executor=executor, workers=workers, address=address, on_run=on_run,
+            ledger=Scratch(manifest, submission.name),
         )  # fmt: skip
     except Exception as exc:  # a submission must not bring the board down
         message = f"scoring raised {type(exc).__name__}: {exc}{kept}"
         return Entry(submission, "failed", previous or {}, message, previous=bool(previous))
     if result.error and previous:  # the runs scored are kept in `new` for the next build
         return Entry(submission, "failed", previous, result.error + kept, previous=True)
-    result.summary["leaderboard"] = {
-        "cache_key": None if result.error else key,
-        "files": file_digests(submission),
-        "scored_at": now(),
-    }
+    stamp = {"cache_key": None if result.error else key, "scored_at": now()}
+    result.summary["leaderboard"] = stamp
     scoring.write_results(result, new, figures=figures)
     swap_in(new, out)
+    manifest.record(submission.name, result_record(
+        submission, protocol, stamp["cache_key"], agent, out / "lifetimes.csv", stamp["scored_at"]
+    ))  # fmt: skip
     status = "failed" if result.error else "scored"
     return Entry(submission, status, result.summary, result.error)
 
 
-def previous_entry(path: Path, root: Path, problem: str) -> Entry | None:
-    """For a submission file that is invalid now, its earlier complete result as a failed
-    entry (None when there is none, or its task is unknown)."""
+def previous_entry(path: Path, root: Path, problem: str, manifest: Manifest) -> Entry | None:
+    """For a submission file that is invalid now, its earlier complete (verified) result as
+    a failed entry (None when there is none, or its task is unknown)."""
     data = read_leniently(path) or {}
     name = declared_name(path)
-    summary = stored_summary(root / "results" / name) if name else None
-    if summary is None or summary.get("env_id") not in TASKS:
+    record = manifest.entries.get(name) if name else None
+    if record is None or record.get("env_id") not in TASKS:
         return None
     table = data.get("checkpoints")
     checkpoints = {
@@ -195,15 +194,19 @@ def previous_entry(path: Path, root: Path, problem: str) -> Entry | None:
         if str(h).isdigit() and isinstance(files, list)
     }
     agent = data.get("agent")
+    authors = data.get("authors")
     sub = Submission(
         path=path.resolve(),
         name=str(name),
-        authors=tuple(map(str, summary.get("authors") or ())),
-        env_id=summary["env_id"],
+        authors=tuple(map(str, authors)) if isinstance(authors, list) else (),
+        env_id=record["env_id"],
         description=str(data.get("description", "")),
         agent=dict(agent) if isinstance(agent, dict) else {},
         checkpoints=checkpoints,
     )
+    summary = verified_summary(root / "results" / str(name), sub, manifest)
+    if summary is None:
+        return None
     return Entry(sub, "failed", summary, f"{problem} (the previous result is kept)", previous=True)
 
 
@@ -253,8 +256,12 @@ def collect(
     moves with each run scored)."""
     entries: dict[str, Entry] = {}
     stale = []
+    manifest = Manifest.load(root / "results")
     for sub in submissions:
-        summary = cached_summary(root / "results" / sub.name, cache_key(sub, protocols[sub.env_id]))
+        key = cache_key(sub, protocols[sub.env_id])
+        summary, note = cached_summary(root / "results" / sub.name, sub, key, manifest)
+        if note:
+            progress.say(f"{sub.name}: {note}")
         if summary is None:
             stale.append(sub)
         else:
@@ -276,7 +283,7 @@ def collect(
             progress.bar.update(1)
 
         entry = score_entry(sub, protocols[sub.env_id], out, figures, step_timeout, executor,
-                            workers, one_run, address)  # fmt: skip
+                            workers, one_run, address, manifest)  # fmt: skip
         progress.bar.update(_runs(sub) - scored)  # the runs a stopped scoring did not reach
         progress.say(f"{entry.status:7} {sub.name}" + (f": {entry.error}" if entry.error else ""))
         entries[sub.name] = entry
@@ -325,7 +332,8 @@ def build(
         entries = collect(root, submissions, chosen, figures, step_timeout, _Progress(bar, log),
                           executor, workers, address)  # fmt: skip
     problems += [f"{e.submission.path}: scoring failed: {e.error}" for e in entries if e.error]
-    kept = _previous_entries(root, files, loaded, problems)
+    manifest = Manifest.load(root / "results")
+    kept = _previous_entries(root, files, loaded, problems, manifest)
     problems += [
         f"{e.submission.path}: its result scored on {e.summary['leaderboard']['scored_at'][:10]} "
         "is kept on the board until the file is valid again"
@@ -341,13 +349,18 @@ def build(
     keep = names_to_keep(files)
     if keep is not None:  # a file whose name cannot be read might own any folder
         prune_results(root, keep)
+        manifest.keep_only(keep)
     return BuildReport(
         entries, problems, write_board(root, entries, problems, chosen, figures, log)
     )
 
 
 def _previous_entries(
-    root: Path, files: Sequence[Path], loaded: Sequence[Submission], problems: Sequence[str]
+    root: Path,
+    files: Sequence[Path],
+    loaded: Sequence[Submission],
+    problems: Sequence[str],
+    manifest: Manifest,
 ) -> list[Entry]:
     """Failed entries, with their earlier results, for the files that are invalid now."""
     valid = {s.path for s in loaded}
@@ -356,7 +369,7 @@ def _previous_entries(
         if path.resolve() in valid:
             continue
         mine = [p for p in problems if p.startswith(str(path))]
-        entry = previous_entry(path, root, "; ".join(mine) or f"{path}: invalid")
+        entry = previous_entry(path, root, "; ".join(mine) or f"{path}: invalid", manifest)
         if entry is not None:
             out.append(entry)
     return out
