@@ -1,7 +1,8 @@
 # The leaderboard, built by CI.
 #
-# Pull requests that touch leaderboard/submissions/: validate the changed submissions and
-# score them (unchanged entries come from the committed results through the cache), then
+# Pull requests that touch leaderboard/: refuse any change to leaderboard/results/ (only the
+# board's build writes it; its MANIFEST.json vouches for the lifetimes), validate the changed
+# submissions and score them (unchanged entries come from the committed results through the cache), then
 # upload the preview board as an artifact. The submitted code runs on the `pull_request`
 # event (never `pull_request_target`): no secrets and a read-only token.
 #
@@ -14,6 +15,7 @@ on:
     paths:
       - "leaderboard/submissions/**"
       - "leaderboard/agents/**"
+      - "leaderboard/results/**"
   push:
     branches: [main]
     paths:
@@ -46,6 +48,10 @@ jobs:
           python-version: "3.11"
       - name: Install timegen
         run: python -m pip install -e .
+      - name: Refuse changes to results/ (only the build writes them)
+        env:
+          BASE: ${{ github.event.pull_request.base.sha }}
+        run: timegen leaderboard validate --root leaderboard --base "$BASE"
       - name: Changed submissions
         id: changed
         env:

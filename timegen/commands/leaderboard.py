@@ -1,8 +1,10 @@
 """``timegen leaderboard``: validate submissions and build the leaderboard.
 
-- ``timegen leaderboard validate FILE... [--root DIR]``: check submission files without
-  scoring them (exit 2 when any is invalid); with ``--root``, a name already used on that
-  board is an error too.
+- ``timegen leaderboard validate [FILE...] [--root DIR] [--base REV]``: check submission
+  files without scoring them (exit 2 when any is invalid); with ``--root``, a name already
+  used on that board is an error too; with ``--base`` (a pull request's base commit), so is
+  any change to the board's ``results/`` since that revision (only the build writes it,
+  :mod:`timegen.leaderboard.pull_request`).
 - ``timegen leaderboard build [--root leaderboard]``: score missing or stale entries under
   their task's protocol and write the board (exit 1 when a problem was found; the board is
   still written). An overall bar over the runs (``--no-progress`` hides it) and a line
@@ -21,6 +23,7 @@ from pathlib import Path
 
 from timegen import leaderboard
 from timegen.commands.options import add_executor_options, executor_problem, positive_seconds
+from timegen.leaderboard.pull_request import results_changes
 
 HELP = "validate submissions and build the leaderboard"
 """One line for ``timegen --help``."""
@@ -33,14 +36,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "validate",
         help="check submission files without scoring them",
         description="Check submission TOML files without scoring them: format, paths, "
-        "checkpoints, task id; exit 2 when any is invalid.",
+        "checkpoints (a reference agent's: their recorded kind, task and horizon), task id; "
+        "with --base, refuse any change to the board's results/ since that git revision; "
+        "exit 2 when any is invalid.",
     )
-    validate.add_argument("files", type=Path, nargs="+", metavar="FILE")
+    validate.add_argument("files", type=Path, nargs="*", metavar="FILE")
     validate.add_argument(
         "--root",
         type=Path,
         default=None,
         help="a board folder whose other submissions' names must not be reused",
+    )
+    validate.add_argument(
+        "--base",
+        metavar="REV",
+        default=None,
+        help="a git revision (a pull request's base): any change under the board's results/ "
+        "since it is refused (the board is --root, default leaderboard)",
     )
     build = sub.add_parser(
         "build",
@@ -78,7 +90,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _validate(args: argparse.Namespace) -> int:
-    problems = leaderboard.validate(args.files, root=args.root)
+    if not args.files and args.base is None:
+        print("error: give submission FILEs to check, or --base REV", file=sys.stderr)
+        return 2
+    problems = leaderboard.validate(args.files, root=args.root) if args.files else []
+    if args.base is not None:
+        problems += results_changes(args.root or Path("leaderboard"), args.base)
     for problem in problems:
         print(problem, file=sys.stderr)
     if problems:
