@@ -4,11 +4,14 @@ the leaderboard, each with how it was trained and whether it reached H."""
 from __future__ import annotations
 
 import json
+import os
 import shutil
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from timegen.baselines.reproduce import Cell, Experiment, best_checkpoint
+from timegen.confine import SHIPPED, shipped_folders
 from timegen.files import write_atomic
 from timegen.tasks import TASKS
 
@@ -84,7 +87,6 @@ def ship(exp: Experiment, out: Path, checkpoints: Path, submissions: Path,
     manifest.pop("experiment", None)
     write_atomic(manifest_path, json.dumps(manifest, indent=2, default=str) + "\n")
     written = []
-    relative = Path("..", "..", *checkpoints.parts[-2:])
     suite_agent = SUITE_AGENTS.get(exp.name)
     for kind in exp.kinds:
         for topology in exp.topologies:
@@ -95,10 +97,12 @@ def ship(exp: Experiment, out: Path, checkpoints: Path, submissions: Path,
                 description = f"Extension: the paper does not run {kind}. {description}"
             files = {
                 horizon: [
-                    relative / f"{prefix}{agent}-h{horizon}-s{seed}.npz" for seed in exp.seeds
+                    checkpoint_name(checkpoints, submissions, kind,
+                                    f"{prefix}{agent}-h{horizon}-s{seed}.npz")
+                    for seed in exp.seeds
                 ]
                 for horizon in exp.horizons
-            }
+            }  # fmt: skip
             name = f"{prefix}{agent}"
             twin, twin_description = frozen_twin(name, description)
             entries = [(name, exp.env_id, description, False),
@@ -116,6 +120,15 @@ def ship(exp: Experiment, out: Path, checkpoints: Path, submissions: Path,
                 write_atomic(path, toml)
                 written.append(path)
     return written
+
+
+def checkpoint_name(checkpoints: Path, submissions: Path, kind: str, file: str) -> str:
+    """How a submission in ``submissions`` lists ``checkpoints/file``: ``shipped:file`` when
+    ``checkpoints`` is a folder agent ``kind`` ships (found wherever the board folder lies,
+    :func:`timegen.confine.resolve_shipped`), else its path relative to ``submissions``."""
+    if checkpoints.resolve() in shipped_folders(kind):
+        return f"{SHIPPED}{file}"
+    return Path(os.path.relpath(checkpoints / file, submissions)).as_posix()
 
 
 def check_best_checkpoints(exp: Experiment, out: Path) -> None:
@@ -150,7 +163,7 @@ def frozen_twin(name: str, description: str) -> tuple[str, str]:
 
 
 def submission_toml(name: str, env_id: str, description: str, kind: str, topology: str,
-                    files: dict[int, list[Path]], frozen: bool = False) -> str:  # fmt: skip
+                    files: Mapping[Any, Sequence[str]], frozen: bool = False) -> str:  # fmt: skip
     """A reference entry's submission file: its agent kind (scored as its frozen twin when
     ``frozen``) and checkpoints per horizon."""
     lines = [
@@ -167,13 +180,14 @@ def submission_toml(name: str, env_id: str, description: str, kind: str, topolog
         "[checkpoints]",
     ]
     for horizon, paths in files.items():
-        lines.append(f'"{horizon}" = [{", ".join(json.dumps(str(p)) for p in paths)}]')
+        lines.append(f'"{horizon}" = [{", ".join(json.dumps(p) for p in paths)}]')
     return "\n".join(lines) + "\n"
 
 
 __all__ = [
     "SUITE_AGENTS",
     "check_best_checkpoints",
+    "checkpoint_name",
     "describe_training",
     "frozen_twin",
     "manifest_entry",

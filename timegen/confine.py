@@ -5,7 +5,8 @@ resolve, symlinks followed, inside the submission's folder tree (:func:`submissi
 so that a result depends only on files that came with the submission, and that nothing
 (its cache key, its scoring) reads or walks the rest of the filesystem. A reference
 agent's checkpoints may also lie in the folders of checkpoints its installed agent kind
-ships (:func:`shipped_folders`).
+ships (:func:`shipped_folders`), named ``shipped:FILE`` wherever the submission lies
+(:func:`resolve_shipped`).
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ from timegen.agents import agent_kinds
 
 BOARD_FOLDER = "submissions"
 """A leaderboard keeps its submission files in ``ROOT/submissions/``."""
+SHIPPED = "shipped:"
+"""A checkpoint named ``shipped:FILE`` is ``FILE`` in the folders its agent kind ships."""
 MAX_CODE_ENTRIES = 10_000
 """Most files and folders in a third-party agent's ``path`` folder (walked for its code)."""
 
@@ -55,6 +58,23 @@ def shipped_folders(kind: Any) -> list[Path]:
     ``checkpoint_folders``), resolved; none for an unknown kind."""
     provider = agent_kinds().get(kind) if isinstance(kind, str) else None
     return [Path(f).resolve() for f in getattr(provider, "checkpoint_folders", ())]
+
+
+def resolve_shipped(name: str, kind: Any) -> tuple[Path | None, str]:
+    """``(path, "")``: the checkpoint ``name`` = ``shipped:FILE`` names, ``FILE`` in a folder
+    of checkpoints that agent ``kind``'s installed provider ships (:func:`shipped_folders`),
+    found wherever the submission lies; else ``(None, why)``."""
+    file = name.removeprefix(SHIPPED)
+    if not file or file in (".", "..") or Path(file).name != file:
+        return None, (f"{name!r}: give a file name after {SHIPPED!r} (no folder), e.g. "
+                      f"'{SHIPPED}ann-oja-ff-h100-s0.npz'")  # fmt: skip
+    folders = shipped_folders(kind)
+    for folder in folders:
+        path, _ = resolve_inside(file, folder, [folder])
+        if path is not None and path.is_file():
+            return path, ""
+    where = ", ".join(map(str, folders)) or "no folder"
+    return None, f"{name!r}: agent kind {kind!r} ships no checkpoint {file!r} (in {where})"
 
 
 def walk_code(folder: Path, root: Path) -> tuple[list[Path], str]:
@@ -102,7 +122,9 @@ def walk_code(folder: Path, root: Path) -> tuple[list[Path], str]:
 __all__ = [
     "BOARD_FOLDER",
     "MAX_CODE_ENTRIES",
+    "SHIPPED",
     "resolve_inside",
+    "resolve_shipped",
     "shipped_folders",
     "submission_root",
     "walk_code",

@@ -38,8 +38,10 @@ must resolve, symlinks followed, inside the submission's folder tree (the folder
 file, or for a board's ``submissions/*.toml`` the board; ``load_submission(root=...)`` sets
 it), so a result depends only on files that came with the submission. One exception: a
 reference agent's checkpoints may also lie in the folders of checkpoints its installed agent
-kind ships (the kind provider's optional ``checkpoint_folders``), as the leaderboard's
-reference entries do.
+kind ships (the kind provider's optional ``checkpoint_folders``). It names one as
+``"shipped:FILE"`` (e.g. ``"shipped:ann-oja-ff-h100-s0.npz"``), found in those folders
+wherever the submission lies, as the leaderboard's reference entries do, so a board folder
+copied anywhere still validates and builds.
 
 **Completeness.** :func:`missing_runs` says what a submission lacks to be ranked: a run at
 every horizon of its task's protocol (:data:`timegen.protocol.MIN_RUNS_PER_HORIZON`).
@@ -59,7 +61,9 @@ from packaging.requirements import InvalidRequirement, Requirement
 
 from timegen.agents import agent_kinds
 from timegen.confine import (
+    SHIPPED,
     resolve_inside,
+    resolve_shipped,
     shipped_folders,
     submission_root,
     walk_code,
@@ -393,6 +397,18 @@ def _requirement_problem(text: str) -> str | None:
     return None
 
 
+def _checkpoint_file(name: str, base: Path, roots: list[Path],
+                     reference: dict[str, Any] | None) -> tuple[Path | None, str]:  # fmt: skip
+    """A listed checkpoint: ``shipped:FILE`` (a ``reference`` agent's kind ships it,
+    :func:`timegen.confine.resolve_shipped`) or a path inside ``roots``; else why not."""
+    if not name.startswith(SHIPPED):
+        return resolve_inside(name, base, roots)
+    if reference is None:
+        return None, (f"{name!r}: only a reference agent (kind = ...) may name a checkpoint "
+                      "its kind ships; give a path relative to the submission file")  # fmt: skip
+    return resolve_shipped(name, reference.get("kind"))
+
+
 def _check_checkpoints(table: Any, base: Path, root: Path, env_id: str | None, agent: Any,
                        problem: Problem) -> dict[int, tuple[Path, ...]]:  # fmt: skip
     out: dict[int, tuple[Path, ...]] = {}
@@ -432,7 +448,7 @@ def _check_checkpoints(table: Any, base: Path, root: Path, env_id: str | None, a
             continue
         resolved = []
         for name in files:
-            file, why = resolve_inside(name, base, roots)
+            file, why = _checkpoint_file(name, base, roots, agent if reference else None)
             if file is None:
                 problem("checkpoints", key, str(why))
             elif not file.is_file():

@@ -12,6 +12,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from timegen.scoring import reference_agent
 from timegen.submission import Submission, SubmissionError, load_submission
 
 
@@ -78,13 +79,32 @@ def unique_names(submissions: Sequence[Submission]) -> list[Submission]:
     return [s for s in submissions if names.count(s.name) == 1]
 
 
+def checkpoint_problems(submission: Submission) -> list[str]:
+    """A problem per checkpoint of a reference agent that scoring would refuse: its recorded
+    kind, task, training horizon, topology or neuron is not what the submission lists it as
+    (:func:`timegen.scoring.reference_agent` loads it, as scoring does), or it cannot be
+    read; none for a third-party agent (its checkpoints are its own format)."""
+    if not submission.is_reference:
+        return []
+    problems = []
+    for horizon in submission.horizons:
+        for file in submission.checkpoints[horizon]:
+            try:
+                reference_agent(submission, file, horizon)
+            except Exception as exc:  # a broken checkpoint is a problem, not a crash
+                problems.append(f'{submission.path}: checkpoints "{horizon}": {exc}')
+    return problems
+
+
 def validate(paths: Sequence[Path], root: Path | None = None) -> list[str]:
-    """Problems of the submission files ``paths`` (empty when all are valid).
+    """Problems of the submission files ``paths`` (empty when all are valid), each reference
+    agent's checkpoints checked as scoring checks them (:func:`checkpoint_problems`).
 
     With ``root`` (a board's folder), every path must stay inside it, and a name that another
     submission of that board already uses is a problem.
     """
     valid, problems = load_all(paths, root)
+    problems += [p for sub in valid for p in checkpoint_problems(sub)]
     if root is not None:
         mine = {Path(p).resolve() for p in paths}
         others, _ = load_each(p for p in submission_files(root) if p.resolve() not in mine)
