@@ -20,7 +20,9 @@ scores every submission whose result is missing or stale, and writes into ``ROOT
 - ``index.html``: the same, tables sortable by clicking a column header; no network needed.
 
 The package, one job per module: :mod:`.load` (submission files), :mod:`.board` (cache keys,
-scoring, keeping what a failure did not replace, writing), :mod:`.ranking` (who is ranked
+scoring, keeping what a failure did not replace, writing), :mod:`.evidence` (the manifest and
+the checks a stored result passes before it is used), :mod:`.pull_request` (what a pull
+request may not change), :mod:`.ranking` (who is ranked
 and in which order, and that rule in words), :mod:`.results_csv`, :mod:`.columns` (what the
 tables show), :mod:`.figures`, :mod:`.readme` (README.md), :mod:`.page` (index.html, with
 ``static/board.css`` and ``static/board.js``).
