@@ -144,6 +144,8 @@ def test_a_lifetimes_file_with_a_missing_or_mistyped_column_is_refused(built, tm
     )
     frame.assign(censored="yes").to_csv(path, index=False)
     assert read_lifetimes(path)[1].endswith("column 'censored' holds str values, not bool")
+    frame.assign(checkpoint_steps="[1, oops").to_csv(path, index=False)
+    assert "a checkpoint series is not a JSON list of numbers" in read_lifetimes(path)[1]
     assert "cannot be read" in read_lifetimes(tmp_path / "no-such.csv")[1]
 
 
@@ -219,6 +221,7 @@ def test_validate_refuses_a_pull_request_that_changes_results(repository, capsys
     board = repository / "leaderboard"
     base = ["leaderboard", "validate", "--root", str(board), "--base", "HEAD"]
     assert main(base) == 0  # nothing changed: no files to check is fine
+    assert capsys.readouterr().out == "results/ unchanged since HEAD\n"
     forging_agents.forge_summary(board / "results" / FORGER)
     (board / "results" / "planted").mkdir()
     (board / "results" / "planted" / "summary.json").write_text("{}")

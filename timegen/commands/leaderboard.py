@@ -101,7 +101,10 @@ def _validate(args: argparse.Namespace) -> int:
     if problems:
         print(f"{len(problems)} problem(s) in {len(args.files)} file(s)", file=sys.stderr)
         return 2
-    print(f"{len(args.files)} submission(s) valid")
+    if args.files:
+        print(f"{len(args.files)} submission(s) valid")
+    if args.base is not None:
+        print(f"results/ unchanged since {args.base}")
     return 0
 
 

@@ -47,7 +47,7 @@ import pandas as pd
 
 from timegen import __version__
 from timegen.files import write_atomic
-from timegen.lifetimes import COLUMN_TYPES, COLUMNS, DEFAULTS, make_table
+from timegen.lifetimes import COLUMN_TYPES, COLUMNS, DEFAULTS, decoded, make_table
 from timegen.protocol import TaskProtocol
 from timegen.submission import Submission, sha256_file
 from timegen.summary import summarize
@@ -113,7 +113,7 @@ class Manifest:
 def result_record(submission: Submission, protocol: TaskProtocol, key: str | None,
                   agent: str, lifetimes: Path, scored_at: str) -> dict[str, Any]:  # fmt: skip
     """The manifest entry of a result just written (``key`` None: its scoring failed)."""
-    rows = sum(1 for _ in lifetimes.open()) - 1
+    rows = len(pd.read_csv(lifetimes, usecols=["agent"]))
     return {
         "cache_key": key,
         "agent": agent,
@@ -162,7 +162,12 @@ def read_lifetimes(path: Path) -> tuple[pd.DataFrame | None, str]:
         if len(frame) and frame[column].dtype.kind not in _KINDS[COLUMN_TYPES[column]]:
             return None, (f"{path.name}: column {column!r} holds {frame[column].dtype} values, "
                           f"not {np.dtype(COLUMN_TYPES[column]).name}")  # fmt: skip
-    return make_table(frame.to_dict("records")), ""
+    table = make_table(frame.to_dict("records"))
+    try:
+        decoded(table)
+    except (TypeError, ValueError) as exc:
+        return None, f"{path.name}: a checkpoint series is not a JSON list of numbers: {exc}"
+    return table, ""
 
 
 def recorded_protocol(record: Mapping[str, Any]) -> TaskProtocol:
