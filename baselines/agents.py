@@ -11,7 +11,8 @@ the individual returns the default action (0, or zeros); its state is zeroed so 
 non-finite spreads. Its lifetime should be recorded as a failure of length ``diverged_at``.
 
 ``backend="numpy"`` runs the readable reference (``networks.py``), ``backend="numba"`` the
-compiled kernels (``kernels.py``, two hidden layers only); both give the same numbers.
+compiled kernels (``kernels/``, two hidden layers only), bound to it by their tolerance
+contract.
 """
 
 from __future__ import annotations

@@ -1,9 +1,10 @@
 """Numerical building blocks shared by the numpy reference and the numba kernels.
 
 Everything here is written so that the same arithmetic, in the same order, runs in the
-readable numpy reference (``networks.py``) and in the compiled kernels (``kernels.py``):
+readable numpy reference (``networks.py``) and in the compiled kernels (``kernels/``):
 float32 throughout, float32 constants, sums taken over the presynaptic index in increasing
-order. This is what lets the tests hold kernel and reference equal bit for bit.
+order. This keeps the kernels within their tolerance contract of the reference (bit for
+bit while ``kernels.common.FASTMATH`` is empty, as now).
 
 Shape convention (stated once, used everywhere in ``timegen.baselines``): a weight matrix
 of a population is shaped ``(population, post, pre)``; activities are ``(population, n)``.
