@@ -239,8 +239,8 @@ def test_output_goes_to_each_builds_log_with_a_cap(tmp_path, capfd):
         for _ in range(10):
             chatty.act(np.zeros(4, np.float32))
         build(process, "scripted_agents:balancer", KW, name="quiet", log=tmp_path / "quiet.log")
-        pid = process.pid
     texts = [log.read_text() for log in logs]
+    pid = texts[0].split()[1]  # the agent's (sandboxed) process, the same for both builds
     assert texts[0] == f"pid {pid} horizon 100\n" and texts[1] == f"pid {pid} horizon 200\n"
     assert texts[2].startswith("x" * 3000 + "\n" + "e" * 3000)
     assert 10_000 < len(texts[2]) < 10_100 and texts[2].endswith("dropped]\n")

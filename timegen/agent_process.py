@@ -6,6 +6,11 @@ every later one (a submission's checkpoints and horizons); a child that died or 
 is replaced at the next build. Requests and replies go through the shared-memory channel
 of :mod:`timegen.channel`. :func:`shared_process` keeps one per key (e.g. per submission)
 in this process. The agents' proxies are in :mod:`timegen.isolation`.
+
+The child runs in a sandbox (:mod:`timegen.sandbox`): an allow-listed environment, a fresh
+scratch folder as its working directory (removed when it stops), resource limits, every
+process it starts ended when it stops, and, where the platform allows, no write access
+outside its scratch folder and the folders it is given (``writable``: its logs').
 """
 
 from __future__ import annotations
@@ -13,8 +18,11 @@ from __future__ import annotations
 import json
 import os
 import pickle
+import shutil
+import signal
 import subprocess
 import sys
+import tempfile
 import time
 import weakref
 from collections.abc import Sequence
@@ -23,6 +31,7 @@ from typing import Any
 
 from timegen import channel as wire
 from timegen.channel import Channel, ChannelError, ChannelTimeout, PeerGone
+from timegen.sandbox import DEFAULT_LIMITS, Limits, agent_environment, limits_dict
 
 DEFAULT_LOG_LIMIT = 1_000_000
 """Bytes of an agent's output kept in its log; the rest is counted and dropped."""
@@ -41,13 +50,24 @@ class AgentProcess:
     """A child process that hosts third-party agents, one at a time.
 
     ``paths`` go in front of the child's ``sys.path`` (the agent's folder); the rest of it
-    is timegen's. ``starts`` counts the processes started (one unless one died or hung),
-    ``builds`` the agents built.
+    is timegen's. ``writable``: folders the child may write besides its scratch folder (where
+    the sandbox makes the rest read-only); ``limits``: its resource limits; ``namespaces``
+    False: the sandbox's fallback alone (no PID or mount namespace). ``starts`` counts
+    the processes started (one unless one died or hung), ``builds`` the agents built;
+    ``sandbox`` is what the sandbox of the running child put in place
+    (:func:`timegen.sandbox.enter`'s report) and ``scratch`` its working directory.
     """
 
     def __init__(self, paths: Sequence[str | os.PathLike[str]] = (), start_timeout: float = 120.0,
-                 capacity: int = wire.DEFAULT_CAPACITY, strict: bool = not wire.SPIN):  # fmt: skip
+                 capacity: int = wire.DEFAULT_CAPACITY, strict: bool = not wire.SPIN,
+                 writable: Sequence[str | os.PathLike[str]] = (),
+                 limits: Limits = DEFAULT_LIMITS, namespaces: bool = True) -> None:  # fmt: skip
         self.paths = [os.fspath(p) for p in paths]
+        self.writable = [os.fspath(p) for p in writable]
+        self.limits = limits
+        self.namespaces = namespaces
+        self.sandbox: dict[str, Any] = {}
+        self.scratch: str | None = None
         self.start_timeout = start_timeout
         self.capacity = capacity
         self.strict = strict
@@ -76,10 +96,13 @@ class AgentProcess:
         os.set_blocking(to_child, False)
         os.set_blocking(to_parent, False)
         passed = (memory, from_parent, to_parent, parent_life_r, child_life_w)
+        scratch = self.scratch = tempfile.mkdtemp(prefix="timegen-agent-")
+        sandbox = {"scratch": scratch, "writable": self.writable,
+                   "limits": limits_dict(self.limits), "namespaces": self.namespaces}  # fmt: skip
         config = {"parent": os.getpid(), "memory": memory, "size": size,
                   "wake_in": from_parent, "wake_out": to_parent, "peer_life": parent_life_r,
                   "own_life": child_life_w, "paths": self.paths, "sys_path": sys.path,
-                  "strict": self.strict}  # fmt: skip
+                  "strict": self.strict, "sandbox": sandbox}  # fmt: skip
         try:
             self._proc = subprocess.Popen(
                 [sys.executable, "-P", _CHILD, json.dumps(config)],
@@ -87,6 +110,8 @@ class AgentProcess:
                 stdin=subprocess.DEVNULL,
                 stdout=subprocess.DEVNULL,
                 stderr=subprocess.PIPE,  # read only if it dies while starting
+                cwd=scratch,
+                env=agent_environment(scratch),
             )
             self._channel = Channel(memory, size, 0, from_child, to_child, child_life_r,
                                     self.strict)  # fmt: skip
@@ -94,9 +119,10 @@ class AgentProcess:
             for fd in passed:
                 os.close(fd)
         fds = [from_child, to_child, child_life_r, parent_life_w]
-        self._finalizer = weakref.finalize(self, _stop, self._proc, self._channel, fds)
+        self._finalizer = weakref.finalize(self, _stop, self._proc, self._channel, fds, scratch)
         self.starts += 1
-        self.call(0, None, "start", self.start_timeout, name=name)  # its HELLO
+        _, report = self.call(0, None, "start", self.start_timeout, name=name)  # its HELLO
+        self.sandbox = json.loads(bytes(report or b"{}"))
         if self._proc.stderr is not None:
             self._proc.stderr.close()
 
@@ -105,13 +131,19 @@ class AgentProcess:
               log_limit: int = DEFAULT_LOG_LIMIT) -> bool:  # fmt: skip
         """Call ``entry_point(**kwargs)`` in the child (starting one if none is running); its
         agent replaces the previous one, its output goes to ``log`` (at most ``log_limit``
-        bytes; None: nowhere). Returns whether the agent offers ``batched(n)``. Raises
+        bytes; None: nowhere; a running child that may not write the log's folder is
+        started again). Returns whether the agent offers ``batched(n)``. Raises
         :class:`AgentCrashed` when the factory raises, :class:`AgentTimeout` when starting
         or building takes longer than ``start_timeout``."""
+        log = None if log is None else os.path.abspath(log)
+        folder = None if log is None else os.path.dirname(log)
+        if folder is not None and folder not in self.writable:  # the sandbox lets it write there
+            self.writable.append(folder)
+            if self.sandbox.get("read_only"):
+                self.close()  # started again below, with the folder writable
         if not self.alive():
             self.close()
             self._start(name)
-        log = None if log is None else os.fspath(log)
         spec = {"entry_point": entry_point, "kwargs": dict(kwargs or {}), "log": log,
                 "log_limit": int(log_limit)}  # fmt: skip
         self.builds += 1
@@ -162,10 +194,9 @@ class AgentProcess:
         return code, said
 
     def kill(self) -> None:
-        """Kill the child at once and free the channel."""
-        if self._proc is not None and self._proc.poll() is None:
-            self._proc.kill()
-            self._proc.wait(timeout=5)
+        """Stop the child at once (with every process it started) and free the channel."""
+        if self._proc is not None:
+            _terminate(self._proc)
         self.close()
 
     def close(self) -> None:
@@ -181,29 +212,43 @@ class AgentProcess:
         self.close()
 
 
-def _stop(proc: subprocess.Popen[bytes], channel: Channel, fds: list[int]) -> None:
+def _terminate(proc: subprocess.Popen[bytes], grace: float = 2.0) -> None:
+    """End the child's supervisor: SIGTERM (it ends every process of the agent's, then
+    itself), SIGKILL if it has not after ``grace`` seconds."""
+    if proc.poll() is not None:
+        return
+    try:
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=grace)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait(timeout=5)
+
+
+def _stop(proc: subprocess.Popen[bytes], channel: Channel, fds: list[int], scratch: str) -> None:
     if proc.poll() is None:
         try:
             channel.send(wire.QUIT)
             proc.wait(timeout=2)
         except (subprocess.TimeoutExpired, OSError, ChannelError):
-            proc.kill()
-            proc.wait(timeout=5)
+            _terminate(proc)
     if proc.stderr is not None:
         proc.stderr.close()
     channel.close()
     for fd in fds:
         os.close(fd)
+    shutil.rmtree(scratch, ignore_errors=True)
 
 
 _SHARED: dict[tuple[str, ...], AgentProcess] = {}
 
 
-def shared_process(key: tuple[str, ...], paths: Sequence[str] = ()) -> AgentProcess:
+def shared_process(key: tuple[str, ...], paths: Sequence[str] = (),
+                   writable: Sequence[str] = ()) -> AgentProcess:  # fmt: skip
     """This process's :class:`AgentProcess` for ``key`` (e.g. one per submission), created on
     first use; :func:`close_shared_processes` stops them all (so does this process's exit)."""
     if key not in _SHARED:
-        _SHARED[key] = AgentProcess(paths)
+        _SHARED[key] = AgentProcess(paths, writable=writable)
     return _SHARED[key]
 
 

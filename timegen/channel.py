@@ -13,7 +13,9 @@ total store order; on other machines every message is announced through the pipe
 parent's commands).
 
 Run as a script (``python -P channel.py CONFIG``) this file is the child: it imports
-neither timegen nor Gymnasium (it starts in a fraction of a second), builds agents with
+neither timegen nor Gymnasium (it starts in a fraction of a second), enters the sandbox of
+:mod:`timegen.sandbox` (loaded by its path; the process timegen started stays there as the
+supervisor, a forked one hosts the agents), builds agents with
 their factories (``module:callable``) and answers timegen's requests until told to quit
 or its parent dies. Its standard output and error go to the current run's log.
 """
@@ -29,7 +31,6 @@ import os
 import pickle
 import platform
 import select
-import signal
 import sys
 import tempfile
 import threading
@@ -321,20 +322,32 @@ def _reply_action(channel: Channel, action: Any) -> None:
         channel.send(OK, array)
 
 
-def _die_with_parent(parent: int) -> None:
-    """Child, Linux: the kernel kills this process when timegen dies, even mid-``act``."""
-    if sys.platform.startswith("linux"):
-        import ctypes  # Linux only: prctl exists there alone
+def _load_sandbox() -> Any:
+    """Child: :mod:`timegen.sandbox`, loaded by its path (this script imports no timegen)."""
+    import importlib.util
 
-        with contextlib.suppress(OSError):  # no glibc: the life pipe still ends it later
-            ctypes.CDLL("libc.so.6").prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    if os.getppid() != parent:  # it died before prctl
-        os._exit(0)
+    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "sandbox.py")
+    spec = importlib.util.spec_from_file_location("_timegen_sandbox", path)
+    module = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
+    sys.modules[spec.name] = module  # type: ignore[union-attr]  (its dataclasses look it up)
+    spec.loader.exec_module(module)  # type: ignore[union-attr]
+    return module
 
 
-def serve(config: dict[str, Any]) -> None:
-    """Child: build agents and answer requests until QUIT or the parent's death."""
-    _die_with_parent(config["parent"])
+def _channel_fds(config: dict[str, Any]) -> tuple[int, ...]:
+    return tuple(config[k] for k in ("memory", "wake_in", "wake_out", "peer_life", "own_life"))
+
+
+def main(config: dict[str, Any]) -> None:
+    """Child: enter the sandbox (:func:`timegen.sandbox.enter`; this process becomes its
+    supervisor, a forked one the agent's) and serve there."""
+    sandbox = {**config["sandbox"], "parent": config["parent"]}
+    serve(config, _load_sandbox().enter(sandbox, _channel_fds(config)))
+
+
+def serve(config: dict[str, Any], report: dict[str, Any] | None = None) -> None:
+    """Child: build agents and answer requests until QUIT or the parent's death (the HELLO
+    carries ``report``, what the sandbox put in place)."""
     fds = config["memory"], config["wake_in"], config["wake_out"], config["peer_life"]
     for fd in (*fds, config["own_life"]):
         os.set_inheritable(fd, False)  # an agent's own subprocesses get none of them
@@ -345,7 +358,7 @@ def serve(config: dict[str, Any]) -> None:
     os.close(config["memory"])
     agent: Any = None
     batch: Any = None
-    channel.send(HELLO)
+    channel.send(HELLO, json.dumps(report or {}).encode())
     while True:
         try:
             kind, payload = channel.receive()
@@ -382,4 +395,4 @@ def serve(config: dict[str, Any]) -> None:
 
 
 if __name__ == "__main__":
-    serve(json.loads(sys.argv[1]))
+    main(json.loads(sys.argv[1]))

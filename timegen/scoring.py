@@ -19,7 +19,7 @@ import functools
 import hashlib
 import json
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -78,7 +78,7 @@ def _agent(submission: Submission, horizon: int, file: Path | None, step_timeout
         **submission.agent.get("kwargs", {}),
     }
     return build(
-        agent_process(submission),
+        agent_process(submission, writable=() if log is None else (str(log.parent),)),
         submission.agent["entry_point"],
         kwargs,
         name=submission.name,
@@ -88,13 +88,14 @@ def _agent(submission: Submission, horizon: int, file: Path | None, step_timeout
     )
 
 
-def agent_process(submission: Submission) -> AgentProcess:
+def agent_process(submission: Submission, writable: Sequence[str] = ()) -> AgentProcess:
     """The process a third-party submission's agents run in: started once per submission
     (in each executor worker) and reused for its checkpoints and horizons
-    (:func:`timegen.isolation.shared_process`)."""
+    (:func:`timegen.isolation.shared_process`); ``writable``: the folder of its logs, the
+    one it may write besides its scratch folder (:mod:`timegen.sandbox`)."""
     folder = submission.agent.get("path")
     paths = [str(submission.path.parent / folder)] if folder else []
-    return shared_process((str(submission.path), *paths), paths)
+    return shared_process((str(submission.path), *paths), paths, writable)
 
 
 @functools.cache
