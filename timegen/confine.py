@@ -20,7 +20,7 @@ from timegen.agents import agent_kinds
 BOARD_FOLDER = "submissions"
 """A leaderboard keeps its submission files in ``ROOT/submissions/``."""
 MAX_CODE_ENTRIES = 10_000
-"""Most files and folders in a third-party agent's ``path`` folder (walked for its code)."""
+"""Most files and folders in a third-party agent's ``path`` folder (walked for its files)."""
 
 
 def submission_root(path: str | Path) -> Path:
@@ -58,9 +58,10 @@ def shipped_folders(kind: Any) -> list[Path]:
 
 
 def walk_code(folder: Path, root: Path) -> tuple[list[Path], str]:
-    """``(files, "")``: the ``.py`` files under ``folder`` (symlinks followed, ``__pycache__``
-    skipped), sorted; or ``([], why)``: an entry resolves outside ``root``, or there are
-    more than :data:`MAX_CODE_ENTRIES` entries (the walk stops there)."""
+    """``(files, "")``: every file under ``folder`` (symlinks followed, ``__pycache__``
+    skipped), sorted: its code and the data it reads (``gains.json``), so that a result's
+    keys change when any of them does; or ``([], why)``: an entry resolves outside ``root``,
+    or there are more than :data:`MAX_CODE_ENTRIES` entries (the walk stops there)."""
     found: list[Path] = []
     seen: set[Path] = set()
     stack, entries = [Path(folder)], 0
@@ -85,7 +86,7 @@ def walk_code(folder: Path, root: Path) -> tuple[list[Path], str]:
                     if entry.is_dir():
                         if entry.name != "__pycache__":
                             stack.append(item)
-                    elif entry.name.endswith(".py"):
+                    else:
                         target = item.resolve()
                         if not target.is_relative_to(root):
                             return [], (

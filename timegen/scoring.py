@@ -18,6 +18,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import os
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
@@ -155,11 +156,14 @@ LOGS_FOLDER = "agent-logs"
 
 
 def shared_key(submission: Submission) -> str:
-    """What every run of ``submission`` depends on: the SHA-256 of the submission file, of a
-    third-party agent's code and timegen's version (see :func:`run_key`)."""
+    """What every run of ``submission`` depends on: the SHA-256 of the submission file, of
+    every file of a third-party agent's folder (code and data) and timegen's version (see
+    :func:`run_key`)."""
 
     files = [submission.path, *submission.code_files()]
-    return json.dumps([[p.name, sha256_file(p)] for p in files] + [__version__])
+    base = submission.path.parent
+    digests = [[os.path.relpath(p, base), sha256_file(p)] for p in files]
+    return json.dumps([*digests, __version__])
 
 
 def run_key(job: _Job, shared: str) -> str:
@@ -170,6 +174,46 @@ def run_key(job: _Job, shared: str) -> str:
                 "horizon": job.horizon, "run": job.run}  # fmt: skip
     text = json.dumps(identity, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+def run_problem(table: pd.DataFrame, job: _Job) -> str | None:
+    """Why ``table`` is not the complete lifetimes of ``job`` (None when it is): one row per
+    episode of the protocol, with the job's identity, seeds, cap and no error."""
+    protocol = job.protocol
+    episodes = list(range(protocol.episodes))
+    expected = {
+        "episode": episodes,
+        "seed": [protocol.seed + e for e in episodes],
+        "horizon": [job.horizon] * len(episodes),
+        "run": [job.run] * len(episodes),
+        "max_lifetime": [protocol.max_lifetime] * len(episodes),
+        "error": [""] * len(episodes),
+    }
+    if len(table) != len(episodes):
+        return f"{len(table)} rows, the protocol has {len(episodes)} episodes"
+    for column, values in expected.items():
+        if table[column].tolist() != values:
+            return f"column {column!r} is {table[column].tolist()}, expected {values}"
+    if (table["lifespan"] < 0).any() or (table["lifespan"] > protocol.max_lifetime).any():
+        return "a lifespan outside [0, max_lifetime]"
+    return None
+
+
+def _saved_run(path: Path, job: _Job) -> tuple[pd.DataFrame, str | None, bool] | None:
+    """A run kept by an earlier scoring, or None: none there, or a damaged one (cut short,
+    empty, not a table: :func:`run_problem`), which is removed and scored again."""
+    if not path.is_file():
+        return None
+    try:
+        table = read_table(path)
+        problem = run_problem(table, job)
+    except (OSError, ValueError, KeyError) as exc:  # pandas' parse errors are ValueErrors
+        problem = f"unreadable: {type(exc).__name__}"
+    if problem is None:
+        return table, None, True
+    print(f"timegen: {path} is damaged ({problem}); its run is scored again", file=sys.stderr)
+    path.unlink(missing_ok=True)
+    return None
 
 
 def score_submission(
@@ -222,8 +266,8 @@ def score_submission(
     shared = None if runs is None else shared_key(submission)
     saved = [None if runs is None else runs / f"{run_key(job, shared)}.csv" for job in jobs]
     results: list[tuple[pd.DataFrame, str | None, bool] | None] = [
-        (read_table(path), None, True) if path is not None and path.is_file() else None
-        for path in saved
+        None if path is None else _saved_run(path, job)
+        for path, job in zip(saved, jobs, strict=True)
     ]
     reused = sum(r is not None for r in results)
     todo = [i for i, r in enumerate(results) if r is None]

@@ -144,7 +144,8 @@ class Submission:
         return len(self.checkpoints[horizon]) or (0 if self.is_reference else 1)
 
     def code_files(self) -> list[Path]:
-        """The ``.py`` files of a third-party agent's ``path`` folder (none for a reference);
+        """Every file of a third-party agent's ``path`` folder, its code and its data (none
+        for a reference);
         :class:`SubmissionError` if the folder left its tree or grew past the bounds."""
         folder = self.agent.get("path")
         if not folder or self.is_reference:

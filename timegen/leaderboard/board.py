@@ -2,7 +2,7 @@
 replace, and writing the board's files.
 
 **Cache.** A stored result is reused only when its cache key matches: the SHA-256 over the
-submission file, its checkpoints, the ``.py`` files of a third-party agent's ``path``
+submission file, its checkpoints, every file of a third-party agent's ``path``
 folder, the protocol version and settings, and timegen's version. A result whose scoring
 failed is never reused.
 

@@ -1,0 +1,75 @@
+"""Bad inputs become a clear error or a re-run, and nothing scored is lost (issue 26)."""
+
+import json
+
+import pytest
+
+from tests.security.hostile import CARTPOLE, agent_folder, submission_file
+from timegen.leaderboard.board import cache_key
+from timegen.protocol import TaskProtocol
+from timegen.scoring import RUNS_FOLDER, score_submission
+from timegen.submission import load_submission
+
+SMALL = TaskProtocol(CARTPOLE, (100, 200), episodes=3, max_lifetime=300, seed=5)
+
+GAINS = """
+import json
+from pathlib import Path
+
+class Linear(Agent):
+    def __init__(self, gains):
+        self.gains = gains
+
+    def act(self, obs):
+        return int(sum(g * o for g, o in zip(self.gains, obs)) > 0)
+
+def make(**kwargs):
+    return Linear(json.loads((Path(__file__).parent / "gains.json").read_text()))
+"""
+"""A linear controller whose gains are data beside its code (not a ``.py`` file)."""
+BALANCING, FALLING = [0.0, 0.0, 1.0, 1.0], [0.0, 0.0, 0.0, 0.0]
+
+
+def _gains_submission(tmp_path, gains):
+    folder = agent_folder(tmp_path, GAINS)
+    (folder / "gains.json").write_text(json.dumps(gains))
+    return load_submission(submission_file(tmp_path, "hostile:make",
+                                           checkpoints='"100" = []\n"200" = []'))  # fmt: skip
+
+
+def test_a_changed_data_file_of_the_agent_is_scored_again(tmp_path):
+    out = tmp_path / "out"
+    sub = _gains_submission(tmp_path, BALANCING)
+    first = score_submission(sub, protocol=SMALL, out=out)
+    key = cache_key(sub, SMALL)
+    (tmp_path / "agent" / "gains.json").write_text(json.dumps(FALLING))
+    sub = load_submission(sub.path)
+    again = score_submission(sub, protocol=SMALL, out=out)
+    fresh = score_submission(sub, protocol=SMALL, out=tmp_path / "fresh")
+    assert cache_key(sub, SMALL) != key
+    assert again.reused == 0 and again.table.equals(fresh.table)
+    assert first.table["lifespan"].min() > again.table["lifespan"].max()
+
+
+def _damage(path, how):
+    if how == "cut":
+        lines = path.read_text().splitlines(keepends=True)
+        path.write_text("".join(lines[:3]))  # the header and 2 of 3 rows
+    elif how == "empty":
+        path.write_bytes(b"")
+    else:
+        path.write_bytes(b"\x00\xffnot,a\ntable\x1b[2J")
+
+
+@pytest.mark.parametrize("how", ["cut", "empty", "garbage"])
+def test_a_damaged_run_file_is_scored_again(tmp_path, how, capsys):
+    sub = _gains_submission(tmp_path, BALANCING)
+    out = tmp_path / "out"
+    fresh = score_submission(sub, protocol=SMALL, out=out)
+    damaged = sorted((out / RUNS_FOLDER).glob("*.csv"))[0]
+    _damage(damaged, how)
+    again = score_submission(sub, protocol=SMALL, out=out)
+    assert again.error is None and again.reused == 1
+    assert again.table.equals(fresh.table)
+    assert again.summary["headline"] == fresh.summary["headline"]
+    assert f"{damaged} is damaged" in capsys.readouterr().err
