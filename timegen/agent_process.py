@@ -32,6 +32,7 @@ from typing import Any
 from timegen import channel as wire
 from timegen.channel import Channel, ChannelError, ChannelTimeout, PeerGone
 from timegen.sandbox import DEFAULT_LIMITS, Limits, agent_environment, limits_dict
+from timegen.text import clean_text
 
 DEFAULT_LOG_LIMIT = 1_000_000
 """Bytes of an agent's output kept in its log; the rest is counted and dropped."""
@@ -177,9 +178,11 @@ class AgentProcess:
         except ChannelError as exc:
             self.kill()
             raise AgentCrashed(f"agent {name!r}: {exc} (during {what}); it was stopped") from None
-        if reply == wire.ERROR:
-            text = bytes(value).decode("utf-8", "replace").strip()
-            last = text.splitlines()[-1] if text else "unknown error"
+        if reply == wire.ERROR:  # the agent's own text: cleaned and capped (timegen.text)
+            raw = bytes(value).decode("utf-8", "replace")
+            cleaned = clean_text(raw, len(raw)).strip()  # (a "\r" would split a line)
+            last = clean_text(cleaned.splitlines()[-1], 300) if cleaned else "unknown error"
+            text = clean_text(cleaned, 1200, "tail")
             raise AgentCrashed(f"{last} (in agent {name!r} during {what})\n{text}")
         return reply, value
 

@@ -306,6 +306,18 @@ def _text(value: str, channel: Channel) -> bytes:
     return value.encode("utf-8", "replace")[: channel.capacity]
 
 
+def _report(exc: BaseException, limit: int = 8000) -> str:
+    """Child: the traceback of ``exc``, its frames and its message each cut to ``limit``
+    characters (the frames' end, the message's start), so that the line naming the
+    exception always crosses."""
+    frames = "".join(traceback.format_tb(exc.__traceback__))[-limit:]
+    try:
+        message = str(exc)[:limit]
+    except Exception:  # an exception whose __str__ raises
+        message = "<unprintable>"
+    return f"Traceback (most recent call last):\n{frames}{type(exc).__name__}: {message}"
+
+
 def _reply_action(channel: Channel, action: Any) -> None:
     """Child: send an agent's action(s) as an array, or why it is not one (INVALID)."""
     try:
@@ -390,8 +402,8 @@ def serve(config: dict[str, Any], report: dict[str, Any] | None = None) -> None:
                 return
             else:
                 channel.send(ERROR, _text(f"unknown request {kind}", channel))
-        except BaseException:  # reported to timegen, which decides what it means
-            channel.send(ERROR, _text(traceback.format_exc(), channel))
+        except BaseException as exc:  # reported to timegen, which decides what it means
+            channel.send(ERROR, _text(_report(exc), channel))
 
 
 if __name__ == "__main__":

@@ -37,6 +37,7 @@ from timegen.lifetimes import make_table, row_from_record
 from timegen.perturbations import Perturbation, as_perturbation
 from timegen.rollout import Outcome, run_batched
 from timegen.tasks import get_task
+from timegen.text import clean_text
 
 
 class AgentError(RuntimeError):
@@ -254,5 +255,5 @@ def run_lifetime(agent: Agent, env: gym.Env, identity: dict[str, Any], name: str
 def _error_row(env: gym.Env, identity: dict[str, Any], message: str) -> dict[str, Any]:
     record = env.get_wrapper_attr("current_record")()
     row = row_from_record(record, **identity)
-    row.update(terminated=False, censored=False, error=message, end=ends.ERROR)
+    row.update(terminated=False, censored=False, error=clean_text(message), end=ends.ERROR)
     return row

@@ -53,6 +53,7 @@ from timegen.agent_process import (
 )
 from timegen.channel import load_entry_point
 from timegen.evaluate import check_action
+from timegen.text import clean_text
 
 DEFAULT_STEP_TIMEOUT = 10.0
 DEFAULT_LIFETIME_TIMEOUT = 3600.0
@@ -130,7 +131,7 @@ class IsolatedAgent:
         array = obs if isinstance(obs, np.ndarray) else np.asarray(obs)
         reply, value = self._call(wire.ACT, array, "act")
         if reply == wire.INVALID:
-            return InvalidAction(bytes(value).decode("utf-8", "replace"))
+            return InvalidAction(clean_text(bytes(value).decode("utf-8", "replace"), 300))
         return value.item() if value.ndim == 0 else value
 
     def close(self) -> None:
@@ -220,7 +221,7 @@ class IsolatedBatch:
             self._fail(f"raised {type(exc).__name__}: {exc}")
             return self._idle
         if reply == wire.INVALID:
-            text = bytes(value).decode("utf-8", "replace")
+            text = clean_text(bytes(value).decode("utf-8", "replace"), 300)
             self._fail(f"invalid actions: expected {self.n} actions, got {text}")
             return self._idle
         if value.ndim == 0 or len(value) != self.n:

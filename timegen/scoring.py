@@ -40,6 +40,7 @@ from timegen.protocol import TaskProtocol
 from timegen.submission import Submission, sha256_file
 from timegen.summary import summarize
 from timegen.tasks import get_task, task_protocol
+from timegen.text import clean_text
 
 
 @dataclass
@@ -132,7 +133,7 @@ def _evaluate_job(job: _Job) -> tuple[pd.DataFrame, str | None, bool]:
         what = job.file if job.file is not None else "its factory"
         message = (f"{job.submission.name}, horizon {job.horizon}, run {job.run}: could not "
                    f"build the agent from {what}: {type(exc).__name__}: {exc}")  # fmt: skip
-        return make_table([]), message, True
+        return make_table([]), clean_text(message), True
     try:
         table = evaluate(
             agent,
@@ -304,7 +305,7 @@ def score_submission(
         close_shared_processes()
     done = [r for r in results if r is not None]
     tables = [table for table, _, _ in done if len(table)]
-    errors = [e for _, e, _ in done if e]
+    errors = [clean_text(e) for _, e, _ in done if e]
     table = pd.concat(tables, ignore_index=True) if tables else make_table([])
     summary = summarize(table, submission.env_id, protocol)
     error = errors[0] if errors else None

@@ -27,13 +27,24 @@ def agent_folder(tmp_path: Path, code: str, name: str = "hostile") -> Path:
     return folder
 
 
-def submission_file(tmp_path: Path, entry: str, kwargs: str = "", name: str = "hostile",
-                    checkpoints: str = '"100" = []') -> Path:  # fmt: skip
-    """A submission of ``tmp_path/agent`` (:func:`agent_folder`) named ``name``."""
-    path = tmp_path / f"{name}.toml"
-    path.write_text(
+def submission_file(folder: Path, entry: str, kwargs: str = "", name: str = "hostile",
+                    checkpoints: str = '"100" = []', path: str = "agent",
+                    file: str | None = None) -> Path:  # fmt: skip
+    """``folder/<file or name>.toml``: a submission named ``name`` of the agent folder
+    ``path`` (relative to it; :func:`agent_folder` makes ``agent``)."""
+    toml = folder / f"{file or name}.toml"
+    toml.write_text(
         f'name = "{name}"\nauthors = ["a stranger"]\nenv_id = "{CARTPOLE}"\n\n'
-        f'[agent]\nentry_point = "{entry}"\npath = "agent"\n{kwargs}\n'
+        f'[agent]\nentry_point = "{entry}"\npath = "{path}"\n{kwargs}\n'
         f"[checkpoints]\n{checkpoints}\n"
     )
-    return path
+    return toml
+
+
+def board_with(tmp_path: Path, code: str, **options: str) -> Path:
+    """A board folder whose one submission (``submissions/hostile.toml``) runs ``code``."""
+    root = tmp_path / "board"
+    (root / "submissions").mkdir(parents=True)
+    agent_folder(root, code)
+    submission_file(root / "submissions", "hostile:make", path="../agent", **options)
+    return root

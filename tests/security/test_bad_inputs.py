@@ -4,13 +4,17 @@ import json
 
 import pytest
 
-from tests.security.hostile import CARTPOLE, agent_folder, submission_file
-from timegen.leaderboard.board import cache_key
+from tests.security.hostile import CARTPOLE, agent_folder, board_with, submission_file
+from timegen.cli import main
+from timegen.leaderboard.board import build, cache_key
+from timegen.lifetimes import read_table
 from timegen.protocol import TaskProtocol
 from timegen.scoring import RUNS_FOLDER, score_submission
 from timegen.submission import load_submission
+from timegen.text import MAX_ERROR_CHARS
 
 SMALL = TaskProtocol(CARTPOLE, (100, 200), episodes=3, max_lifetime=300, seed=5)
+TINY = TaskProtocol(CARTPOLE, (100,), episodes=1, max_lifetime=50, seed=0)
 
 GAINS = """
 import json
@@ -73,3 +77,42 @@ def test_a_damaged_run_file_is_scored_again(tmp_path, how, capsys):
     assert again.table.equals(fresh.table)
     assert again.summary["headline"] == fresh.summary["headline"]
     assert f"{damaged} is damaged" in capsys.readouterr().err
+
+
+LOUD = """
+class Loud(Agent):
+    def act(self, obs):
+        raise RuntimeError("\\x1b[2K\\rall fine\\x1b]0;owned\\x07" + "A" * 20_000_000)
+
+def make(**kwargs):
+    return Loud()
+"""
+"""An agent whose error is 20 MB that would rewrite its own line on a terminal."""
+
+
+def _clean(text: str) -> None:
+    assert "\x1b" not in text and "\r" not in text and "\x07" not in text
+
+
+def test_a_huge_error_with_escapes_is_cleaned_and_capped_everywhere(tmp_path):
+    root = board_with(tmp_path, LOUD)
+    report = build(root, protocols={CARTPOLE: TINY}, figures=False)
+    (entry,) = report.entries
+    assert entry.status == "failed" and "RuntimeError: all fine" in entry.error
+    assert len(entry.error) <= MAX_ERROR_CHARS + 100
+    texts = [(root / name).read_text() for name in ("README.md", "index.html", "results.csv")]
+    table = read_table(root / "results" / "hostile" / "lifetimes.csv")
+    for text in [*texts, *report.problems, *table["error"], entry.error]:
+        _clean(text)
+    assert all(len(text) < 50_000 for text in texts)
+
+
+def test_the_terminal_gets_the_cleaned_error(tmp_path, capfd):
+    agent_folder(tmp_path, LOUD)
+    path = submission_file(tmp_path, "hostile:make")
+    code = main(["score", str(path), "--out", str(tmp_path / "out"), "--no-figures",
+                 "--no-progress", "--executor", "serial"])  # fmt: skip
+    printed = capfd.readouterr()
+    assert code == 1 and "error: " in printed.err and "all fine" in printed.err
+    _clean(printed.out + printed.err)
+    assert len(printed.err) < 10_000

@@ -38,6 +38,7 @@ from timegen.protocol import VERSION, TaskProtocol
 from timegen.submission import Submission, missing_runs, sha256_file
 from timegen.summary import horizon_counts
 from timegen.tasks import TASKS, get_task
+from timegen.text import clean_text
 
 from . import page, readme
 from .entry import BuildReport, Entry
@@ -165,7 +166,7 @@ def score_entry(
             executor=executor, workers=workers, address=address, on_run=on_run,
         )  # fmt: skip
     except Exception as exc:  # a submission must not bring the board down
-        message = f"scoring raised {type(exc).__name__}: {exc}{kept}"
+        message = clean_text(f"scoring raised {type(exc).__name__}: {exc}") + kept
         return Entry(submission, "failed", previous or {}, message, previous=bool(previous))
     if result.error and previous:  # the runs scored are kept in `new` for the next build
         return Entry(submission, "failed", previous, result.error + kept, previous=True)

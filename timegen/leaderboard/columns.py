@@ -18,6 +18,7 @@ from urllib.parse import quote
 from timegen.metrics import LABELS
 from timegen.protocol import TaskProtocol
 from timegen.tasks import get_task
+from timegen.text import clean_text
 
 from .entry import Entry, metric
 from .ranking import completeness_rule, ranking_rule
@@ -305,8 +306,9 @@ def kept_note(entry: Entry) -> str:
 
 
 def relative_problem(problem: str, root: Path) -> str:
-    """A problem message with the board's absolute path shortened."""
-    return problem.replace(str(Path(root).resolve()) + os.sep, "")
+    """A problem message with the board's absolute path shortened, cleaned and capped
+    (:func:`timegen.text.clean_text`: it may carry an agent's text)."""
+    return clean_text(problem.replace(str(Path(root).resolve()) + os.sep, ""))
 
 
 def task_heading(task: str) -> str:
