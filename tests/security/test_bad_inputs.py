@@ -116,3 +116,20 @@ def test_the_terminal_gets_the_cleaned_error(tmp_path, capfd):
     assert code == 1 and "error: " in printed.err and "all fine" in printed.err
     _clean(printed.out + printed.err)
     assert len(printed.err) < 10_000
+
+
+def test_a_new_submission_reusing_a_name_is_refused_and_the_entry_kept(tmp_path):
+    root = board_with(tmp_path, GAINS)
+    (root / "agent" / "gains.json").write_text(json.dumps(BALANCING))
+    assert build(root, protocols={CARTPOLE: TINY}, figures=False).ok
+    stored = root / "results" / "hostile"
+    before = {p.name: p.read_bytes() for p in stored.iterdir() if p.is_file()}
+    submission_file(root / "submissions", "hostile:make", path="../agent", file="intruder")
+    report = build(root, protocols={CARTPOLE: TINY}, figures=False)
+    (entry,) = report.entries
+    assert entry.status == "cached" and entry.submission.path.name == "hostile.toml"
+    assert entry.ranked
+    (problem,) = report.problems
+    assert problem.startswith(str(root / "submissions" / "intruder.toml"))
+    assert "already used by" in problem and "hostile.toml" in problem
+    assert {p.name: p.read_bytes() for p in stored.iterdir() if p.is_file()} == before

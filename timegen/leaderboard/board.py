@@ -45,12 +45,11 @@ from .entry import BuildReport, Entry
 from .figures import write_plots
 from .load import (
     declared_name,
-    duplicate_problems,
+    keep_owners,
     load_each,
     names_to_keep,
     read_leniently,
     submission_files,
-    unique_names,
 )
 from .ranking import rank
 from .results_csv import write_csv
@@ -308,8 +307,8 @@ def build(
     files = submission_files(root)
     log(f"reading {len(files)} submission files in {root / 'submissions'} ...")
     loaded, problems = load_each(files, root)
-    problems += duplicate_problems(loaded)
-    submissions = unique_names(loaded)
+    submissions, refused = keep_owners(loaded, root)
+    problems += refused
     chosen = {
         s.env_id: (protocols or {}).get(s.env_id) or get_task(s.env_id).protocol
         for s in submissions

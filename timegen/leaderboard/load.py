@@ -7,6 +7,7 @@ built.
 
 from __future__ import annotations
 
+import json
 import tomllib
 from collections.abc import Iterable, Sequence
 from pathlib import Path
@@ -70,6 +71,46 @@ def duplicate_problems(submissions: Sequence[Submission]) -> list[str]:
         for name, subs in by_name.items()
         if len(subs) > 1
     ]
+
+
+def result_owner(root: Path, subs: Sequence[Submission]) -> Submission | None:
+    """Of ``subs`` (sharing one name), the one whose result ``root/results/<name>/`` holds:
+    its file is among the files the stored result was scored from (None: no result, or it
+    names none of them)."""
+    try:
+        stored = json.loads((root / "results" / subs[0].name / "summary.json").read_text())
+        files = set(stored["leaderboard"]["files"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    owners = [s for s in subs if s.path.name in files]
+    return owners[0] if len(owners) == 1 else None
+
+
+def keep_owners(
+    submissions: Sequence[Submission], root: Path
+) -> tuple[list[Submission], list[str]]:
+    """``submissions`` without those that reuse a name another one uses, and a problem for
+    each: a name whose result the board holds stays with the submission it was scored from
+    (:func:`result_owner`; a newcomer is refused and nothing of the entry is touched), a
+    name with no owner is ranked for none of them."""
+    by_name: dict[str, list[Submission]] = {}
+    for sub in submissions:
+        by_name.setdefault(sub.name, []).append(sub)
+    kept, problems = [], []
+    for name, subs in by_name.items():
+        owner = result_owner(root, subs) if len(subs) > 1 else subs[0]
+        if owner is None:
+            problems += duplicate_problems(subs)
+            continue
+        kept.append(owner)
+        problems += [
+            f"{s.path}: name {name!r} is already used by {owner.path}, whose result stays on "
+            "the board; choose another name (this file was not scored)"
+            for s in subs
+            if s is not owner
+        ]
+    order = {id(s): i for i, s in enumerate(submissions)}
+    return sorted(kept, key=lambda s: order[id(s)]), problems
 
 
 def unique_names(submissions: Sequence[Submission]) -> list[Submission]:
