@@ -34,6 +34,7 @@ import numpy as np
 from timegen.agents import AgentLoadError
 from timegen.baselines.agents import AGENTS, AgentSpec, PlasticAgent, make_agent
 from timegen.baselines.parameters import PARAMETER_MAP
+from timegen.npz import BoundedNpz, NpzError
 
 FORMAT = "timegen-agent-checkpoint/2"
 """The format written and read; format 2 adds ``parameter_map`` (θ's mapping to values)."""
@@ -44,6 +45,8 @@ _RETRAIN = (
     "of timegen"
 )
 """What to do about a checkpoint whose θ this timegen cannot read in its units."""
+MAX_METADATA_BYTES = 1 << 20
+"""The largest metadata array read (a checkpoint's is about 1 kB)."""
 SPEC_FIELDS = ("kind", "obs_dim", "action_dim", "discrete", "topology", "neuron", "hidden")
 
 
@@ -120,21 +123,38 @@ def save_checkpoint(
 
 
 def load_checkpoint(path: str | Path, **expect: Any) -> Checkpoint:
-    """Read a checkpoint; ``expect`` (e.g. ``kind="snn-stdp"``, ``env_id=...``) must match."""
+    """Read a checkpoint; ``expect`` (e.g. ``kind="snn-stdp"``, ``env_id=...``) must match.
+
+    Sizes are checked before anything is decompressed (:class:`timegen.npz.BoundedNpz`): the
+    metadata is at most :data:`MAX_METADATA_BYTES`, and ``params`` must be declared float64
+    shaped ``(M,)`` or ``(P, M)`` for the agent the metadata describes (a zip bomb is refused
+    from its headers)."""
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"{path}: no such checkpoint file")
     try:
-        with np.load(path, allow_pickle=False) as data:
-            missing = {"params", "metadata"} - set(data.files)
+        with BoundedNpz(path) as data:
+            missing = {"params", "metadata"} - set(data.headers)
             if missing:
                 raise CheckpointError(f"{path}: missing array(s) {sorted(missing)}")
-            params, text = data["params"], data["metadata"]
+            meta, spec, m = _metadata(path, data.read("metadata", MAX_METADATA_BYTES))
+            shape, dtype = data.headers["params"]
+            if dtype != np.float64 or len(shape) not in (1, 2) or shape[-1] != m:
+                raise CheckpointError(
+                    f"{path}: params are {dtype} {shape}, {spec.kind} needs float64 ({m},)"
+                )
+            params = data.read("params")
     except CheckpointError:
         raise
-    except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError) as e:
+    except (NpzError, zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError) as e:
         msg = f"{path}: not a readable .npz checkpoint (truncated or corrupt?): {e}"
         raise CheckpointError(msg) from e
+    return _checked(path, params, meta, spec, m, expect)
+
+
+def _metadata(path: Path, text: np.ndarray) -> tuple[dict[str, Any], AgentSpec, int]:
+    """A checkpoint's metadata, the agent spec it records and that agent's parameter count;
+    :class:`CheckpointError` when it is not this format's."""
     try:
         meta = json.loads(str(text))
     except json.JSONDecodeError as e:
@@ -168,6 +188,13 @@ def load_checkpoint(path: str | Path, **expect: Any) -> Checkpoint:
         m = make_agent(**spec.to_dict()).num_params
     except (TypeError, ValueError) as e:
         raise CheckpointError(f"{path}: metadata does not describe a valid agent: {e}") from e
+    return meta, spec, m
+
+
+def _checked(path: Path, params: np.ndarray, meta: dict[str, Any], spec: AgentSpec, m: int,
+             expect: dict[str, Any]) -> Checkpoint:  # fmt: skip
+    """The checkpoint, once ``params`` match the spec (``m`` parameters) and their checksum,
+    and ``expect`` matches the metadata."""
     if params.dtype != np.float64 or params.ndim not in (1, 2) or params.shape[-1] != m:
         raise CheckpointError(
             f"{path}: params are {params.dtype} {params.shape}, {spec.kind} needs float64 ({m},)"

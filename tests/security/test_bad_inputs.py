@@ -1,13 +1,21 @@
 """Bad inputs become a clear error or a re-run, and nothing scored is lost (issue 26)."""
 
 import json
+import tracemalloc
+import zipfile
+from pathlib import Path
 
+import numpy as np
 import pytest
+from numpy.lib import format as npy
 
+import timegen.baselines
 from tests.security.hostile import CARTPOLE, agent_folder, board_with, submission_file
+from timegen.baselines.checkpoint import CheckpointError, load_checkpoint
 from timegen.cli import main
 from timegen.leaderboard.board import build, cache_key
 from timegen.lifetimes import read_table
+from timegen.npz import BoundedNpz, NpzError
 from timegen.protocol import TaskProtocol
 from timegen.scoring import RUNS_FOLDER, score_submission
 from timegen.submission import load_submission
@@ -133,3 +141,57 @@ def test_a_new_submission_reusing_a_name_is_refused_and_the_entry_kept(tmp_path)
     assert problem.startswith(str(root / "submissions" / "intruder.toml"))
     assert "already used by" in problem and "hostile.toml" in problem
     assert {p.name: p.read_bytes() for p in stored.iterdir() if p.is_file()} == before
+
+
+SHIPPED = Path(timegen.baselines.__file__).parent / "checkpoints" / "ann-abcd-ff-h100-s0-best.npz"
+
+
+def _bomb(path, declared, zeros, metadata):
+    """An .npz whose ``params`` header declares ``declared`` float64 values and whose data is
+    ``zeros`` zero bytes, deflated (a zip bomb when ``zeros`` is large)."""
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED, compresslevel=9) as zf:
+        with zf.open("params.npy", "w", force_zip64=True) as f:
+            npy.write_array_header_1_0(
+                f, {"descr": "<f8", "fortran_order": False, "shape": (declared,)}
+            )
+            for start in range(0, zeros, 1 << 22):
+                f.write(bytes(min(1 << 22, zeros - start)))
+        with zf.open("metadata.npy", "w") as f:
+            npy.write_array(f, metadata)
+    return path
+
+
+def test_a_zip_bomb_checkpoint_is_refused_from_its_headers(tmp_path):
+    with np.load(SHIPPED) as shipped:
+        metadata = shipped["metadata"]
+    bomb = _bomb(tmp_path / "bomb.npz", 270_000_000, 1 << 16, metadata)  # 2.16 GB declared
+    assert bomb.stat().st_size < 1 << 20
+    tracemalloc.start()
+    try:
+        with pytest.raises(CheckpointError, match=r"float64 \(270000000,\)"):
+            load_checkpoint(bomb)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 16 << 20  # not the 2.16 GB the header declares
+
+
+def test_an_array_beyond_the_bound_is_never_decompressed(tmp_path, monkeypatch):
+    with np.load(SHIPPED) as shipped:
+        metadata = shipped["metadata"]
+    bomb = _bomb(tmp_path / "bomb.npz", 8 << 20, 64 << 20, metadata)  # 64 MB in a few kB
+    assert bomb.stat().st_size < 1 << 20
+    inflated = []
+    read = zipfile.ZipExtFile.read
+
+    def counted(self, n=-1):
+        data = read(self, n)
+        inflated.append(len(data))
+        return data
+
+    monkeypatch.setattr(zipfile.ZipExtFile, "read", counted)
+    with pytest.raises(NpzError, match=r"params\.npy is 67,108,9"):
+        BoundedNpz(bomb, max_bytes=16 << 20)
+    assert sum(inflated) == 0  # refused from the zip's directory alone
+    with BoundedNpz(bomb, max_bytes=128 << 20) as data:  # within a bound: read as declared
+        assert data.headers["params"][0] == (8 << 20,)
