@@ -15,6 +15,7 @@ task's.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import json
@@ -32,7 +33,7 @@ from tqdm.auto import tqdm
 from timegen import __version__
 from timegen.agents import load_agent
 from timegen.evaluate import AgentError, evaluate
-from timegen.files import write_atomic
+from timegen.files import make_folder, write_atomic
 from timegen.isolation import AgentProcess, build, close_shared_processes, shared_process
 from timegen.jobs import iter_jobs
 from timegen.lifetimes import make_table, read_table, write_table
@@ -213,7 +214,8 @@ def _saved_run(path: Path, job: _Job) -> tuple[pd.DataFrame, str | None, bool] |
     if problem is None:
         return table, None, True
     print(f"timegen: {path} is damaged ({problem}); its run is scored again", file=sys.stderr)
-    path.unlink(missing_ok=True)
+    with contextlib.suppress(OSError):  # a read-only folder: the new run's write says so
+        path.unlink(missing_ok=True)
     return None
 
 
@@ -250,7 +252,7 @@ def score_submission(
     logs = None if out is None or submission.is_reference else out / LOGS_FOLDER
     for folder in (runs, logs):
         if folder is not None:
-            folder.mkdir(parents=True, exist_ok=True)
+            make_folder(folder)
     jobs = [
         _Job(
             submission,
@@ -334,7 +336,7 @@ class _Progress:
 
 def write_results(result: ScoreResult, out: Path, figures: bool = True) -> list[Path]:
     """Write ``lifetimes.csv``, ``summary.json`` and the figures into ``out``."""
-    out.mkdir(parents=True, exist_ok=True)
+    make_folder(out)
     write_table(result.table, out / "lifetimes.csv")
     summary_path = out / "summary.json"
     write_atomic(summary_path, json.dumps(result.summary, indent=2, sort_keys=True) + "\n")

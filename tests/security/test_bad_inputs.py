@@ -1,6 +1,8 @@
 """Bad inputs become a clear error or a re-run, and nothing scored is lost (issue 26)."""
 
+import errno
 import json
+import os
 import tracemalloc
 import zipfile
 from pathlib import Path
@@ -195,3 +197,71 @@ def test_an_array_beyond_the_bound_is_never_decompressed(tmp_path, monkeypatch):
     assert sum(inflated) == 0  # refused from the zip's directory alone
     with BoundedNpz(bomb, max_bytes=128 << 20) as data:  # within a bound: read as declared
         assert data.headers["params"][0] == (8 << 20,)
+
+
+PLAIN = """
+def make(**kwargs):
+    return Agent()
+"""
+
+
+def _refuse_writes_under(monkeypatch, folder, code):
+    """Every atomic write of a file under ``folder`` fails with ``code`` (a full disk,
+    a read-only filesystem), as the filesystem would refuse it."""
+    real = os.replace
+
+    def replace(src, dst, *args, **kwargs):
+        if str(dst).startswith(str(folder)):
+            raise OSError(code, os.strerror(code), str(dst))
+        return real(src, dst, *args, **kwargs)
+
+    monkeypatch.setattr(os, "replace", replace)
+
+
+@pytest.mark.parametrize("code", [errno.ENOSPC, errno.EROFS], ids=["full-disk", "read-only"])
+def test_score_names_the_path_it_cannot_write(tmp_path, monkeypatch, capfd, code):
+    agent_folder(tmp_path, PLAIN)
+    path = submission_file(tmp_path, "hostile:make")
+    out = tmp_path / "out"
+    _refuse_writes_under(monkeypatch, out, code)
+    rc = main(["score", str(path), "--out", str(out), "--no-figures", "--no-progress",
+               "--executor", "serial"])  # fmt: skip
+    err = capfd.readouterr().err
+    assert rc == 1 and "Traceback" not in err
+    assert f"timegen score: error: cannot write {out}" in err and os.strerror(code) in err
+
+
+def test_a_folder_that_cannot_be_made_is_named(tmp_path, monkeypatch, capfd):
+    agent_folder(tmp_path, PLAIN)
+    path = submission_file(tmp_path, "hostile:make")
+    out = tmp_path / "locked" / "out"
+    real = Path.mkdir
+
+    def mkdir(self, *args, **kwargs):
+        if str(self).startswith(str(out.parent)):
+            raise OSError(errno.EROFS, os.strerror(errno.EROFS), str(self))
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(Path, "mkdir", mkdir)
+    rc = main(["score", str(path), "--out", str(out), "--no-progress", "--executor", "serial"])
+    err = capfd.readouterr().err
+    assert rc == 1 and "Traceback" not in err
+    assert f"cannot write {out}" in err and "read-only" in err
+
+
+def test_a_board_on_a_full_disk_names_the_path_and_keeps_finished_files(tmp_path, monkeypatch,
+                                                                         capfd):  # fmt: skip
+    root = board_with(tmp_path, PLAIN)
+    build(root, protocols={CARTPOLE: TINY}, figures=False)
+    before = {p: p.read_bytes() for p in root.rglob("*") if p.is_file()}
+    (root / "submissions" / "hostile.toml").write_text(
+        (root / "submissions" / "hostile.toml").read_text().replace("a stranger", "a changer")
+    )
+    _refuse_writes_under(monkeypatch, root, errno.ENOSPC)
+    rc = main(["leaderboard", "build", "--root", str(root), "--no-figures", "--no-progress",
+               "--executor", "serial"])  # fmt: skip
+    err = capfd.readouterr().err
+    assert rc == 1 and "Traceback" not in err
+    assert f"error: cannot write {root}" in err and "No space left on device" in err
+    kept = {p: p.read_bytes() for p in before if p.name != "hostile.toml"}
+    assert kept == {p: b for p, b in before.items() if p.name != "hostile.toml"}

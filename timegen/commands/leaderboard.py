@@ -93,6 +93,18 @@ def _say(message: str) -> None:
 
 
 def _build(args: argparse.Namespace) -> int:
+    """Build the board (exit 1 with a line naming the path when a file of it cannot be
+    written: a read-only folder, a full disk)."""
+    from timegen.files import OutputError
+
+    try:
+        return _build_board(args)
+    except OutputError as exc:
+        print(f"error: {exc.strerror}", file=sys.stderr)
+        return 1
+
+
+def _build_board(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     if not (args.root / "submissions").is_dir():
         print(f"error: {args.root / 'submissions'} is not a folder", file=sys.stderr)

@@ -87,7 +87,18 @@ def format_summary(summary: dict[str, Any]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Validate, score, write the results, print the table."""
+    """Validate, score, write the results, print the table (exit 1 with a line naming the
+    path when an output file cannot be written: a read-only folder, a full disk)."""
+    from timegen.files import OutputError
+
+    try:
+        return _score(args)
+    except OutputError as exc:
+        print(f"timegen score: error: {exc.strerror}", file=sys.stderr)
+        return 1
+
+
+def _score(args: argparse.Namespace) -> int:
     from timegen import scoring  # deferred: scipy, matplotlib; fast --help
     from timegen import submission as files  # deferred with it
 

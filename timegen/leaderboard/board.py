@@ -32,7 +32,7 @@ from tqdm import tqdm
 
 import timegen
 from timegen import scoring
-from timegen.files import write_atomic
+from timegen.files import make_folder, write_atomic
 from timegen.lifetimes import read_table
 from timegen.protocol import VERSION, TaskProtocol
 from timegen.submission import Submission, missing_runs, sha256_file
@@ -303,7 +303,7 @@ def build(
     submission's checkpoints (:mod:`timegen.jobs`; the results are the same on any).
     """
     root = Path(root)
-    (root / "results").mkdir(parents=True, exist_ok=True)
+    make_folder(root / "results")
     files = submission_files(root)
     log(f"reading {len(files)} submission files in {root / 'submissions'} ...")
     loaded, problems = load_each(files, root)
