@@ -355,6 +355,7 @@ def main(config: dict[str, Any]) -> None:
     supervisor, a forked one the agent's) and serve there."""
     sandbox = {**config["sandbox"], "parent": config["parent"]}
     serve(config, _load_sandbox().enter(sandbox, _channel_fds(config)))
+    os._exit(0)  # the logs are complete; nothing else of this process is kept
 
 
 def serve(config: dict[str, Any], report: dict[str, Any] | None = None) -> None:
