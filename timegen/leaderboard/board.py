@@ -11,7 +11,9 @@ kept there at once, so an interrupted build resumes) and swapped in only once co
 written. When a rebuild fails (the scoring raises, an agent misbehaves, or the submission
 file became invalid) and a complete earlier result exists, that result stays, on disk and on
 the board, marked failed with the reason. ``results/<name>/`` is removed only when no
-submission file declares ``name`` any more (valid or not).
+submission file declares ``name`` any more (valid or not). A new submission that reuses the
+name of an entry the board holds is refused and the entry stays as it was
+(:func:`~timegen.leaderboard.load.keep_owners`).
 """
 
 from __future__ import annotations
