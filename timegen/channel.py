@@ -272,34 +272,75 @@ class _Output:
         os.dup2(write, 2)
         os.close(write)
         previous = self._thread
-        self._thread = threading.Thread(target=_drain, args=(read, log, limit), daemon=True)
+        self._thread = _Drain(read, log, limit)
         self._thread.start()
-        if previous is not None:  # its pipe has no writer left: it ends at end of file
-            previous.join(timeout=2.0)
+        if previous is not None:
+            previous.finish(timeout=2.0)
 
     def close(self) -> None:
         """Flush and end the current log."""
         self.switch(None, 0)
 
 
-def _drain(read: int, log: str | None, limit: int) -> None:
-    kept, sink = 0, None
+class _Drain(threading.Thread):
+    """Child: copies a pipe into a log, the first ``limit`` bytes, until end of file."""
+
+    def __init__(self, read: int, log: str | None, limit: int) -> None:
+        super().__init__(daemon=True)
+        self.read, self.log, self.limit = read, log, limit
+        self.idle = threading.Event()  # set while waiting for output, all before it written
+        self.chunks = 0
+
+    def run(self) -> None:
+        kept, sink = 0, None
+        try:
+            while True:
+                self.idle.set()
+                chunk = os.read(self.read, 1 << 16)
+                self.idle.clear()
+                if not chunk:
+                    break
+                if self.log is not None and kept < self.limit:
+                    if sink is None:  # the log exists only if the agent printed something
+                        sink = open(self.log, "ab")  # noqa: SIM115 (open while the thread lives)
+                    part = chunk[: self.limit - kept]
+                    sink.write(part)
+                    kept += len(part)
+                    if kept >= self.limit:
+                        sink.write(
+                            f"\n[timegen: output beyond {self.limit} bytes dropped]\n".encode()
+                        )
+                    sink.flush()
+                self.chunks += 1
+        finally:
+            os.close(self.read)
+            if sink is not None:
+                sink.close()
+
+    def finish(self, timeout: float) -> None:
+        """Wait until everything written to the pipe so far is in the log: the end of file,
+        or (a process the agent started still holds the pipe) an empty pipe and an idle
+        thread, so that such a process costs no wait."""
+        end = time.monotonic() + timeout
+        while self.is_alive() and time.monotonic() < end:
+            chunks = self.chunks
+            idle = self.idle.is_set() and _unread(self.read) == 0 and self.idle.is_set()
+            if idle and chunks == self.chunks:  # nothing read in between: all of it written
+                return
+            self.join(0.001)
+
+
+def _unread(fd: int) -> int:
+    """Bytes waiting in the pipe ``fd`` (-1: unknown, e.g. closed)."""
+    import fcntl  # POSIX, like the rest of the child
+    import termios
+
+    buffer = bytearray(4)
     try:
-        while chunk := os.read(read, 1 << 16):
-            if log is None or kept >= limit:
-                continue
-            if sink is None:  # the log exists only if the agent printed something
-                sink = open(log, "ab")  # noqa: SIM115 (open while the thread lives)
-            part = chunk[: limit - kept]
-            sink.write(part)
-            kept += len(part)
-            if kept >= limit:
-                sink.write(f"\n[timegen: output beyond {limit} bytes dropped]\n".encode())
-            sink.flush()
-    finally:
-        os.close(read)
-        if sink is not None:
-            sink.close()
+        fcntl.ioctl(fd, termios.FIONREAD, buffer)
+    except OSError:
+        return -1
+    return int.from_bytes(buffer, sys.byteorder)
 
 
 def _text(value: str, channel: Channel) -> bytes:

@@ -209,7 +209,7 @@ def _set_limits(limits: Mapping[str, Any], own_user_namespace: bool) -> list[str
     import resource  # POSIX only, like everything here
 
     refused = []
-    count = 0 if own_user_namespace else _user_processes()
+    count = 0 if own_user_namespace or os.getuid() == 0 else _user_processes()  # root: exempt
     for key, name in (("address_space", "RLIMIT_AS"), ("cpu_seconds", "RLIMIT_CPU"),
                       ("file_size", "RLIMIT_FSIZE"), ("processes", "RLIMIT_NPROC")):  # fmt: skip
         value = limits.get(key)
