@@ -67,11 +67,13 @@ class Limits:
 DEFAULT_LIMITS = Limits()
 
 ALLOWED_VARIABLES = (
-    "PATH", "LANG", "LANGUAGE", "TZ", "SYSTEMROOT", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
-    "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS", "NUMEXPR_NUM_THREADS",
+    "PATH", "LD_LIBRARY_PATH", "LANG", "LANGUAGE", "TZ", "SYSTEMROOT", "OMP_NUM_THREADS",
+    "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS", "NUMEXPR_NUM_THREADS",
     "VECLIB_MAXIMUM_THREADS",
 )  # fmt: skip
-"""The scorer's environment variables an agent's process sees (and every ``LC_*``)."""
+"""The scorer's environment variables an agent's process sees (and every ``LC_*``): where
+programs and native libraries are, the locale, thread counts; nothing that carries a
+credential."""
 
 
 def agent_environment(scratch: str, environ: Mapping[str, str] = os.environ) -> dict[str, str]:
