@@ -12,7 +12,7 @@ import timegen
 from tests.security.hostile import CARTPOLE, OBS, agent_folder, submission_file
 from timegen.isolation import AgentCrashed, AgentProcess, build
 from timegen.protocol import TaskProtocol
-from timegen.sandbox import DEFAULT_LIMITS, Limits
+from timegen.sandbox import DEFAULT_LIMITS, Limits, agent_environment
 from timegen.scoring import score_submission
 from timegen.submission import load_submission
 
@@ -41,6 +41,15 @@ def test_the_scorers_secret_variables_do_not_reach_the_agent(tmp_path, monkeypat
     """
     seen, _ = _act(tmp_path, code)
     assert seen == 0
+
+
+def test_the_environment_is_an_allow_list_with_home_in_scratch():
+    scorer = {"PATH": "/usr/bin", "LC_ALL": "C.UTF-8", "AWS_SECRET_ACCESS_KEY": "k",
+              "GITHUB_TOKEN": "t", "PYTHONPATH": "/elsewhere", "HOME": "/root"}  # fmt: skip
+    assert agent_environment("/scratch", scorer) == {
+        "PATH": "/usr/bin", "LC_ALL": "C.UTF-8",
+        "HOME": "/scratch", "TMPDIR": "/scratch", "TMP": "/scratch", "TEMP": "/scratch",
+    }  # fmt: skip
 
 
 def test_the_agent_cannot_see_the_scorers_processes_in_its_pid_namespace(tmp_path):
