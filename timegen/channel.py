@@ -23,7 +23,9 @@ or its parent dies. Its standard output and error go to the current run's log.
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import importlib
+import importlib.util
 import json
 import math
 import mmap
@@ -33,6 +35,7 @@ import platform
 import select
 import sys
 import tempfile
+import termios
 import threading
 import time
 import traceback
@@ -332,9 +335,6 @@ class _Drain(threading.Thread):
 
 def _unread(fd: int) -> int:
     """Bytes waiting in the pipe ``fd`` (-1: unknown, e.g. closed)."""
-    import fcntl  # POSIX, like the rest of the child
-    import termios
-
     buffer = bytearray(4)
     try:
         fcntl.ioctl(fd, termios.FIONREAD, buffer)
@@ -377,8 +377,6 @@ def _reply_action(channel: Channel, action: Any) -> None:
 
 def _load_sandbox() -> Any:
     """Child: :mod:`timegen.sandbox`, loaded by its path (this script imports no timegen)."""
-    import importlib.util
-
     path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "sandbox.py")
     spec = importlib.util.spec_from_file_location("_timegen_sandbox", path)
     module = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]

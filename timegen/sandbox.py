@@ -39,6 +39,7 @@ import ctypes
 import ctypes.util
 import dataclasses
 import os
+import resource
 import signal
 import sys
 from collections.abc import Iterable, Mapping
@@ -208,8 +209,6 @@ def _supervise(agent: int) -> None:
 
 def _set_limits(limits: Mapping[str, Any], own_user_namespace: bool) -> list[str]:
     """``setrlimit`` each of :class:`Limits` (hard and soft); what could not be set."""
-    import resource  # POSIX only, like everything here
-
     refused = []
     count = 0 if own_user_namespace or os.getuid() == 0 else _user_processes()  # root: exempt
     for key, name in (("address_space", "RLIMIT_AS"), ("cpu_seconds", "RLIMIT_CPU"),

@@ -21,6 +21,7 @@ from pathlib import Path
 
 from timegen import leaderboard
 from timegen.commands.options import add_executor_options, executor_problem, positive_seconds
+from timegen.files import OutputError
 
 HELP = "validate submissions and build the leaderboard"
 """One line for ``timegen --help``."""
@@ -95,8 +96,6 @@ def _say(message: str) -> None:
 def _build(args: argparse.Namespace) -> int:
     """Build the board (exit 1 with a line naming the path when a file of it cannot be
     written: a read-only folder, a full disk)."""
-    from timegen.files import OutputError
-
     try:
         return _build_board(args)
     except OutputError as exc:

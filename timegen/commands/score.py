@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from timegen.commands.options import add_executor_options, executor_problem, positive_seconds
+from timegen.files import OutputError
 
 HELP = "score a submission for generalisation to time"
 """One line for ``timegen --help``."""
@@ -89,8 +90,6 @@ def format_summary(summary: dict[str, Any]) -> str:
 def run(args: argparse.Namespace) -> int:
     """Validate, score, write the results, print the table (exit 1 with a line naming the
     path when an output file cannot be written: a read-only folder, a full disk)."""
-    from timegen.files import OutputError
-
     try:
         return _score(args)
     except OutputError as exc:
