@@ -13,7 +13,9 @@ total store order; on other machines every message is announced through the pipe
 parent's commands).
 
 Run as a script (``python -P channel.py CONFIG``) this file is the child: it imports
-neither timegen nor Gymnasium (it starts in a fraction of a second), builds agents with
+neither timegen nor Gymnasium (it starts in a fraction of a second), enters the sandbox of
+:mod:`timegen.sandbox` (loaded by its path; the process timegen started stays there as the
+supervisor, a forked one hosts the agents), builds agents with
 their factories (``module:callable``) and answers timegen's requests until told to quit
 or its parent dies. Its standard output and error go to the current run's log.
 """
@@ -21,7 +23,9 @@ or its parent dies. Its standard output and error go to the current run's log.
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import importlib
+import importlib.util
 import json
 import math
 import mmap
@@ -29,9 +33,9 @@ import os
 import pickle
 import platform
 import select
-import signal
 import sys
 import tempfile
+import termios
 import threading
 import time
 import traceback
@@ -271,38 +275,88 @@ class _Output:
         os.dup2(write, 2)
         os.close(write)
         previous = self._thread
-        self._thread = threading.Thread(target=_drain, args=(read, log, limit), daemon=True)
+        self._thread = _Drain(read, log, limit)
         self._thread.start()
-        if previous is not None:  # its pipe has no writer left: it ends at end of file
-            previous.join(timeout=2.0)
+        if previous is not None:
+            previous.finish(timeout=2.0)
 
     def close(self) -> None:
         """Flush and end the current log."""
         self.switch(None, 0)
 
 
-def _drain(read: int, log: str | None, limit: int) -> None:
-    kept, sink = 0, None
+class _Drain(threading.Thread):
+    """Child: copies a pipe into a log, the first ``limit`` bytes, until end of file."""
+
+    def __init__(self, read: int, log: str | None, limit: int) -> None:
+        super().__init__(daemon=True)
+        self.read, self.log, self.limit = read, log, limit
+        self.idle = threading.Event()  # set while waiting for output, all before it written
+        self.chunks = 0
+
+    def run(self) -> None:
+        kept, sink = 0, None
+        try:
+            while True:
+                self.idle.set()
+                chunk = os.read(self.read, 1 << 16)
+                self.idle.clear()
+                if not chunk:
+                    break
+                if self.log is not None and kept < self.limit:
+                    if sink is None:  # the log exists only if the agent printed something
+                        sink = open(self.log, "ab")  # noqa: SIM115 (open while the thread lives)
+                    part = chunk[: self.limit - kept]
+                    sink.write(part)
+                    kept += len(part)
+                    if kept >= self.limit:
+                        sink.write(
+                            f"\n[timegen: output beyond {self.limit} bytes dropped]\n".encode()
+                        )
+                    sink.flush()
+                self.chunks += 1
+        finally:
+            os.close(self.read)
+            if sink is not None:
+                sink.close()
+
+    def finish(self, timeout: float) -> None:
+        """Wait until everything written to the pipe so far is in the log: the end of file,
+        or (a process the agent started still holds the pipe) an empty pipe and an idle
+        thread, so that such a process costs no wait."""
+        end = time.monotonic() + timeout
+        while self.is_alive() and time.monotonic() < end:
+            chunks = self.chunks
+            idle = self.idle.is_set() and _unread(self.read) == 0 and self.idle.is_set()
+            if idle and chunks == self.chunks:  # nothing read in between: all of it written
+                return
+            self.join(0.001)
+
+
+def _unread(fd: int) -> int:
+    """Bytes waiting in the pipe ``fd`` (-1: unknown, e.g. closed)."""
+    buffer = bytearray(4)
     try:
-        while chunk := os.read(read, 1 << 16):
-            if log is None or kept >= limit:
-                continue
-            if sink is None:  # the log exists only if the agent printed something
-                sink = open(log, "ab")  # noqa: SIM115 (open while the thread lives)
-            part = chunk[: limit - kept]
-            sink.write(part)
-            kept += len(part)
-            if kept >= limit:
-                sink.write(f"\n[timegen: output beyond {limit} bytes dropped]\n".encode())
-            sink.flush()
-    finally:
-        os.close(read)
-        if sink is not None:
-            sink.close()
+        fcntl.ioctl(fd, termios.FIONREAD, buffer)
+    except OSError:
+        return -1
+    return int.from_bytes(buffer, sys.byteorder)
 
 
 def _text(value: str, channel: Channel) -> bytes:
     return value.encode("utf-8", "replace")[: channel.capacity]
+
+
+def _report(exc: BaseException, limit: int = 8000) -> str:
+    """Child: the traceback of ``exc``, its frames and its message each cut to ``limit``
+    characters (the frames' end, the message's start), so that the line naming the
+    exception always crosses."""
+    frames = "".join(traceback.format_tb(exc.__traceback__))[-limit:]
+    try:
+        message = str(exc)[:limit]
+    except Exception:  # an exception whose __str__ raises
+        message = "<unprintable>"
+    return f"Traceback (most recent call last):\n{frames}{type(exc).__name__}: {message}"
 
 
 def _reply_action(channel: Channel, action: Any) -> None:
@@ -321,20 +375,31 @@ def _reply_action(channel: Channel, action: Any) -> None:
         channel.send(OK, array)
 
 
-def _die_with_parent(parent: int) -> None:
-    """Child, Linux: the kernel kills this process when timegen dies, even mid-``act``."""
-    if sys.platform.startswith("linux"):
-        import ctypes  # Linux only: prctl exists there alone
+def _load_sandbox() -> Any:
+    """Child: :mod:`timegen.sandbox`, loaded by its path (this script imports no timegen)."""
+    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "sandbox.py")
+    spec = importlib.util.spec_from_file_location("_timegen_sandbox", path)
+    module = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
+    sys.modules[spec.name] = module  # type: ignore[union-attr]  (its dataclasses look it up)
+    spec.loader.exec_module(module)  # type: ignore[union-attr]
+    return module
 
-        with contextlib.suppress(OSError):  # no glibc: the life pipe still ends it later
-            ctypes.CDLL("libc.so.6").prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    if os.getppid() != parent:  # it died before prctl
-        os._exit(0)
+
+def _channel_fds(config: dict[str, Any]) -> tuple[int, ...]:
+    return tuple(config[k] for k in ("memory", "wake_in", "wake_out", "peer_life", "own_life"))
 
 
-def serve(config: dict[str, Any]) -> None:
-    """Child: build agents and answer requests until QUIT or the parent's death."""
-    _die_with_parent(config["parent"])
+def main(config: dict[str, Any]) -> None:
+    """Child: enter the sandbox (:func:`timegen.sandbox.enter`; this process becomes its
+    supervisor, a forked one the agent's) and serve there."""
+    sandbox = {**config["sandbox"], "parent": config["parent"]}
+    serve(config, _load_sandbox().enter(sandbox, _channel_fds(config)))
+    os._exit(0)  # the logs are complete; nothing else of this process is kept
+
+
+def serve(config: dict[str, Any], report: dict[str, Any] | None = None) -> None:
+    """Child: build agents and answer requests until QUIT or the parent's death (the HELLO
+    carries ``report``, what the sandbox put in place)."""
     fds = config["memory"], config["wake_in"], config["wake_out"], config["peer_life"]
     for fd in (*fds, config["own_life"]):
         os.set_inheritable(fd, False)  # an agent's own subprocesses get none of them
@@ -345,7 +410,7 @@ def serve(config: dict[str, Any]) -> None:
     os.close(config["memory"])
     agent: Any = None
     batch: Any = None
-    channel.send(HELLO)
+    channel.send(HELLO, json.dumps(report or {}).encode())
     while True:
         try:
             kind, payload = channel.receive()
@@ -377,9 +442,9 @@ def serve(config: dict[str, Any]) -> None:
                 return
             else:
                 channel.send(ERROR, _text(f"unknown request {kind}", channel))
-        except BaseException:  # reported to timegen, which decides what it means
-            channel.send(ERROR, _text(traceback.format_exc(), channel))
+        except BaseException as exc:  # reported to timegen, which decides what it means
+            channel.send(ERROR, _text(_report(exc), channel))
 
 
 if __name__ == "__main__":
-    serve(json.loads(sys.argv[1]))
+    main(json.loads(sys.argv[1]))

@@ -23,7 +23,7 @@ BOARD_FOLDER = "submissions"
 SHIPPED = "shipped:"
 """A checkpoint named ``shipped:FILE`` is ``FILE`` in the folders its agent kind ships."""
 MAX_CODE_ENTRIES = 10_000
-"""Most files and folders in a third-party agent's ``path`` folder (walked for its code)."""
+"""Most files and folders in a third-party agent's ``path`` folder (walked for its files)."""
 
 
 def submission_root(path: str | Path) -> Path:
@@ -78,9 +78,10 @@ def resolve_shipped(name: str, kind: Any) -> tuple[Path | None, str]:
 
 
 def walk_code(folder: Path, root: Path) -> tuple[list[Path], str]:
-    """``(files, "")``: the ``.py`` files under ``folder`` (symlinks followed, ``__pycache__``
-    skipped), sorted; or ``([], why)``: an entry resolves outside ``root``, or there are
-    more than :data:`MAX_CODE_ENTRIES` entries (the walk stops there)."""
+    """``(files, "")``: every file under ``folder`` (symlinks followed, ``__pycache__``
+    skipped), sorted: its code and the data it reads (``gains.json``), so that a result's
+    keys change when any of them does; or ``([], why)``: an entry resolves outside ``root``,
+    or there are more than :data:`MAX_CODE_ENTRIES` entries (the walk stops there)."""
     found: list[Path] = []
     seen: set[Path] = set()
     stack, entries = [Path(folder)], 0
@@ -105,7 +106,7 @@ def walk_code(folder: Path, root: Path) -> tuple[list[Path], str]:
                     if entry.is_dir():
                         if entry.name != "__pycache__":
                             stack.append(item)
-                    elif entry.name.endswith(".py"):
+                    else:
                         target = item.resolve()
                         if not target.is_relative_to(root):
                             return [], (

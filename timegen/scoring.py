@@ -15,11 +15,13 @@ task's.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import json
+import os
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -31,7 +33,7 @@ from tqdm.auto import tqdm
 from timegen import __version__
 from timegen.agents import load_agent
 from timegen.evaluate import AgentError, evaluate
-from timegen.files import write_atomic
+from timegen.files import make_folder, write_atomic
 from timegen.isolation import AgentProcess, build, close_shared_processes, shared_process
 from timegen.jobs import iter_jobs
 from timegen.lifetimes import make_table, read_table, write_table
@@ -39,6 +41,7 @@ from timegen.protocol import TaskProtocol
 from timegen.submission import Submission, sha256_file
 from timegen.summary import summarize, summary_json
 from timegen.tasks import get_task, task_protocol
+from timegen.text import clean_text
 
 
 @dataclass
@@ -78,7 +81,7 @@ def _agent(submission: Submission, horizon: int, file: Path | None, step_timeout
         **submission.agent.get("kwargs", {}),
     }
     return build(
-        agent_process(submission),
+        agent_process(submission, writable=() if log is None else (str(log.parent),)),
         submission.agent["entry_point"],
         kwargs,
         name=submission.name,
@@ -88,13 +91,14 @@ def _agent(submission: Submission, horizon: int, file: Path | None, step_timeout
     )
 
 
-def agent_process(submission: Submission) -> AgentProcess:
+def agent_process(submission: Submission, writable: Sequence[str] = ()) -> AgentProcess:
     """The process a third-party submission's agents run in: started once per submission
     (in each executor worker) and reused for its checkpoints and horizons
-    (:func:`timegen.isolation.shared_process`)."""
+    (:func:`timegen.isolation.shared_process`); ``writable``: the folder of its logs, the
+    one it may write besides its scratch folder (:mod:`timegen.sandbox`)."""
     folder = submission.agent.get("path")
     paths = [str(submission.path.parent / folder)] if folder else []
-    return shared_process((str(submission.path), *paths), paths)
+    return shared_process((str(submission.path), *paths), paths, writable)
 
 
 @functools.cache
@@ -130,7 +134,7 @@ def _evaluate_job(job: _Job) -> tuple[pd.DataFrame, str | None, bool]:
         what = job.file if job.file is not None else "its factory"
         message = (f"{job.submission.name}, horizon {job.horizon}, run {job.run}: could not "
                    f"build the agent from {what}: {type(exc).__name__}: {exc}")  # fmt: skip
-        return make_table([]), message, True
+        return make_table([]), clean_text(message), True
     try:
         table = evaluate(
             agent,
@@ -167,11 +171,14 @@ class RunLedger(Protocol):
 
 
 def shared_key(submission: Submission) -> str:
-    """What every run of ``submission`` depends on: the SHA-256 of the submission file, of a
-    third-party agent's code and timegen's version (see :func:`run_key`)."""
+    """What every run of ``submission`` depends on: the SHA-256 of the submission file, of
+    every file of a third-party agent's folder (code and data) and timegen's version (see
+    :func:`run_key`)."""
 
     files = [submission.path, *submission.code_files()]
-    return json.dumps([[p.name, sha256_file(p)] for p in files] + [__version__])
+    base = submission.path.parent
+    digests = [[os.path.relpath(p, base), sha256_file(p)] for p in files]
+    return json.dumps([*digests, __version__])
 
 
 def run_key(job: _Job, shared: str) -> str:
@@ -182,6 +189,47 @@ def run_key(job: _Job, shared: str) -> str:
                 "horizon": job.horizon, "run": job.run}  # fmt: skip
     text = json.dumps(identity, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+def run_problem(table: pd.DataFrame, job: _Job) -> str | None:
+    """Why ``table`` is not the complete lifetimes of ``job`` (None when it is): one row per
+    episode of the protocol, with the job's identity, seeds, cap and no error."""
+    protocol = job.protocol
+    episodes = list(range(protocol.episodes))
+    expected = {
+        "episode": episodes,
+        "seed": [protocol.seed + e for e in episodes],
+        "horizon": [job.horizon] * len(episodes),
+        "run": [job.run] * len(episodes),
+        "max_lifetime": [protocol.max_lifetime] * len(episodes),
+        "error": [""] * len(episodes),
+    }
+    if len(table) != len(episodes):
+        return f"{len(table)} rows, the protocol has {len(episodes)} episodes"
+    for column, values in expected.items():
+        if table[column].tolist() != values:
+            return f"column {column!r} is {table[column].tolist()}, expected {values}"
+    if (table["lifespan"] < 0).any() or (table["lifespan"] > protocol.max_lifetime).any():
+        return "a lifespan outside [0, max_lifetime]"
+    return None
+
+
+def _saved_run(path: Path, job: _Job) -> tuple[pd.DataFrame, str | None, bool] | None:
+    """A run kept by an earlier scoring, or None: none there, or a damaged one (cut short,
+    empty, not a table: :func:`run_problem`), which is removed and scored again."""
+    if not path.is_file():
+        return None
+    try:
+        table = read_table(path)
+        problem = run_problem(table, job)
+    except (OSError, ValueError, KeyError) as exc:  # pandas' parse errors are ValueErrors
+        problem = f"unreadable: {type(exc).__name__}"
+    if problem is None:
+        return table, None, True
+    print(f"timegen: {path} is damaged ({problem}); its run is scored again", file=sys.stderr)
+    with contextlib.suppress(OSError):  # a read-only folder: the new run's write says so
+        path.unlink(missing_ok=True)
+    return None
 
 
 def score_submission(
@@ -220,7 +268,7 @@ def score_submission(
     logs = None if out is None or submission.is_reference else out / LOGS_FOLDER
     for folder in (runs, logs):
         if folder is not None:
-            folder.mkdir(parents=True, exist_ok=True)
+            make_folder(folder)
     jobs = [
         _Job(
             submission,
@@ -237,7 +285,8 @@ def score_submission(
     shared = None if runs is None else shared_key(submission)
     saved = [None if runs is None else runs / f"{run_key(job, shared)}.csv" for job in jobs]
     results: list[tuple[pd.DataFrame, str | None, bool] | None] = [
-        (read_table(path), None, True) if _reusable(path, ledger) else None for path in saved
+        _saved_run(path, job) if _reusable(path, ledger) else None
+        for path, job in zip(saved, jobs, strict=True)
     ]
     reused = sum(r is not None for r in results)
     todo = [i for i, r in enumerate(results) if r is None]
@@ -276,7 +325,7 @@ def score_submission(
         close_shared_processes()
     done = [r for r in results if r is not None]
     tables = [table for table, _, _ in done if len(table)]
-    errors = [e for _, e, _ in done if e]
+    errors = [clean_text(e) for _, e, _ in done if e]
     table = pd.concat(tables, ignore_index=True) if tables else make_table([])
     summary = summarize(table, submission.env_id, protocol)
     error = errors[0] if errors else None
@@ -310,7 +359,7 @@ class _Progress:
 
 def write_results(result: ScoreResult, out: Path, figures: bool = True) -> list[Path]:
     """Write ``lifetimes.csv``, ``summary.json`` and the figures into ``out``."""
-    out.mkdir(parents=True, exist_ok=True)
+    make_folder(out)
     write_table(result.table, out / "lifetimes.csv")
     summary_path = out / "summary.json"
     write_atomic(summary_path, summary_json(result.summary))

@@ -2,7 +2,8 @@
 replace, and writing the board's files.
 
 **Cache.** A stored result is reused only when its cache key matches (:func:`cache_key`:
-the SHA-256 of the agent's content, :func:`timegen.content.agent_key`, the protocol version
+the SHA-256 of the agent's content, :func:`timegen.content.agent_key`: checkpoints, agent
+table and every file of a third-party agent's folder; the protocol version
 and settings, and timegen's version; by content, so a board folder copied elsewhere keeps
 its keys) and its lifetimes verify against the manifest this build writes
 (:mod:`.evidence`); its summary is then computed again from them. A result whose scoring
@@ -13,7 +14,9 @@ kept there at once, so an interrupted build resumes) and swapped in only once co
 written. When a rebuild fails (the scoring raises, an agent misbehaves, or the submission
 file became invalid) and a complete earlier result exists, that result stays, on disk and on
 the board, marked failed with the reason. ``results/<name>/`` is removed only when no
-submission file declares ``name`` any more (valid or not).
+submission file declares ``name`` any more (valid or not). A new submission that reuses the
+name of an entry the board holds is refused and the entry stays as it was
+(:func:`~timegen.leaderboard.load.keep_owners`).
 """
 
 from __future__ import annotations
@@ -32,11 +35,12 @@ from tqdm import tqdm
 import timegen
 from timegen import scoring
 from timegen.content import agent_key, digest
-from timegen.files import write_atomic
+from timegen.files import make_folder, write_atomic
 from timegen.protocol import VERSION, TaskProtocol
 from timegen.submission import Submission, missing_runs
 from timegen.summary import summary_json
 from timegen.tasks import TASKS, get_task
+from timegen.text import clean_text
 
 from . import page, readme
 from .entry import BuildReport, Entry
@@ -44,12 +48,11 @@ from .evidence import Evidence, Manifest, Scratch, result_record, summary_of, ve
 from .figures import write_plots
 from .load import (
     declared_name,
-    duplicate_problems,
+    keep_owners,
     load_each,
     names_to_keep,
     read_leniently,
     submission_files,
-    unique_names,
 )
 from .ranking import rank
 from .results_csv import write_csv
@@ -164,7 +167,7 @@ def score_entry(
             ledger=Scratch(manifest, submission.name),
         )  # fmt: skip
     except Exception as exc:  # a submission must not bring the board down
-        message = f"scoring raised {type(exc).__name__}: {exc}{kept}"
+        message = clean_text(f"scoring raised {type(exc).__name__}: {exc}") + kept
         return Entry(submission, "failed", previous or {}, message, previous=bool(previous))
     if result.error and previous:  # the runs scored are kept in `new` for the next build
         return Entry(submission, "failed", previous, result.error + kept, previous=True)
@@ -310,12 +313,12 @@ def build(
     submission's checkpoints (:mod:`timegen.jobs`; the results are the same on any).
     """
     root = Path(root)
-    (root / "results").mkdir(parents=True, exist_ok=True)
+    make_folder(root / "results")
     files = submission_files(root)
     log(f"reading {len(files)} submission files in {root / 'submissions'} ...")
     loaded, problems = load_each(files, root)
-    problems += duplicate_problems(loaded)
-    submissions = unique_names(loaded)
+    submissions, refused = keep_owners(loaded, root)
+    problems += refused
     chosen = {
         s.env_id: (protocols or {}).get(s.env_id) or get_task(s.env_id).protocol
         for s in submissions

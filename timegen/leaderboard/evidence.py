@@ -116,6 +116,7 @@ def result_record(submission: Submission, protocol: TaskProtocol, key: str | Non
     rows = len(pd.read_csv(lifetimes, usecols=["agent"]))
     return {
         "cache_key": key,
+        "submission": submission.path.name,
         "agent": agent,
         "env_id": submission.env_id,
         "protocol": asdict(protocol),

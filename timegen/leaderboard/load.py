@@ -12,6 +12,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from timegen.leaderboard.evidence import Manifest
 from timegen.scoring import reference_agent
 from timegen.submission import Submission, SubmissionError, load_submission
 
@@ -71,6 +72,42 @@ def duplicate_problems(submissions: Sequence[Submission]) -> list[str]:
         for name, subs in by_name.items()
         if len(subs) > 1
     ]
+
+
+def result_owner(root: Path, subs: Sequence[Submission]) -> Submission | None:
+    """Of ``subs`` (sharing one name), the one whose result ``root/results/<name>/`` holds:
+    the submission file the board's manifest (written by the build alone) records it was
+    scored from (None: no result, or it names none of them)."""
+    record = Manifest.load(root / "results").entries.get(subs[0].name, {})
+    owners = [s for s in subs if s.path.name == record.get("submission")]
+    return owners[0] if len(owners) == 1 else None
+
+
+def keep_owners(
+    submissions: Sequence[Submission], root: Path
+) -> tuple[list[Submission], list[str]]:
+    """``submissions`` without those that reuse a name another one uses, and a problem for
+    each: a name whose result the board holds stays with the submission it was scored from
+    (:func:`result_owner`; a newcomer is refused and nothing of the entry is touched), a
+    name with no owner is ranked for none of them."""
+    by_name: dict[str, list[Submission]] = {}
+    for sub in submissions:
+        by_name.setdefault(sub.name, []).append(sub)
+    kept, problems = [], []
+    for name, subs in by_name.items():
+        owner = result_owner(root, subs) if len(subs) > 1 else subs[0]
+        if owner is None:
+            problems += duplicate_problems(subs)
+            continue
+        kept.append(owner)
+        problems += [
+            f"{s.path}: name {name!r} is already used by {owner.path}, whose result stays on "
+            "the board; choose another name (this file was not scored)"
+            for s in subs
+            if s is not owner
+        ]
+    order = {id(s): i for i, s in enumerate(submissions)}
+    return sorted(kept, key=lambda s: order[id(s)]), problems
 
 
 def unique_names(submissions: Sequence[Submission]) -> list[Submission]:
