@@ -51,6 +51,7 @@ CARTPOLE = Task(
     # the termination thresholds of position and angle; velocities rarely exceed 2
     observation_scale=(2.4, 2.0, 0.21, 2.0),
     end_causes=("pole_angle", "cart_position"), end_cause="timegen.envs.cartpole:end_cause",
+    replay_entry_point="timegen.envs.cartpole_replay:CartPoleReplay",
 )  # fmt: skip
 ANT = Task(
     "timegen/Ant-v5", "reward", 1000, "timegen.envs.mujoco:make_ant",

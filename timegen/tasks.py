@@ -93,6 +93,11 @@ class Task:
     end_cause: str | None = None
     """``module:callable`` telling which of :attr:`end_causes` terminated a lifetime, called
     with the unwrapped env after the terminating step; needed (only) with two causes or more."""
+    replay_entry_point: str | None = None
+    """``module:callable`` building the task's trusted action replay
+    (:class:`timegen.replay.ActionReplay`, called with ``horizon`` and ``max_lifetime``): an
+    isolated agent then steps its own copy of the env and sends only its actions, which this
+    replays (None: the env steps in timegen's process, one round trip per action)."""
 
     def __post_init__(self) -> None:
         clash = sorted(set(self.end_causes) & {*ends.GENERAL, ends.UNKNOWN})
@@ -149,7 +154,8 @@ class Task:
 
         It keeps this task's kind, entry point, fitness key and horizons (so the same
         checkpoints are scored); there is no vector entry point, since ``gym.make_vec``'s
-        fallback (one scalar env per copy) applies the perturbation correctly.
+        fallback (one scalar env per copy) applies the perturbation correctly, and no
+        replay (the perturbation lives in the wrapper stack).
         """
         return replace(
             self,
@@ -160,6 +166,7 @@ class Task:
             episodes=episodes,
             max_lifetime=max_lifetime,
             vector_entry_point=None,
+            replay_entry_point=None,
             kwargs={**self.kwargs, "perturbation": perturbation},
         )
 
