@@ -62,6 +62,13 @@ class AgentProcess:
         """The child's process id (None when none is running)."""
         return None if self._proc is None else self._proc.pid
 
+    @property
+    def channel(self) -> Channel:
+        """The channel to the running child (:class:`AgentCrashed` when none runs)."""
+        if self._channel is None or not self.alive():
+            raise AgentCrashed("the agent's process is not running")
+        return self._channel
+
     def alive(self) -> bool:
         """Whether the child is running."""
         return self._proc is not None and self._proc.poll() is None

@@ -41,11 +41,20 @@ import numpy as np
 
 # message kinds: requests (parent -> child) ...
 HELLO, BUILD, BATCHED, RESET, ACT, RESET_BATCH, ACT_BATCH, QUIT = 1, 2, 3, 4, 5, 6, 7, 8
+STREAM = 9
+"""Request: run whole lifetimes on the agent's own copy of the env, writing every action
+into the action ring (:meth:`Channel.action_ring`); the reply comes at the end."""
 # ... and replies (child -> parent)
 OK, ERROR, INVALID = 11, 12, 13
 
 CONTROL = 64
-"""Bytes of the control block: the two sequence numbers and the two sleeping flags."""
+"""Bytes of the control block: the two sequence numbers, the two sleeping flags, and the
+action ring's two counters (values written by the agent's side, values read by timegen's)."""
+_RING_WRITTEN, _RING_READ = 4, 5  # control words
+STARTED = -(2**63) + 1
+"""In the action ring: the agent's ``reset(seed)`` returned, its lifetime's actions follow."""
+END = -(2**63)
+"""In the action ring: the agent's copy of the env ended the lifetime."""
 HEADER = 128
 """Bytes of a message's header (kind, format, size, dtype, shape) before its payload."""
 MAX_DIMS = 8
@@ -190,9 +199,42 @@ class Channel:
             raise ChannelError(f"malformed message: shape {shape} of {dtype} in {nbytes} bytes")
         return kind, self._view(self._in, dtype, shape).copy()
 
-    def _wait(self, target: int, deadline: float | None) -> None:
+    def wait(self, deadline: float) -> bool:
+        """Sleep (no spinning) until a message is there or ``deadline`` passes; whether one
+        is. Raises :class:`PeerGone` when the peer exited. Not for ``strict`` channels."""
+        target = self._seen + 1
+        if self._words[self._seq_in] == target:
+            return True
+        try:
+            self._wait(target, deadline, spin=False)
+        except ChannelTimeout:
+            return False
+        return True
+
+    def action_ring(self) -> np.ndarray:
+        """The action ring: int64 slots in the second half of the agent side's area (a
+        message sent while it is in use must fit the first half). The agent's side writes
+        a value, then the count of values written (word ``_RING_WRITTEN``); timegen's side
+        copies them out and stores the count read (``_RING_READ``): x86's total store order
+        makes the values visible before the count."""
+        half = (self.capacity // 2) & ~7
+        area = CONTROL + (HEADER + self.capacity) + HEADER + half  # side 1 is the agent's
+        return np.ndarray(((self.capacity - half) // 8,), np.int64, buffer=self._map,
+                          offset=area)  # fmt: skip
+
+    def ring_counts(self) -> tuple[int, int]:
+        """The action ring's counts: values written, values read."""
+        return self._words[_RING_WRITTEN], self._words[_RING_READ]
+
+    def ring_read(self, count: int) -> None:
+        """Timegen's side: the values up to ``count`` are read (0: a new stream; both zero)."""
+        if count == 0:
+            self._words[_RING_WRITTEN] = 0
+        self._words[_RING_READ] = count
+
+    def _wait(self, target: int, deadline: float | None, spin: bool = True) -> None:
         w, seq = self._words, self._seq_in
-        if not self._strict:  # spin, letting other work run now and then, then sleep
+        if spin and not self._strict:  # spin, letting other work run now and then, then sleep
             end = time.perf_counter() + SPIN_SECONDS
             rounds = 0
             while w[seq] != target:
@@ -301,8 +343,8 @@ def _drain(read: int, log: str | None, limit: int) -> None:
             sink.close()
 
 
-def _text(value: str, channel: Channel) -> bytes:
-    return value.encode("utf-8", "replace")[: channel.capacity]
+def _text(value: str, channel: Channel, limit: int | None = None) -> bytes:
+    return value.encode("utf-8", "replace")[: limit or channel.capacity]
 
 
 def _reply_action(channel: Channel, action: Any) -> None:
@@ -319,6 +361,80 @@ def _reply_action(channel: Channel, action: Any) -> None:
         channel.send(INVALID, _text(f"an array of shape {array.shape} (too large)", channel))
     else:
         channel.send(OK, array)
+
+
+def _shown(action: Any) -> str:
+    """Child: how timegen would show ``action`` had it crossed alone (``_reply_action``)."""
+    try:
+        array = np.asarray(action)
+    except Exception:  # a ragged list, an object that refuses conversion ...
+        array = None
+    if array is None or array.dtype.kind not in "biuf":
+        return repr(action)[:200]
+    return repr(array.item() if array.ndim == 0 else array)[:200]
+
+
+def _discrete(action: Any, first: int, stop: int) -> int | None:
+    """Child: ``action`` as an int when it is one in ``[first, stop)`` (None otherwise); a
+    bool is not an int here, as in ``timegen.evaluate.check_action``."""
+    if type(action) is int:
+        value = action
+    elif isinstance(action, np.integer) or (
+        isinstance(action, np.ndarray) and action.shape == () and action.dtype.kind in "iu"
+    ):
+        value = int(action)
+    else:
+        return None
+    return value if first <= value < stop else None
+
+
+def _stream(channel: Channel, agent: Any, spec: dict[str, Any]) -> None:
+    """Child: run one lifetime per seed of ``agent`` on a copy of the env (``spec["env"]``,
+    Discrete actions), every action into the ring (:data:`STARTED` after each reset,
+    :data:`END` when the copy ends the lifetime: terminated, truncated or ``max_lifetime``
+    steps); then OK, or INVALID with an invalid action's text. timegen replays the actions:
+    nothing else this sends is a result."""
+    env = load_entry_point(spec["env"])(**spec["kwargs"])
+    first = int(env.action_space.start)
+    stop = first + int(env.action_space.n)
+    ring, words = channel.action_ring(), channel._words
+    slots, limit, act, step = len(ring), int(spec["max_lifetime"]), agent.act, env.step
+    written = read = 0
+
+    def put(value: int) -> None:
+        nonlocal written, read
+        while written - read >= slots:  # full: timegen reads it every few milliseconds
+            time.sleep(0.0002)
+            read = words[_RING_READ]
+        ring[written % slots] = value
+        written += 1
+        words[_RING_WRITTEN] = written
+
+    for seed in spec["seeds"]:
+        obs, _ = env.reset(seed=seed)
+        agent.reset(seed)
+        put(STARTED)
+        steps = 0
+        while True:
+            action = act(obs)
+            value = _discrete(action, first, stop)
+            if value is None:
+                channel.send(INVALID, _text(_shown(action), channel, channel.capacity // 2))
+                return
+            if written - read >= slots:
+                read = words[_RING_READ]
+            if written - read < slots:  # the common case, inline
+                ring[written % slots] = value
+                written += 1
+                words[_RING_WRITTEN] = written
+            else:
+                put(value)
+            obs, _, terminated, truncated, _ = step(value)
+            steps += 1
+            if terminated or truncated or steps >= limit:
+                break
+        put(END)
+    channel.send(OK)
 
 
 def _die_with_parent(parent: int) -> None:
@@ -357,6 +473,13 @@ def serve(config: dict[str, Any]) -> None:
                 continue
             if kind == ACT_BATCH:
                 _reply_action(channel, batch.act(payload))
+                continue
+            if kind == STREAM:
+                try:
+                    _stream(channel, agent, json.loads(bytes(payload)))
+                except BaseException:  # half the area: the ring holds the other half
+                    text = _text(traceback.format_exc(), channel, channel.capacity // 2)
+                    channel.send(ERROR, text)
                 continue
             if kind in (RESET, RESET_BATCH):
                 (agent if kind == RESET else batch).reset(json.loads(bytes(payload)))

@@ -134,10 +134,22 @@ def evaluate(
     if isinstance(agent, RunsLifetimes) and not perturbed:
         records = agent.run_lifetimes(env_id, horizon, [i["seed"] for i in ids], max_lifetime)
         if records is not None:
-            return make_table(row_from_record(r, **i) for r, i in zip(records, ids, strict=True))
+            return _recorded(records, ids)
     if isinstance(agent, Batchable):
         return _batched(agent, env_id, ids, horizon, max_lifetime, progress, checked)
     return _sequential(agent, env_id, ids, horizon, max_lifetime, progress, checked)
+
+
+def _recorded(records: list[dict[str, Any]], ids: list[dict[str, Any]]) -> pd.DataFrame:
+    """The table of the records ``run_lifetimes`` gave: one per lifetime, or fewer ending
+    with an error record (:class:`AgentError` then, with the table)."""
+    table = make_table(row_from_record(r, **i) for r, i in zip(records, ids, strict=False))
+    errors = [e for e in table["error"] if e] if len(table) else []
+    if len(records) > len(ids) or (len(records) < len(ids) and not errors):
+        raise ValueError(f"run_lifetimes gave {len(records)} records for {len(ids)} lifetimes")
+    if errors:
+        raise AgentError(errors[0], table)
+    return table
 
 
 def _diverged_row(env: gym.Env, step: int, identity: dict[str, Any]) -> dict[str, Any]:

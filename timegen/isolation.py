@@ -36,13 +36,14 @@ import json
 import math
 import os
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any, Literal
 
 import gymnasium as gym
 import numpy as np
 
 from timegen import channel as wire
+from timegen import replay
 from timegen.agent_process import (
     DEFAULT_LOG_LIMIT,
     AgentCrashed,
@@ -51,11 +52,14 @@ from timegen.agent_process import (
     close_shared_processes,
     shared_process,
 )
-from timegen.channel import load_entry_point
+from timegen.channel import PeerGone, load_entry_point
 from timegen.evaluate import check_action
 
 DEFAULT_STEP_TIMEOUT = 10.0
 DEFAULT_LIFETIME_TIMEOUT = 3600.0
+STREAM_POLL = 0.02
+"""Seconds between two reads of a streaming child's action ring (its reply at the end wakes
+timegen at once; the ring holds about half a second of CartPole steps)."""
 
 
 def build(process: AgentProcess, entry_point: str, kwargs: dict[str, Any] | None = None, *,
@@ -133,6 +137,95 @@ class IsolatedAgent:
             return InvalidAction(bytes(value).decode("utf-8", "replace"))
         return value.item() if value.ndim == 0 else value
 
+    @property
+    def streams(self) -> bool:
+        """Whether the child can stream its actions (:meth:`stream_actions`; x86 only)."""
+        return not self.process.strict
+
+    def run_lifetimes(self, env_id: str, horizon: int, seeds: Sequence[int],
+                      max_lifetime: int) -> list[dict[str, Any]] | None:  # fmt: skip
+        """The records of one lifetime per seed, computed by timegen's replay of the actions
+        the child streams (:func:`timegen.replay.run_replayed`); None where the task offers
+        no replay."""
+        return replay.run_replayed(self, env_id, horizon, seeds, max_lifetime)
+
+    def stream_actions(self, env: str, kwargs: dict[str, Any], seeds: Sequence[int],
+                       max_lifetime: int) -> Iterator[np.ndarray | InvalidAction]:  # fmt: skip
+        """Have the child run one lifetime per seed on its own copy of ``env``
+        (``module:callable``, built with ``kwargs``) and yield what it writes into the action
+        ring as it comes (int64 arrays: actions, :data:`~timegen.channel.STARTED` and
+        :data:`~timegen.channel.END` marks), last an :class:`InvalidAction` if it gave one.
+        Each reset and action may take ``step_timeout``, each lifetime ``lifetime_timeout``;
+        past either, or when the child fails, :class:`AgentTimeout` or :class:`AgentCrashed`
+        is raised (the child is stopped), after every value it wrote was yielded. A stream
+        closed before its end, or one whose end came with fewer or more lifetimes ended than
+        seeds, stops the child."""
+        if self._build != self.process.builds:
+            raise AgentCrashed(f"agent {self.name!r} was replaced by a later build in its process")
+        channel = self.process.channel
+        ring = channel.action_ring()
+        channel.ring_read(0)
+        request = {"env": env, "kwargs": kwargs, "seeds": [int(s) for s in seeds],
+                   "max_lifetime": int(max_lifetime)}  # fmt: skip
+        channel.send(wire.STREAM, json.dumps(request).encode())
+        read, phase, finished, ended = 0, "reset", False, 0
+        self._start_lifetime()
+        progress = time.monotonic()
+        try:
+            while True:
+                deadline = min(progress + self.step_timeout, self._lifetime_end)
+                try:
+                    replied = channel.wait(min(time.monotonic() + STREAM_POLL, deadline))
+                except PeerGone:
+                    replied = True  # the call below says how it died
+                written, _ = channel.ring_counts()
+                if written > read:
+                    values = _ring_values(ring, read, written)
+                    read = written
+                    channel.ring_read(read)
+                    phase = self._marks(values, phase)
+                    ended += int(np.count_nonzero(values == wire.END))
+                    progress = time.monotonic()
+                    yield values
+                    continue
+                if not replied and time.monotonic() < deadline:
+                    continue
+                if not (replied or self._late(phase)):  # came just before the deadline
+                    continue
+                reply, value = self.process.call(0, None, phase, self.step_timeout,
+                                                 name=self.name)  # fmt: skip
+                # the child waits for requests after an invalid action or every lifetime
+                finished = reply == wire.INVALID or ended == len(request["seeds"])
+                if reply == wire.INVALID:
+                    yield InvalidAction(bytes(value).decode("utf-8", "replace"))
+                return
+        finally:
+            if not finished:
+                self.process.kill()
+
+    def _marks(self, values: np.ndarray, phase: str) -> str:
+        """The phase after ``values`` (``act`` after a STARTED mark, ``reset`` after an END);
+        every END starts the next lifetime's clock."""
+        marks = values[values <= wire.STARTED]
+        if not marks.size:
+            return phase
+        if (marks == wire.END).any():
+            self._start_lifetime()
+        return "act" if marks[-1] == wire.STARTED else "reset"
+
+    def _late(self, phase: str) -> bool:
+        """Past the deadline: False when a reply or ring values came in the meantime, else
+        the child is stopped and :class:`AgentTimeout` raised."""
+        channel = self.process.channel
+        written, read = channel.ring_counts()
+        if channel.wait(time.monotonic()) or written > read:
+            return False
+        self.process.kill()
+        if time.monotonic() >= self._lifetime_end:
+            raise AgentTimeout(self._lifetime_message())
+        raise AgentTimeout(f"agent {self.name!r} did not answer {phase} within "
+                           f"{self.step_timeout:g} s; it was stopped")  # fmt: skip
+
     def close(self) -> None:
         """Stop the child process if this agent owns it (:func:`isolate`)."""
         if self.owns_process:
@@ -165,6 +258,11 @@ class BatchableIsolatedAgent(IsolatedAgent):
     def batched(self, n: int) -> IsolatedBatch:
         """``n`` lifetimes in lock-step, one round trip per step for all of them."""
         return IsolatedBatch(self, n)
+
+    def run_lifetimes(self, env_id: str, horizon: int, seeds: Sequence[int],
+                      max_lifetime: int) -> None:  # fmt: skip
+        """None: its lifetimes run batched (:meth:`batched`)."""
+        return None
 
 
 class IsolatedBatch:
@@ -254,6 +352,14 @@ def isolate(
         raise
     agent.owns_process = True
     return agent
+
+
+def _ring_values(ring: np.ndarray, start: int, stop: int) -> np.ndarray:
+    """A copy of the ring's values number ``start`` to ``stop`` (it wraps around)."""
+    first, count = start % len(ring), stop - start
+    if first + count <= len(ring):
+        return ring[first : first + count].copy()
+    return np.concatenate((ring[first:], ring[: first + count - len(ring)]))
 
 
 def all_valid(actions: np.ndarray, space: gym.Space) -> bool | None:
