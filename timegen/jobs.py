@@ -2,16 +2,18 @@
 
 ``map_jobs(kind, fn, jobs)`` returns ``[fn(job) for job in jobs]`` in order, computed
 in this process (``serial``), in a local pool of processes (``process``, the default; all
-cores, one compiled thread each) or as Ray tasks (``ray``; a local instance unless
-``address`` is given). ``fn`` must be a picklable module-level function and each job
-picklable. Results are the same whichever kind runs them (every job is seeded).
+cores, one compiled thread each), as Ray tasks (``ray``; a local instance unless
+``address`` is given) or in threads of this process (``thread``: for jobs that wait on
+processes of their own, such as isolated agents streaming their actions). ``fn`` must be a
+picklable module-level function and each job picklable. Results are the same whichever
+kind runs them (every job is seeded).
 """
 
 from __future__ import annotations
 
 import multiprocessing
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from typing import Any, TypeVar
 
 from timegen.parallel import (
@@ -22,6 +24,8 @@ from timegen.parallel import (
     single_threaded,
 )
 
+JOB_EXECUTORS = (*EXECUTORS, "thread")
+"""Where :func:`iter_jobs` may run jobs: the executors, and threads of this process."""
 Job = TypeVar("Job")
 Result = TypeVar("Result")
 
@@ -39,8 +43,8 @@ def iter_jobs(
     address: str | None = None,
 ) -> Iterator[tuple[int, Result]]:
     """Yield ``(index, fn(jobs[index]))`` as each job finishes (any order)."""
-    if kind not in EXECUTORS:
-        raise ValueError(f"unknown executor {kind!r}; choose from {EXECUTORS}")
+    if kind not in JOB_EXECUTORS:
+        raise ValueError(f"unknown executor {kind!r}; choose from {JOB_EXECUTORS}")
     if address is not None and kind != "ray":
         raise ValueError("address is only used by the ray executor")
     if kind == "serial" or not jobs:
@@ -48,6 +52,12 @@ def iter_jobs(
             yield index, fn(job)
         return
     workers = int(workers or available_cores())
+    if kind == "thread":
+        with ThreadPoolExecutor(max_workers=min(workers, len(jobs))) as threads:
+            futures = {threads.submit(fn, job): index for index, job in enumerate(jobs)}
+            for future in as_completed(futures):
+                yield futures[future], future.result()
+        return
     if kind == "process":
         with ProcessPoolExecutor(
             max_workers=min(workers, len(jobs)),

@@ -19,6 +19,7 @@ import functools
 import hashlib
 import json
 import sys
+import threading
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -29,16 +30,21 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from timegen import __version__
+from timegen import channel as wire
 from timegen.agents import load_agent
 from timegen.evaluate import AgentError, evaluate
 from timegen.files import write_atomic
 from timegen.isolation import AgentProcess, build, close_shared_processes, shared_process
 from timegen.jobs import iter_jobs
 from timegen.lifetimes import make_table, read_table, write_table
+from timegen.parallel import available_cores
 from timegen.protocol import TaskProtocol
 from timegen.submission import Submission, sha256_file
 from timegen.summary import summarize
 from timegen.tasks import get_task, task_protocol
+
+AUTO = "auto"
+"""The executor that :func:`choose_executor` picks for the submission."""
 
 
 @dataclass
@@ -90,11 +96,26 @@ def _agent(submission: Submission, horizon: int, file: Path | None, step_timeout
 
 def agent_process(submission: Submission) -> AgentProcess:
     """The process a third-party submission's agents run in: started once per submission
-    (in each executor worker) and reused for its checkpoints and horizons
+    (in each executor worker and thread) and reused for its checkpoints and horizons
     (:func:`timegen.isolation.shared_process`)."""
     folder = submission.agent.get("path")
     paths = [str(submission.path.parent / folder)] if folder else []
-    return shared_process((str(submission.path), *paths), paths)
+    key = (str(submission.path), *paths, str(threading.get_ident()))
+    return shared_process(key, paths)
+
+
+def choose_executor(submission: Submission, runs: int, cores: int | None = None) -> str:
+    """The fastest executor for ``runs`` evaluations of ``submission`` on ``cores`` (default:
+    this process's): a reference agent's compiled kernels in the process pool (each run is
+    seconds of computing); a third-party agent whose task replays streamed actions
+    (:mod:`timegen.replay`) in threads of this process, one agent process each (the work is
+    in those processes: nothing to start but them); any other third-party agent serially
+    (timegen steps its env one round trip per action: two such scorers share two cores no
+    faster than one, and a pool worker takes seconds to start)."""
+    if submission.is_reference:
+        return "process"
+    replays = get_task(submission.env_id).replay_entry_point is not None and wire.SPIN
+    return "thread" if replays and runs > 1 and (cores or available_cores()) > 1 else "serial"
 
 
 @functools.cache
@@ -186,8 +207,9 @@ def score_submission(
 
     ``progress`` shows an overall bar on stderr (lifetimes scored, and the steps they lived).
     A third-party agent runs isolated, in one process per submission (:func:`agent_process`).
-    ``executor`` (``serial``, ``process`` or ``ray``, see :mod:`timegen.jobs`) runs the
-    checkpoints' evaluations; the table is the same whichever runs them. Serially, scoring
+    ``executor`` (``serial``, ``process``, ``ray`` or ``thread``, see :mod:`timegen.jobs`;
+    ``auto``: :func:`choose_executor`'s) runs the checkpoints' evaluations; the table is the
+    same whichever runs them. Serially, scoring
     stops at the first misbehaving agent; in parallel, every evaluation already started
     completes. Either way the measured lifetimes are kept and the first error is reported
     (``summary["errors"]`` lists them all). A checkpoint or factory that cannot build its
@@ -226,6 +248,8 @@ def score_submission(
     ]
     reused = sum(r is not None for r in results)
     todo = [i for i, r in enumerate(results) if r is None]
+    if executor == AUTO:
+        executor = choose_executor(submission, len(todo), workers)
 
     bar = _Progress(len(jobs) * protocol.episodes, submission.name, progress)
 

@@ -66,14 +66,17 @@ def positive_seconds(text: str) -> float:
     return value
 
 
-def add_executor_options(parser: Any, work: str) -> None:
+def add_executor_options(parser: Any, work: str, auto: str | None = None) -> None:
     """``--executor``, ``--workers`` and ``--address`` on ``parser`` (a parser or a group);
-    ``work`` names what runs there, for the help text."""
+    ``work`` names what runs there, for the help text. With ``auto`` (what it picks, in
+    words) the choices add ``auto``, the default."""
+    default = "process" if auto is None else "auto"
+    shown = "process, a local pool on all cores" if auto is None else f"auto: {auto}"
     parser.add_argument(
         "--executor",
-        choices=EXECUTOR_CHOICES,
-        default="process",
-        help=f"where {work} run (default: process, a local pool on all cores)",
+        choices=EXECUTOR_CHOICES if auto is None else (*EXECUTOR_CHOICES, "thread", "auto"),
+        default=default,
+        help=f"where {work} run (default: {shown})",
     )
     parser.add_argument(
         "--workers",

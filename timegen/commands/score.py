@@ -28,7 +28,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     parser.add_argument("--progress", action="store_true", help=argparse.SUPPRESS)  # the default
-    add_executor_options(parser, "the checkpoints' evaluations")
+    add_executor_options(
+        parser, "the checkpoints' evaluations",
+        auto="the fastest for the submission (threads of this process for an isolated agent "
+        "that streams its actions, serial for other isolated agents, a pool for reference "
+        "agents)",
+    )  # fmt: skip
 
 
 def _fmt(value: Any, spec: str = ",.1f") -> str:
