@@ -506,3 +506,4 @@ def serve(config: dict[str, Any]) -> None:
 
 if __name__ == "__main__":
     serve(json.loads(sys.argv[1]))
+    os._exit(0)  # its output is complete: skip the interpreter's teardown (0.1-0.2 s)
