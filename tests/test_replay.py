@@ -187,11 +187,11 @@ def test_an_invalid_action_in_the_stream_is_an_error_at_its_step():
 
 def test_auto_picks_threads_for_replayed_agents_and_keeps_the_pool_for_reference_ones(tmp_path):
     third_party = submission(tmp_path, "balancer")
-    assert choose_executor(third_party, runs=6, cores=2) == "thread"
-    assert choose_executor(third_party, runs=6, cores=1) == "serial"
-    assert choose_executor(third_party, runs=1, cores=2) == "serial"
+    assert choose_executor(third_party, runs=6, cores=4) == "thread"
+    assert choose_executor(third_party, runs=6, cores=2) == "serial"
+    assert choose_executor(third_party, runs=1, cores=4) == "serial"
     text = third_party.path.read_text().replace(CARTPOLE, "timegen/CartPole-LongPole-v1")
     third_party.path.write_text(text)
-    assert choose_executor(load_submission(third_party.path), runs=6, cores=2) == "serial"
+    assert choose_executor(load_submission(third_party.path), runs=6, cores=4) == "serial"
     reference = load_submission(SCRIPTED.parents[1] / "leaderboard/submissions/ann-oja-ff.toml")
-    assert choose_executor(reference, runs=6, cores=2) == "process"
+    assert choose_executor(reference, runs=6, cores=4) == "process"

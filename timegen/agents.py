@@ -14,8 +14,10 @@ runtime-checkable :class:`~typing.Protocol`, never against a class or an id):
   action); the scorer records an error there, not a divergence;
 - :class:`RunsLifetimes`: ``run_lifetimes(...)`` runs whole unperturbed lifetimes itself
   (e.g. network, plasticity and physics in one compiled loop) and returns their records, or
-  None for an env it cannot run. The results must equal the rollout's; only in-process
-  agents are asked (an isolated third-party agent cannot report its own lifespan);
+  None for an env it cannot run. The results must equal the rollout's. An isolated
+  third-party agent cannot report its own lifespan: its proxy offers this by replaying the
+  actions its process streams through the task's trusted replay (:mod:`timegen.replay`),
+  so every number still comes from timegen's code;
 - :class:`Freezable`: ``frozen()`` returns the agent's *frozen twin*, the same agent with
   its plasticity switched off (the control every plastic agent is reported beside;
   ``load_agent(..., frozen=True)`` asks for it).

@@ -4,7 +4,10 @@
 :mod:`timegen.agents`); all paths give the same rows:
 
 - an agent that runs whole lifetimes itself (:class:`~timegen.agents.RunsLifetimes`, e.g.
-  a reference agent's compiled CartPole kernel), when it can run the env unperturbed;
+  a reference agent's compiled CartPole kernel, or an isolated agent whose streamed actions
+  timegen replays, :mod:`timegen.replay`), when it can run the env unperturbed; its
+  records may end with an error record (an isolated agent that failed), then
+  :class:`AgentError` is raised;
 - a :class:`~timegen.agents.Batchable` agent: one scalar env per episode, the agent batched
   over the episodes and stepped by the rollout training uses (:mod:`timegen.rollout`); a
   lifetime its batch reports as failed (:class:`~timegen.agents.ReportsFailures`, e.g. an

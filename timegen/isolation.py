@@ -6,8 +6,15 @@ timegen over shared memory (:mod:`timegen.channel`: an observation out and an ac
 cost microseconds, not a pickled pipe message). :func:`build` calls a factory
 (``module:callable``) there and returns an :class:`IsolatedAgent`, a Gymnasium-style agent
 (``reset(seed)``, ``act(obs)``) whose actions come from the child; :func:`isolate` does the
-same with a process of its own. The env always stays in timegen's process, so an agent
-cannot fake its lifespan.
+same with a process of its own. Every number of a lifetime comes from timegen's process,
+so an agent cannot fake its lifespan: the env steps there, or the child steps its own copy
+and timegen replays its actions.
+
+**Streamed.** Where the task offers an action replay (:mod:`timegen.replay`) the proxy runs
+whole lifetimes (:meth:`IsolatedAgent.run_lifetimes`): the child steps its own copy of the
+env and writes every action into a ring in the shared memory
+(:meth:`IsolatedAgent.stream_actions`), at the speed of the agent and env in one process;
+timegen reads the ring every :data:`STREAM_POLL` seconds and replays it.
 
 **Batched.** When the child's agent offers ``batched(n)`` (it is
 :class:`~timegen.agents.Batchable` there: ``batched(n)`` returns an object with

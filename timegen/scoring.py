@@ -108,14 +108,16 @@ def choose_executor(submission: Submission, runs: int, cores: int | None = None)
     """The fastest executor for ``runs`` evaluations of ``submission`` on ``cores`` (default:
     this process's): a reference agent's compiled kernels in the process pool (each run is
     seconds of computing); a third-party agent whose task replays streamed actions
-    (:mod:`timegen.replay`) in threads of this process, one agent process each (the work is
-    in those processes: nothing to start but them); any other third-party agent serially
-    (timegen steps its env one round trip per action: two such scorers share two cores no
-    faster than one, and a pool worker takes seconds to start)."""
+    (:mod:`timegen.replay`) on more than 2 cores in threads of this process, one agent
+    process each (the work is in those processes: nothing to start but them); any other
+    third-party agent serially (on 2 cores the full CartPole protocol of a plain agent
+    scored serially as fast as or faster than in 2 threads, whose agent processes start
+    together; stepped one round trip per action, two scorers share two cores no faster
+    than one, and a pool worker takes seconds to start)."""
     if submission.is_reference:
         return "process"
     replays = get_task(submission.env_id).replay_entry_point is not None and wire.SPIN
-    return "thread" if replays and runs > 1 and (cores or available_cores()) > 1 else "serial"
+    return "thread" if replays and runs > 1 and (cores or available_cores()) > 2 else "serial"
 
 
 @functools.cache

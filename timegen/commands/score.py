@@ -30,9 +30,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--progress", action="store_true", help=argparse.SUPPRESS)  # the default
     add_executor_options(
         parser, "the checkpoints' evaluations",
-        auto="the fastest for the submission (threads of this process for an isolated agent "
-        "that streams its actions, serial for other isolated agents, a pool for reference "
-        "agents)",
+        auto="the fastest for the submission (a pool for reference agents; for isolated agents "
+        "serial, or threads of this process on more than 2 cores when they stream actions)",
     )  # fmt: skip
 
 
