@@ -5,6 +5,8 @@ in timegen's process; lying agents and agents that fail mid-stream cannot change
 """
 
 import re
+import shutil
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -22,6 +24,8 @@ from timegen.scoring import choose_executor, score_submission
 from timegen.submission import load_submission
 
 CARTPOLE = "timegen/CartPole-v1"
+LYING = Path(__file__).parent / "replayed" / "lying_agents.py"
+"""Agents that lie to the replay or fail mid-stream (copied next to ``scripted/``'s)."""
 KW = {"env_id": CARTPOLE, "horizon": 100}
 STEPPED = TaskProtocol(CARTPOLE, (100, 200), episodes=3, max_lifetime=3000, seed=7)
 """Lifetimes of the weak controller end by both causes and by the cap within it."""
@@ -34,8 +38,10 @@ def stepped_in_timegen(monkeypatch):
 
 
 def _submission(tmp_path, entry_point, checkpoints='"100" = []', kwargs=""):
-    """:func:`tests.test_scoring.submission` of any ``module:callable`` of ``scripted/``."""
+    """:func:`tests.test_scoring.submission` of any ``module:callable`` of ``scripted/`` or
+    ``replayed/lying_agents.py``."""
     path = submission(tmp_path, "ENTRY", checkpoints, kwargs).path
+    shutil.copy(LYING, path.parent / "agent")
     path.write_text(path.read_text().replace("scripted_agents:ENTRY", entry_point))
     return load_submission(path)
 

@@ -1,5 +1,7 @@
 """Scripted agents that try to forge their score when their process steps its own env copy
-(timegen's action replay, ``timegen/replay.py``), and agents that fail mid-stream.
+(timegen's action replay, ``timegen/replay.py``), and agents that fail mid-stream. Kept
+apart from ``tests/scripted/`` (whose file list a submission test counts); the tests copy
+this file next to those.
 
 Each factory is called as ``factory(env_id=..., horizon=..., checkpoint=..., **kwargs)``.
 """
