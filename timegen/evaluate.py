@@ -4,7 +4,10 @@
 :mod:`timegen.agents`); all paths give the same rows:
 
 - an agent that runs whole lifetimes itself (:class:`~timegen.agents.RunsLifetimes`, e.g.
-  a reference agent's compiled CartPole kernel), when it can run the env unperturbed;
+  a reference agent's compiled CartPole kernel, or an isolated agent whose streamed actions
+  timegen replays, :mod:`timegen.replay`), when it can run the env unperturbed; its
+  records may end with an error record (an isolated agent that failed), then
+  :class:`AgentError` is raised;
 - a :class:`~timegen.agents.Batchable` agent: one scalar env per episode, the agent batched
   over the episodes and stepped by the rollout training uses (:mod:`timegen.rollout`); a
   lifetime its batch reports as failed (:class:`~timegen.agents.ReportsFailures`, e.g. an
@@ -135,10 +138,22 @@ def evaluate(
     if isinstance(agent, RunsLifetimes) and not perturbed:
         records = agent.run_lifetimes(env_id, horizon, [i["seed"] for i in ids], max_lifetime)
         if records is not None:
-            return make_table(row_from_record(r, **i) for r, i in zip(records, ids, strict=True))
+            return _recorded(records, ids)
     if isinstance(agent, Batchable):
         return _batched(agent, env_id, ids, horizon, max_lifetime, progress, checked)
     return _sequential(agent, env_id, ids, horizon, max_lifetime, progress, checked)
+
+
+def _recorded(records: list[dict[str, Any]], ids: list[dict[str, Any]]) -> pd.DataFrame:
+    """The table of the records ``run_lifetimes`` gave: one per lifetime, or fewer ending
+    with an error record (:class:`AgentError` then, with the table)."""
+    table = make_table(row_from_record(r, **i) for r, i in zip(records, ids, strict=False))
+    errors = [e for e in table["error"] if e] if len(table) else []
+    if len(records) > len(ids) or (len(records) < len(ids) and not errors):
+        raise ValueError(f"run_lifetimes gave {len(records)} records for {len(ids)} lifetimes")
+    if errors:
+        raise AgentError(errors[0], table)
+    return table
 
 
 def _diverged_row(env: gym.Env, step: int, identity: dict[str, Any]) -> dict[str, Any]:

@@ -21,6 +21,7 @@ import hashlib
 import json
 import os
 import sys
+import threading
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -31,17 +32,22 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from timegen import __version__
+from timegen import channel as wire
 from timegen.agents import load_agent
 from timegen.evaluate import AgentError, evaluate
 from timegen.files import make_folder, write_atomic
 from timegen.isolation import AgentProcess, build, close_shared_processes, shared_process
 from timegen.jobs import iter_jobs
 from timegen.lifetimes import make_table, read_table, write_table
+from timegen.parallel import available_cores
 from timegen.protocol import TaskProtocol
 from timegen.submission import Submission, sha256_file
 from timegen.summary import summarize, summary_json
 from timegen.tasks import get_task, task_protocol
 from timegen.text import clean_text
+
+AUTO = "auto"
+"""The executor that :func:`choose_executor` picks for the submission."""
 
 
 @dataclass
@@ -93,12 +99,29 @@ def _agent(submission: Submission, horizon: int, file: Path | None, step_timeout
 
 def agent_process(submission: Submission, writable: Sequence[str] = ()) -> AgentProcess:
     """The process a third-party submission's agents run in: started once per submission
-    (in each executor worker) and reused for its checkpoints and horizons
+    (in each executor worker and thread) and reused for its checkpoints and horizons
     (:func:`timegen.isolation.shared_process`); ``writable``: the folder of its logs, the
     one it may write besides its scratch folder (:mod:`timegen.sandbox`)."""
     folder = submission.agent.get("path")
     paths = [str(submission.path.parent / folder)] if folder else []
-    return shared_process((str(submission.path), *paths), paths, writable)
+    key = (str(submission.path), *paths, str(threading.get_ident()))
+    return shared_process(key, paths, writable)
+
+
+def choose_executor(submission: Submission, runs: int, cores: int | None = None) -> str:
+    """The fastest executor for ``runs`` evaluations of ``submission`` on ``cores`` (default:
+    this process's): a reference agent's compiled kernels in the process pool (each run is
+    seconds of computing); a third-party agent whose task replays streamed actions
+    (:mod:`timegen.replay`) on more than 2 cores in threads of this process, one agent
+    process each (the work is in those processes: nothing to start but them); any other
+    third-party agent serially (on 2 cores the full CartPole protocol of a plain agent
+    scored serially as fast as or faster than in 2 threads, whose agent processes start
+    together; stepped one round trip per action, two scorers share two cores no faster
+    than one, and a pool worker takes seconds to start)."""
+    if submission.is_reference:
+        return "process"
+    replays = get_task(submission.env_id).replay_entry_point is not None and wire.SPIN
+    return "thread" if replays and runs > 1 and (cores or available_cores()) > 2 else "serial"
 
 
 @functools.cache
@@ -248,8 +271,9 @@ def score_submission(
 
     ``progress`` shows an overall bar on stderr (lifetimes scored, and the steps they lived).
     A third-party agent runs isolated, in one process per submission (:func:`agent_process`).
-    ``executor`` (``serial``, ``process`` or ``ray``, see :mod:`timegen.jobs`) runs the
-    checkpoints' evaluations; the table is the same whichever runs them. Serially, scoring
+    ``executor`` (``serial``, ``process``, ``ray`` or ``thread``, see :mod:`timegen.jobs`;
+    ``auto``: :func:`choose_executor`'s) runs the checkpoints' evaluations; the table is the
+    same whichever runs them. Serially, scoring
     stops at the first misbehaving agent; in parallel, every evaluation already started
     completes. Either way the measured lifetimes are kept and the first error is reported
     (``summary["errors"]`` lists them all). A checkpoint or factory that cannot build its
@@ -290,6 +314,8 @@ def score_submission(
     ]
     reused = sum(r is not None for r in results)
     todo = [i for i, r in enumerate(results) if r is None]
+    if executor == AUTO:
+        executor = choose_executor(submission, len(todo), workers)
 
     bar = _Progress(len(jobs) * protocol.episodes, submission.name, progress)
 

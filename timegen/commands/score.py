@@ -29,7 +29,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     parser.add_argument("--progress", action="store_true", help=argparse.SUPPRESS)  # the default
-    add_executor_options(parser, "the checkpoints' evaluations")
+    add_executor_options(
+        parser, "the checkpoints' evaluations",
+        auto="the fastest for the submission (a pool for reference agents; for isolated agents "
+        "serial, or threads of this process on more than 2 cores when they stream actions)",
+    )  # fmt: skip
 
 
 def _fmt(value: Any, spec: str = ",.1f") -> str:
