@@ -15,7 +15,6 @@ task's.
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import json
 import sys
@@ -35,6 +34,7 @@ from timegen.files import write_atomic
 from timegen.isolation import AgentProcess, build, close_shared_processes, shared_process
 from timegen.jobs import iter_jobs
 from timegen.lifetimes import make_table, read_table, write_table
+from timegen.onnx_policy import env_spaces, onnx_agent
 from timegen.protocol import TaskProtocol
 from timegen.submission import Submission, sha256_file
 from timegen.summary import summarize
@@ -66,11 +66,15 @@ def reference_agent(submission: Submission, checkpoint: Path, horizon: int) -> A
 
 def _agent(submission: Submission, horizon: int, file: Path | None, step_timeout: float,
            log: Path | None = None) -> Any:  # fmt: skip
-    """The agent of one checkpoint: a reference agent, or third-party code built in the
-    submission's agent process (:func:`agent_process`; its output kept in ``log``, else
-    dropped)."""
+    """The agent of one checkpoint: a reference agent, or third-party code (an ONNX policy's
+    too, :mod:`timegen.onnx_policy`) built in the submission's agent process
+    (:func:`agent_process`; its output kept in ``log``, else dropped)."""
     if submission.is_reference:
         return reference_agent(submission, file, horizon)
+    if submission.is_onnx:
+        return onnx_agent(agent_process(submission), file, submission.env_id, horizon,
+                          submission.agent.get("state"), name=submission.name,
+                          step_timeout=step_timeout, log=log)  # fmt: skip
     kwargs = {
         "env_id": get_task(submission.env_id).trained_on,  # the task it was trained on
         "horizon": horizon,
@@ -97,13 +101,8 @@ def agent_process(submission: Submission) -> AgentProcess:
     return shared_process((str(submission.path), *paths), paths)
 
 
-@functools.cache
 def _action_space(env_id: str) -> gym.Space:
-    env = gym.make(env_id)
-    try:
-        return env.action_space
-    finally:
-        env.close()
+    return env_spaces(env_id)[1]
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,20 @@ callable, and ``requirements``, extra pip requirements). The callable is called 
 subprocess and must return an object with ``reset(seed)`` and ``act(obs)``. For such an
 agent an empty checkpoint list (``"100" = []``) means one run without a checkpoint file.
 
+A policy exported to ONNX needs no code: ``onnx = "policy.onnx"`` in ``[agent]`` (a file
+in the submission's tree) is the model of every horizon whose checkpoint list is empty, and
+the ``.onnx`` files listed under a horizon are the models of its runs (``onnx = true``: every
+horizon lists its own). Its conventions (observation input, action output, recurrent
+``state = {"h_in" = "h_out"}``) are those of :mod:`timegen.onnx_policy`; it runs through
+onnxruntime in the same isolated process as any third-party agent. Example::
+
+    [agent]
+    onnx = "lin.onnx"
+
+    [checkpoints]
+    "100" = []                        # lin.onnx, one run
+    "200" = ["ppo-h200-s0.onnx", "ppo-h200-s1.onnx"]
+
 **Bounds.** A file has at most :data:`MAX_FILE_BYTES`, a horizon at most
 :data:`MAX_RUNS_PER_HORIZON` runs, the whole submission at most :data:`MAX_LIFETIMES`
 lifetimes to score (runs × the protocol's episodes) and :data:`MAX_REQUIREMENTS`
@@ -70,8 +84,11 @@ from timegen.tasks import TASKS, task_protocol
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
 TOP_LEVEL = {"name", "authors", "env_id", "description", "protocol", "agent", "checkpoints"}
 AGENT_KEYS = {
-    "kind", "topology", "neuron", "frozen", "entry_point", "path", "kwargs", "requirements"
+    "kind", "topology", "neuron", "frozen", "entry_point", "path", "kwargs", "requirements",
+    "onnx", "state",
 }  # fmt: skip
+ONNX_KEYS = {"onnx", "state"}
+"""The ``[agent]`` keys of an ONNX policy (it has no code, kwargs or requirements)."""
 
 MAX_FILE_BYTES = 256 * 1024
 """Largest submission file (a full CartPole submission with 3 runs per horizon is ~2 kB)."""
@@ -84,6 +101,8 @@ MAX_REQUIREMENTS = 20
 """Most extra pip requirements of a third-party agent."""
 MAX_REQUIREMENT_CHARS = 200
 """Longest requirement string."""
+MAX_MODEL_BYTES = 64 * 1024 * 1024
+"""Largest ONNX model file (a CartPole PPO policy is ~40 kB)."""
 MAX_PROBLEMS = 50
 """Problems listed for one file (then a line saying how many more)."""
 
@@ -125,6 +144,11 @@ class Submission:
     def is_reference(self) -> bool:
         """True for an installed agent kind (``kind = ...``), False for third-party code."""
         return "kind" in self.agent
+
+    @property
+    def is_onnx(self) -> bool:
+        """True for a policy exported to ONNX (``onnx = ...``, :mod:`timegen.onnx_policy`)."""
+        return "onnx" in self.agent
 
     @property
     def is_frozen(self) -> bool:
@@ -306,9 +330,14 @@ def _check_agent(agent: Any, base: Path, root: Path, problem: Problem) -> None:
         return
     for key in sorted(set(agent) - AGENT_KEYS):
         problem("agent", key, f"unknown field {key!r}; allowed: {', '.join(sorted(AGENT_KEYS))}")
-    has_kind, has_entry = "kind" in agent, "entry_point" in agent
-    if has_kind == has_entry:
-        problem("agent", None, "give exactly one of kind (a reference agent) or entry_point")
+    has_kind, has_entry, has_onnx = "kind" in agent, "entry_point" in agent, "onnx" in agent
+    if has_kind + has_entry + has_onnx != 1:
+        problem("agent", None, "give exactly one of kind (a reference agent), entry_point "
+                "(third-party code) or onnx (a policy exported to ONNX)")  # fmt: skip
+    if has_onnx:
+        _check_onnx(agent, base, root, problem)
+    elif "state" in agent:
+        problem("agent", "state", "state names an ONNX policy's state tensors; it needs onnx")
     if has_kind and agent["kind"] not in agent_kinds():
         problem(
             "agent", "kind", f"unknown kind {agent['kind']!r}; choose from {sorted(agent_kinds())}"
@@ -329,6 +358,54 @@ def _check_agent(agent: Any, base: Path, root: Path, problem: Problem) -> None:
         problem("agent", "topology", "topology must be 'ff' or 'rnn'")
     if agent.get("neuron", "lif") not in ("lif", "if"):
         problem("agent", "neuron", "neuron must be 'lif' or 'if'")
+
+
+def _check_onnx(agent: dict[str, Any], base: Path, root: Path, problem: Problem) -> None:
+    """``onnx``: a model file in the tree (or ``true``); ``state``: input -> output names."""
+    for key in sorted(set(agent) & AGENT_KEYS - ONNX_KEYS):
+        problem("agent", key, f"{key} is not for an ONNX policy, which takes only "
+                f"{', '.join(sorted(ONNX_KEYS))}")  # fmt: skip
+    model = agent["onnx"]
+    if model is not True:
+        _check_model_file(model, base, root, lambda why: problem("agent", "onnx", why))
+    state = agent.get("state", {})
+    if not (isinstance(state, dict) and all(
+        isinstance(k, str) and isinstance(v, str) and k and v for k, v in state.items()
+    )):  # fmt: skip
+        problem("agent", "state", 'state must be a table of input = output names, e.g. '
+                '{ h_in = "h_out", c_in = "c_out" }')  # fmt: skip
+
+
+def _check_model_file(name: Any, base: Path, root: Path, problem: Callable[[str], None]) -> None:
+    """An ONNX model file: a path in the tree to a file of at most MAX_MODEL_BYTES."""
+    if not isinstance(name, str) or not name:
+        problem("onnx must be the model file, relative to the submission file (or true: "
+                "every horizon lists its own models)")  # fmt: skip
+        return
+    file, why = resolve_inside(name, base, [root])
+    if file is None:
+        problem(str(why))
+    elif not file.is_file():
+        problem(f"ONNX model not found: {name!r}")
+    elif _too_large(file, name):
+        problem(_too_large(file, name))
+
+
+def _too_large(file: Path, name: str) -> str:
+    """Why the ONNX model ``file`` is too large ('' when it is not)."""
+    size = file.stat().st_size
+    if size <= MAX_MODEL_BYTES:
+        return ""
+    return f"{name!r} has {size:,} bytes; an ONNX model has at most {MAX_MODEL_BYTES:,}"
+
+
+def _default_model(agent: Any, base: Path, root: Path) -> Path | None:
+    """The ``onnx`` model of an ONNX policy's horizons without files (None: none)."""
+    model = agent.get("onnx") if isinstance(agent, dict) else None
+    if not isinstance(model, str):
+        return None
+    file, _ = resolve_inside(model, base, [root])
+    return file if file is not None and file.is_file() else None
 
 
 def _check_frozen(frozen: Any, reference: bool, problem: Problem) -> None:
@@ -403,6 +480,8 @@ def _check_checkpoints(table: Any, base: Path, root: Path, env_id: str | None, a
         return out
     task = TASKS[env_id] if env_id is not None else None
     reference = isinstance(agent, dict) and "kind" in agent
+    onnx = isinstance(agent, dict) and "onnx" in agent
+    model = _default_model(agent, base, root) if onnx else None
     roots = [root, *shipped_folders(agent.get("kind"))] if reference else [root]
     runs = 0
     for key, files in table.items():
@@ -423,6 +502,9 @@ def _check_checkpoints(table: Any, base: Path, root: Path, env_id: str | None, a
         runs += max(1, len(files))
         if reference and not files:
             problem("checkpoints", key, "a reference agent needs at least one checkpoint file")
+        if onnx and not files and agent.get("onnx") is True:
+            problem("checkpoints", key, "no ONNX model for this horizon: list its files, or "
+                    'give [agent] onnx = "policy.onnx" for the horizons without')  # fmt: skip
         if len(files) > MAX_RUNS_PER_HORIZON:
             problem(
                 "checkpoints",
@@ -437,9 +519,11 @@ def _check_checkpoints(table: Any, base: Path, root: Path, env_id: str | None, a
                 problem("checkpoints", key, str(why))
             elif not file.is_file():
                 problem("checkpoints", key, f"checkpoint not found: {name!r}")
+            elif onnx and _too_large(file, name):
+                problem("checkpoints", key, _too_large(file, name))
             else:
                 resolved.append(file)
-        out[horizon] = tuple(resolved)
+        out[horizon] = tuple(resolved) or ((model,) if model is not None else ())
     if task is not None and runs * task.episodes > MAX_LIFETIMES:
         total = runs * task.episodes
         problem(

@@ -14,6 +14,11 @@ be scored on. ``--frozen`` evaluates the checkpoint's *frozen twin* instead: the
 with every plasticity rate set to 0 (:meth:`timegen.baselines.agents.PlasticAgent.frozen`),
 named e.g. ``ann-oja-ff (frozen)``, on the same seeds, so the two runs show what plasticity
 does. Nothing is written.
+
+A policy exported to ONNX (``timegen evaluate policy.onnx --env ID --horizon H``, with
+``--state IN=OUT`` per recurrent state tensor) runs the same way, through onnxruntime in an
+isolated agent process as scoring runs it (:mod:`timegen.onnx_policy`); an ONNX file
+records neither its task nor its horizon, so both are required.
 """
 
 from __future__ import annotations
@@ -32,7 +37,8 @@ from timegen import ends
 from timegen.agents import AgentLoadError, load_agent
 from timegen.baselines.checkpoint import Checkpoint, CheckpointError, load_checkpoint
 from timegen.commands.options import nonnegative_int, positive_int
-from timegen.evaluate import evaluate
+from timegen.evaluate import AgentError, evaluate
+from timegen.isolation import AgentCrashed, AgentProcess
 from timegen.protocol import TaskProtocol
 from timegen.tasks import Task, get_task
 
@@ -43,8 +49,18 @@ HELP = "evaluate one trained checkpoint uncapped and print its lifetimes and hea
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``timegen evaluate``."""
     parser.add_argument(
-        "checkpoint", type=Path, help="a reference agent's .npz (from timegen train)"
-    )
+        "checkpoint", type=Path,
+        help="a reference agent's .npz (from timegen train), or a policy exported to .onnx",
+    )  # fmt: skip
+    parser.add_argument(
+        "--horizon", type=positive_int, default=None, metavar="H",
+        help="an ONNX policy's training horizon (required for .onnx; an .npz records its own)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--state", action="append", default=[], metavar="IN=OUT",
+        help="a recurrent ONNX policy's state input and the output of its next value "
+        "(repeat per state tensor); zeroed at each lifetime",
+    )  # fmt: skip
     parser.add_argument(
         "--episodes", type=positive_int, default=None, metavar="N",
         help="uncapped lifetimes to run (default: the task protocol's, 5 for CartPole)",
@@ -88,8 +104,74 @@ def _task_for(checkpoint: Checkpoint, env: str | None) -> Task:
     return task
 
 
+def _protocol(task: Task, horizon: int, args: argparse.Namespace) -> TaskProtocol:
+    """The task's protocol at one horizon, with the options' episodes, cap and seed."""
+    return replace(
+        task.protocol,
+        horizons=(horizon,),
+        episodes=args.episodes or task.episodes,
+        max_lifetime=args.max_lifetime or task.max_lifetime,
+        seed=task.protocol.seed if args.seed is None else args.seed,
+    )
+
+
+def _state_pairs(pairs: list[str]) -> dict[str, str]:
+    """``--state IN=OUT`` options as ``{IN: OUT}``; ValueError for a malformed one."""
+    state = {}
+    for pair in pairs:
+        name, sep, out = pair.partition("=")
+        if not (sep and name and out):
+            raise ValueError(f"--state {pair!r}: give the state input and its output, IN=OUT")
+        state[name] = out
+    return state
+
+
+def run_onnx(args: argparse.Namespace) -> int:
+    """``timegen evaluate policy.onnx --env ID --horizon H``: the ONNX policy, isolated."""
+    from timegen.onnx_policy import onnx_agent  # deferred: onnxruntime's session, .onnx only
+
+    if args.env is None or args.horizon is None:
+        return _fail(f"{args.checkpoint}: an ONNX file records neither its task nor its "
+                     "training horizon; give --env ID and --horizon H")  # fmt: skip
+    if args.frozen:
+        return _fail("--frozen is for a reference agent's checkpoint; an ONNX policy has no "
+                     "plasticity timegen could switch off")  # fmt: skip
+    if not args.checkpoint.is_file():
+        return _fail(f"{args.checkpoint}: file not found")
+    try:
+        task, state = get_task(args.env), _state_pairs(args.state)
+    except ValueError as exc:
+        return _fail(str(exc))
+    start = time.perf_counter()
+    protocol = _protocol(task, args.horizon, args)
+    name = args.checkpoint.stem
+    with AgentProcess() as process:
+        try:
+            agent = onnx_agent(process, args.checkpoint.resolve(), task.trained_on,
+                               args.horizon, state, name=name)  # fmt: skip
+        except AgentCrashed as exc:
+            return _fail(str(exc).splitlines()[0])
+        print(f"{args.checkpoint}: ONNX policy at H = {args.horizon}; {protocol.episodes} "
+              f"lifetimes on {task.id} (seeds {protocol.seed}.."
+              f"{protocol.seed + protocol.episodes - 1}), each capped at "
+              f"{protocol.max_lifetime:,} steps ...", flush=True)  # fmt: skip
+        try:
+            table = evaluate(agent, task.id, args.horizon, protocol.episodes, protocol.seed,
+                             protocol.max_lifetime, name=name)  # fmt: skip
+        except AgentError as exc:
+            table = exc.table
+    print(format_report(table, task, protocol))
+    print(f"wall time {time.perf_counter() - start:.1f} s")
+    return 1 if table["error"].fillna("").astype(bool).any() else 0
+
+
 def run(args: argparse.Namespace) -> int:
     """Load, evaluate, print; exit 2 for a file or option that cannot be used."""
+    if args.checkpoint.suffix == ".onnx":
+        return run_onnx(args)
+    if args.horizon is not None or args.state:
+        return _fail("--horizon and --state are for an ONNX policy; a checkpoint records its "
+                     "training horizon")  # fmt: skip
     start = time.perf_counter()
     try:
         checkpoint = load_checkpoint(args.checkpoint)
@@ -100,13 +182,7 @@ def run(args: argparse.Namespace) -> int:
     if horizon is None:
         return _fail(f"{args.checkpoint}: records no training horizon, so L/H is undefined "
                      "(checkpoints written by timegen train record it)")  # fmt: skip
-    protocol = replace(
-        task.protocol,
-        horizons=(horizon,),
-        episodes=args.episodes or task.episodes,
-        max_lifetime=args.max_lifetime or task.max_lifetime,
-        seed=task.protocol.seed if args.seed is None else args.seed,
-    )
+    protocol = _protocol(task, horizon, args)
     kind = checkpoint.spec.kind
     try:
         agent = load_agent(kind, args.checkpoint, task.trained_on, horizon, frozen=args.frozen)

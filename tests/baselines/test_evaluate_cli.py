@@ -180,3 +180,27 @@ def test_parameters_that_diverge_at_once_are_diverged_lifetimes_not_a_crash(
     assert code == 0
     assert [(r[2], r[-1]) for r in rows] == [("0", "diverged at step 0")] * 2
     assert "ends: diverged 2" in out.splitlines()
+
+
+def test_an_onnx_policy_is_evaluated_with_the_lifespans_of_gymnasium(tmp_path, capsys):
+    from tests import onnx_models
+    from tests.controllers import WEAK_GAINS, lifespan_on_gymnasium
+
+    model = onnx_models.linear_logits(tmp_path / "lin.onnx", WEAK_GAINS)
+    options = ["--horizon", "100", "--episodes", "2", "--max-lifetime", "3000", "--seed", "1"]
+    code, rows, out = evaluate(capsys, model, "--env", "timegen/CartPole-v1", *options)
+    assert code == 0 and "ONNX policy at H = 100" in out
+    expected = [lifespan_on_gymnasium(WEAK_GAINS, seed, cap=3000) for seed in (1, 2)]
+    assert [int(row[2]) for row in rows] == expected
+
+
+def test_an_onnx_policy_needs_its_task_and_horizon(tmp_path, capsys):
+    from tests import onnx_models
+
+    model = onnx_models.unknown_op(tmp_path / "op.onnx")
+    assert main(["evaluate", str(model), "--env", "timegen/CartPole-v1"]) == 2
+    assert "give --env ID and --horizon H" in capsys.readouterr().err
+    assert main(["evaluate", str(model), "--env", "timegen/CartPole-v1", "--horizon", "100"]) == 2
+    assert "op.onnx: onnxruntime cannot load this model" in capsys.readouterr().err
+    assert main(["evaluate", str(CARTPOLE_H100), "--horizon", "100"]) == 2
+    assert "--horizon and --state are for an ONNX policy" in capsys.readouterr().err

@@ -52,12 +52,15 @@ def fmt_estimate(summary: Mapping[str, Any], name: str, ci: bool = True) -> str:
 def agent_label(entry: Entry) -> str:
     """A readable name of the agent: a reference kind with its topology and neuron, and
     ``frozen`` for a frozen twin (``ann-abcd (ff)``, ``ann-abcd (ff, frozen)``), or
-    third-party code by its module (``linear_controller (third-party)``)."""
+    third-party code by its module (``linear_controller (third-party)``, ``ONNX policy
+    (third-party)``)."""
     agent = entry.submission.agent
     if "kind" in agent:
         details = [str(agent[k]) for k in ("topology", "neuron") if agent.get(k)]
         details += ["frozen"] if entry.submission.is_frozen else []
         return f"{agent['kind']} ({', '.join(details)})" if details else str(agent["kind"])
+    if entry.submission.is_onnx:
+        return "ONNX policy (third-party)"
     module = str(agent.get("entry_point", "?")).split(":")[0]
     return f"{module} (third-party)"
 

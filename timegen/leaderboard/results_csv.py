@@ -49,9 +49,10 @@ CSV_COLUMNS: tuple[str, ...] = (
 
 
 def agent_id(entry: Entry) -> str:
-    """The agent exactly as the submission names it: a reference kind or an entry point."""
+    """The agent exactly as the submission names it: a reference kind, an entry point or
+    ``onnx`` (a policy exported to ONNX)."""
     agent = entry.submission.agent
-    return str(agent.get("kind") or agent.get("entry_point") or "")
+    return str(agent.get("kind") or agent.get("entry_point") or ("onnx" if "onnx" in agent else ""))
 
 
 def ends_field(summary: dict[str, Any]) -> str:
