@@ -95,3 +95,15 @@ def unknown_op(path: Path) -> Path:
     """A graph with an operator no runtime has (``NoSuchOp``)."""
     return save(path, [helper.make_node("NoSuchOp", ["obs"], ["logits"])],
                 [_value("obs", ["batch", 4])], [_value("logits", ["batch", 2])])  # fmt: skip
+
+
+def constant_logits(path: Path, action: int, n: int = 2) -> Path:
+    """Logits ``obs @ 0 + onehot(action)``: always ``action``, by a margin of 1."""
+    bias = np.zeros((1, n), np.float32)
+    bias[0, action] = 1.0
+    nodes = [helper.make_node("MatMul", ["obs", "W"], ["zero"]),
+             helper.make_node("Add", ["zero", "B"], ["logits"])]  # fmt: skip
+    constants = [numpy_helper.from_array(np.zeros((4, n), np.float32), "W"),
+                 numpy_helper.from_array(bias, "B")]  # fmt: skip
+    return save(path, nodes, [_value("obs", ["batch", 4])], [_value("logits", ["batch", n])],
+                constants)  # fmt: skip

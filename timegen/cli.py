@@ -24,10 +24,11 @@ COMMANDS: dict[str, str] = {
     "envs": "timegen.commands.envs",
     "score": "timegen.commands.score",
     "leaderboard": "timegen.commands.leaderboard",
+    "train-rl": "timegen.commands.train_rl",
 }
 """The core's subcommands: name -> module."""
 
-ORDER = ("envs", "train", "score", "evaluate", "reproduce", "leaderboard")
+ORDER = ("envs", "train", "train-rl", "score", "evaluate", "reproduce", "leaderboard")
 """The order of ``timegen --help`` (commands not listed follow, by name)."""
 
 

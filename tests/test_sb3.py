@@ -1,0 +1,79 @@
+"""``timegen train-rl``: Stable-Baselines3 training at a horizon, ONNX export and the check
+that ONNX and SB3 act alike. Skipped (saying why) without the extra ``timegen[sb3]``."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+
+import numpy as np
+import pytest
+
+from timegen.cli import main
+
+MISSING = [m for m in ("stable_baselines3", "sb3_contrib", "torch")
+           if importlib.util.find_spec(m) is None]  # fmt: skip
+pytestmark = pytest.mark.skipif(
+    bool(MISSING),
+    reason=f"the SB3 training path needs the extra timegen[sb3] ({', '.join(MISSING)} not "
+    'installed): pip install -e ".[sb3]"',
+)
+
+
+def test_hyperparameters_are_the_zoos_on_cartpole_and_sb3s_elsewhere():
+    from timegen.sb3 import CARTPOLE_ZOO, hyperparameters
+
+    assert hyperparameters("ppo", "timegen/CartPole-v1") == {"n_envs": 8, **CARTPOLE_ZOO}
+    assert hyperparameters("ppo", "timegen/CartPole-LongPole-v1")["n_steps"] == 32  # base task
+    assert hyperparameters("ppo", "timegen/Hopper-v5") == {"n_envs": 8}
+    assert hyperparameters("sac", "timegen/InvertedPendulum-v5") == {"n_envs": 1}
+
+
+@pytest.mark.slow  # 6-20 s each (torch's import, a training, an export): run with -m slow
+@pytest.mark.parametrize(
+    ("algo", "env", "state"),
+    [
+        ("ppo", "timegen/CartPole-v1", {}),
+        ("recurrent-ppo", "timegen/CartPole-v1", {"h_in": "h_out", "c_in": "c_out"}),
+        ("sac", "timegen/InvertedPendulum-v5", {}),
+    ],
+)
+def test_train_rl_exports_an_onnx_policy_that_acts_as_sb3_does(tmp_path, algo, env, state):
+    """A tiny budget: the command trains at H, writes ONNX + model + record, and its check
+    compared SB3's and the ONNX policy's actions on the sample observations."""
+    args = ["train-rl", "--algo", algo, "--env", env, "--horizon", "50", "--seed", "3",
+            "--timesteps", "256", "--out", str(tmp_path), "--no-progress"]  # fmt: skip
+    assert main(args) == 0
+    stem = f"{algo}-h50-s3"
+    assert (tmp_path / f"{stem}.onnx").is_file() and (tmp_path / f"{stem}.zip").is_file()
+    record = json.loads((tmp_path / f"{stem}.json").read_text())
+    assert record["config"]["horizon"] == 50 and record["state"] == state
+    assert record["check"]["compared"] > 0
+    assert main(args) == 0  # resumable: the second call skips the finished run
+
+
+def test_training_envs_are_truncated_at_the_horizon(tmp_path):
+    from timegen.sb3 import RLConfig, make_envs
+
+    envs = make_envs(RLConfig("ppo", "timegen/CartPole-v1", horizon=7, out=str(tmp_path)), 2)
+    envs.reset()
+    for _ in range(6):
+        _, _, dones, _ = envs.step(np.ones(2, dtype=np.int64) * np.array([0, 1]))
+        assert not dones.any()
+    _, _, dones, infos = envs.step(np.array([0, 1]))
+    assert dones.all() and all(info["TimeLimit.truncated"] for info in infos)
+
+
+def test_a_mismatching_export_fails_loudly(tmp_path):
+    """An ONNX file that is not the model's policy (here: a constant action, the one SB3
+    takes least often) is refused by the check, naming the step and both actions."""
+    from tests.onnx_models import constant_logits
+    from timegen.sb3 import ExportMismatch, RLConfig, check_export, sample_observations, train
+
+    config = RLConfig("ppo", "timegen/CartPole-v1", horizon=50, timesteps=256, out=str(tmp_path))
+    model = train(config, progress=False)
+    obs, alive = sample_observations(config, model, lifetimes=4, steps=50)
+    expected = model.predict(obs[alive], deterministic=True)[0]
+    wrong = constant_logits(tmp_path / "wrong.onnx", int(expected.mean() < 0.5))
+    with pytest.raises(ExportMismatch, match=r"at step \d+, lifetime \d+, SB3 acts"):
+        check_export(model, wrong, {}, obs, alive)
