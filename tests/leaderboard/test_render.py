@@ -78,7 +78,9 @@ def test_ranking_rule_prose_is_made_of_the_headline_facts():
 def test_entries_link_to_their_file_and_results_and_show_description_and_agent():
     third = {"entry_point": "linear_controller:make_agent", "path": "../agents"}
     described = "trained by `timegen reproduce cartpole --out runs/x` (seeds 0, 1)"
-    readme, page = render([entry("ref", description=described), entry("mine", agent=third)])
+    readme, page = render([entry("ref", description=described), entry("mine", agent=third),
+                           entry("ppo", agent={"onnx": True})])  # fmt: skip
+    assert "| ONNX policy (third-party) |" in readme
     row = next(line for line in readme.splitlines() if "[ref](" in line)
     assert "[ref](submissions/ref.toml) · [results](results/ref/)" in row
     assert "<br>trained by <code>timegen reproduce cartpole --out runs/x</code> (seeds" in row
