@@ -102,7 +102,7 @@ MAX_REQUIREMENTS = 20
 MAX_REQUIREMENT_CHARS = 200
 """Longest requirement string."""
 MAX_MODEL_BYTES = 64 * 1024 * 1024
-"""Largest ONNX model file (a CartPole PPO policy is ~40 kB)."""
+"""Largest ONNX model file (a CartPole PPO policy, 64-64 MLP, is 20 kB)."""
 MAX_PROBLEMS = 50
 """Problems listed for one file (then a line saying how many more)."""
 
