@@ -151,6 +151,7 @@ def make_envs(config: RLConfig, n_envs: int) -> Any:
 
 def train(config: RLConfig, progress: bool = True) -> Any:
     """Train one agent of ``config`` (seeded, one torch thread) and return the SB3 model."""
+    cls = algorithm_class(config.algo)  # first: a missing extra is an ImportError naming it
     import torch  # deferred: the optional extra timegen[sb3]
     from stable_baselines3.common.callbacks import BaseCallback  # deferred: timegen[sb3]
 
@@ -171,7 +172,6 @@ def train(config: RLConfig, progress: bool = True) -> Any:
             self.bar.close()
 
     torch.set_num_threads(1)
-    cls = algorithm_class(config.algo)
     params = {**hyperparameters(config.algo, config.env), **config.extra}
     n_envs = config.n_envs or params.pop("n_envs")
     params.pop("n_envs", None)
