@@ -4,7 +4,7 @@
 # timegen.sb3.CARTPOLE_ZOO), a rule fixed before any result. Needs `pip install -e ".[sb3]"`.
 # Sequential and resumable: a run whose ONNX file exists is skipped, so rerun after a stop.
 # Order: PPO first, seed-major (each seed at every horizon before the next), then recurrent PPO
-# the same way (at tiny budgets recurrent PPO trained roughly ten times slower per step).
+# the same way (a recurrent-PPO run took 466-1,781 s here, a PPO run 142-420 s).
 set -uo pipefail
 OUT=${OUT:-leaderboard/agents/rl}
 TIMEGEN=${TIMEGEN:-timegen}
