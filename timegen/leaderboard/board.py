@@ -103,6 +103,8 @@ def cached_summary(
     found = verified(out.parent, out.name, manifest)
     if not isinstance(found, Evidence):
         return None, f"its stored result is not reused: {found}"
+    if record.get("submission") is None:  # a record from before the manifest named its owner
+        manifest.record(out.name, {**record, "submission": submission.path.name})
     summary = summary_of(found, submission)
     text = summary_json(summary)
     path = out / "summary.json"
