@@ -22,8 +22,12 @@ import time
 from pathlib import Path
 
 from timegen import leaderboard
-from timegen.commands.options import add_executor_options, executor_problem, positive_seconds
-from timegen.files import OutputError
+from timegen.commands.options import (
+    add_executor_options,
+    executor_problem,
+    exits_on_output_error,
+    positive_seconds,
+)
 from timegen.leaderboard.pull_request import results_changes
 
 HELP = "validate submissions and build the leaderboard"
@@ -113,17 +117,10 @@ def _say(message: str) -> None:
     print(message, file=sys.stderr, flush=True)
 
 
+@exits_on_output_error("")
 def _build(args: argparse.Namespace) -> int:
     """Build the board (exit 1 with a line naming the path when a file of it cannot be
     written: a read-only folder, a full disk)."""
-    try:
-        return _build_board(args)
-    except OutputError as exc:
-        print(f"error: {exc.strerror}", file=sys.stderr)
-        return 1
-
-
-def _build_board(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     if not (args.root / "submissions").is_dir():
         print(f"error: {args.root / 'submissions'} is not a folder", file=sys.stderr)

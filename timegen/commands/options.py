@@ -17,11 +17,13 @@ from __future__ import annotations
 import argparse
 import ast
 import dataclasses
+import functools
 import importlib.util
 import inspect
 import itertools
 import math
 import re
+import sys
 import textwrap
 import typing
 from collections.abc import Callable, Collection, Mapping, Sequence
@@ -64,6 +66,27 @@ def positive_seconds(text: str) -> float:
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"must be a finite number of seconds > 0, got {text!r}")
     return value
+
+
+def exits_on_output_error(
+    prefix: str,
+) -> Callable[[Callable[[argparse.Namespace], int]], Callable[[argparse.Namespace], int]]:
+    """Decorator of a command: an output file that cannot be written (a read-only folder, a
+    full disk: :class:`timegen.files.OutputError`) is one line naming the path, exit 1."""
+    from timegen.files import OutputError
+
+    def decorate(command: Callable[[argparse.Namespace], int]):
+        @functools.wraps(command)
+        def run(args: argparse.Namespace) -> int:
+            try:
+                return command(args)
+            except OutputError as exc:
+                print(f"{prefix}error: {exc.strerror}", file=sys.stderr)
+                return 1
+
+        return run
+
+    return decorate
 
 
 def add_executor_options(parser: Any, work: str, auto: str | None = None) -> None:

@@ -11,8 +11,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from timegen.commands.options import add_executor_options, executor_problem, positive_seconds
-from timegen.files import OutputError
+from timegen.commands.options import (
+    add_executor_options,
+    executor_problem,
+    exits_on_output_error,
+    positive_seconds,
+)
 
 HELP = "score a submission for generalisation to time"
 """One line for ``timegen --help``."""
@@ -91,17 +95,10 @@ def format_summary(summary: dict[str, Any]) -> str:
     return "\n".join([*lines, note] if note else lines)
 
 
+@exits_on_output_error("timegen score: ")
 def run(args: argparse.Namespace) -> int:
     """Validate, score, write the results, print the table (exit 1 with a line naming the
     path when an output file cannot be written: a read-only folder, a full disk)."""
-    try:
-        return _score(args)
-    except OutputError as exc:
-        print(f"timegen score: error: {exc.strerror}", file=sys.stderr)
-        return 1
-
-
-def _score(args: argparse.Namespace) -> int:
     from timegen import scoring  # deferred: scipy, matplotlib; fast --help
     from timegen import submission as files  # deferred with it
 
