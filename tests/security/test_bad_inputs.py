@@ -265,3 +265,22 @@ def test_a_board_on_a_full_disk_names_the_path_and_keeps_finished_files(tmp_path
     assert f"error: cannot write {root}" in err and "No space left on device" in err
     kept = {p: p.read_bytes() for p in before if p.name != "hostile.toml"}
     assert kept == {p: b for p, b in before.items() if p.name != "hostile.toml"}
+
+
+def test_an_entry_scored_before_the_manifest_named_owners_keeps_its_name(tmp_path):
+    """A manifest record without its submission file (written before the build recorded it)
+    gets it at the next build that serves the entry from the cache; a newcomer reusing the
+    name is then refused as for any entry."""
+    root = board_with(tmp_path, GAINS)
+    (root / "agent" / "gains.json").write_text(json.dumps(BALANCING))
+    assert build(root, protocols={CARTPOLE: TINY}, figures=False).ok
+    manifest = root / "results" / "MANIFEST.json"
+    data = json.loads(manifest.read_text())
+    del data["entries"]["hostile"]["submission"]
+    manifest.write_text(json.dumps(data))
+    (entry,) = build(root, protocols={CARTPOLE: TINY}, figures=False).entries
+    assert entry.status == "cached"
+    assert json.loads(manifest.read_text())["entries"]["hostile"]["submission"] == "hostile.toml"
+    submission_file(root / "submissions", "hostile:make", path="../agent", file="intruder")
+    (entry,) = build(root, protocols={CARTPOLE: TINY}, figures=False).entries
+    assert entry.status == "cached" and entry.submission.path.name == "hostile.toml"
