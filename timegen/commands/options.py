@@ -29,6 +29,7 @@ import typing
 from collections.abc import Callable, Collection, Mapping, Sequence
 from typing import Any
 
+from timegen.files import OutputError
 from timegen.parallel import EXECUTORS
 
 EXECUTOR_CHOICES = EXECUTORS
@@ -73,8 +74,6 @@ def exits_on_output_error(
 ) -> Callable[[Callable[[argparse.Namespace], int]], Callable[[argparse.Namespace], int]]:
     """Decorator of a command: an output file that cannot be written (a read-only folder, a
     full disk: :class:`timegen.files.OutputError`) is one line naming the path, exit 1."""
-    from timegen.files import OutputError
-
     def decorate(command: Callable[[argparse.Namespace], int]):
         @functools.wraps(command)
         def run(args: argparse.Namespace) -> int:
