@@ -133,22 +133,24 @@ def test_a_tampered_env_copy_cannot_lengthen_a_lifetime(tmp_path):
 
 def test_an_agent_that_reports_its_own_lifespan_is_not_believed(tmp_path):
     """In its fifth ``act`` it writes END marks for every lifetime into the ring and replies
-    OK with a lifespan of its own. No row takes its numbers: either timegen read the forged
-    marks (the first mark is an error after the 4 actions it had streamed), or the stream's
-    own next writes replaced them first (a race the agent does not control), and the rows
-    are the honest replay of its actions."""
+    OK with a lifespan of its own. No row takes its numbers. How it is caught depends on a
+    race the agent does not control: timegen reads the forged marks (an error after the 4
+    actions streamed), or sees its early OK (an error where the replay had got to), or the
+    stream's own next writes replace the marks first (the honest replay of its actions).
+    Every row before an error is the honest one, and the error row ends no later."""
     sub = _submission(tmp_path, "lying_agents:claims_lifespan")
     result = score_submission(sub, protocol=SMALL)
-    assert (result.table["lifespan"] < 1_000_000).all()
-    assert result.table["total_return"].max() < 1e6
-    row = result.table.iloc[0]
-    if row["end"] == "error":
-        assert len(result.table) == 1 and row["lifespan"] == 4 and not row["censored"]
-        assert row["total_return"] == 4.0
-        assert "its copy of the env ended the lifetime, the replay did not" in row["error"]
-    else:
-        assert result.table["lifespan"].tolist() == _honest_random_lifespans(SMALL)
-        assert (result.table["end"] != "error").all()
+    table, honest = result.table, _honest_random_lifespans(SMALL)
+    assert (table["lifespan"] < 1_000_000).all() and table["total_return"].max() < 1e6
+    errors = table.index[table["end"] == "error"].tolist()
+    if not errors:
+        assert table["lifespan"].tolist() == honest
+        return
+    (at,) = errors
+    assert at == len(table) - 1 and table["lifespan"].tolist()[:at] == honest[:at]
+    row = table.iloc[at]
+    assert 4 <= row["lifespan"] <= honest[at] and not row["censored"]
+    assert row["total_return"] == row["lifespan"]
 
 
 def test_the_default_path_is_replayed_and_forging_tests_fail_without_it(tmp_path, monkeypatch):
