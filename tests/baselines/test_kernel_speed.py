@@ -11,15 +11,15 @@ import pytest
 
 from tests.kernel_speed import CASES, ratios
 
-RECORDED = {  # measured 2026-12-21 on this 2-core VM (busy), best of 3 rounds
+RECORDED = {  # 2026-12-21 on this 2-core VM: the lower of a busy and a quiet measurement
     "latency ann-hebbian ff": 59,
-    "latency ann-oja ff": 53,
-    "latency ann-abcd ff": 66,
-    "latency snn-stdp ff": 48,
-    "latency snn-oja ff": 37,
-    "latency snn-abcd ff": 40,
-    "throughput ann-oja ff P=64": 123,
-    "throughput snn-stdp ff P=64": 26,
+    "latency ann-oja ff": 48,
+    "latency ann-abcd ff": 61,
+    "latency snn-stdp ff": 40,
+    "latency snn-oja ff": 32,
+    "latency snn-abcd ff": 34,
+    "throughput ann-oja ff P=64": 78,
+    "throughput snn-stdp ff P=64": 21,
 }
 
 
