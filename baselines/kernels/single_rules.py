@@ -129,6 +129,50 @@ def _update(rule, w, c, p, off, pre, kpre, post, kpost, u, n_pre, n_post):
 
 
 @kernel()
+def _hold_update(rule, w, p, off, pre, kpre, post, kpost, u, hp, hq, kh, n_pre, n_post):
+    """Keep what the deferred update of one matrix needs, in row ``kh`` of ``hp``/``hq``:
+    the rule's presynaptic input (``pre[kpre]``, or Oja's ``x − Wᵀy`` with the weights
+    before the update) and the postsynaptic activity ``post[kpost]``."""
+    if rule == OJA:
+        _transposed_matvec(w, p, off, post, kpost, u, n_pre, n_post)
+        for j in range(n_pre):
+            hp[kh, j] = pre[kpre, j] - u[j]
+    else:
+        for j in range(n_pre):
+            hp[kh, j] = pre[kpre, j]
+    for i in range(n_post):
+        hq[kh, i] = post[kpost, i]
+
+
+@kernel()
+def _update_matvec(rule, w, c, p, off, hp, hq, kh, x, kx, out, n_pre, n_post):
+    """The deferred update of one matrix from the inputs held in row ``kh``
+    (:func:`_hold_update`), then ``out = W x`` with the updated weights, in one pass over
+    the weights: per weight the same operations as :func:`_update` then :func:`_matvec`
+    (sums over j in increasing order), so the same numbers."""
+    off, n_pre, n_post = _u(off), _u(n_pre), _u(n_post)
+    for i in range(n_post):
+        out[i] = ZERO
+    for j in range(n_pre):
+        xj, vj = x[kx, j], hp[kh, j]
+        b = off + j * n_post
+        if rule == ABCD:
+            for i in range(n_post):
+                q = b + i
+                v = _abcd_rule(
+                    w[p, q], c[p, 0, q], c[p, 1, q], c[p, 2, q], c[p, 3, q], c[p, 4, q],
+                    hq[kh, i], vj,
+                )  # fmt: skip
+                w[p, q] = v
+                out[i] += v * xj
+        else:
+            for i in range(n_post):
+                v = _linear_rule(w[p, b + i], c[p, 0, b + i], hq[kh, i], vj)
+                w[p, b + i] = v
+                out[i] += v * xj
+
+
+@kernel()
 def _argmax(x, k, n):
     """Index of the largest ``x[k, :n]`` (first on ties, as ``np.argmax``)."""
     best, arg = x[k, 0], 0
