@@ -80,3 +80,30 @@ def test_a_mismatching_export_fails_loudly(tmp_path):
     wrong = constant_logits(tmp_path / "wrong.onnx", int(expected.mean() < 0.5))
     with pytest.raises(ExportMismatch, match=r"at step \d+, lifetime \d+, SB3 acts"):
         check_export(model, wrong, {}, obs, alive)
+
+
+@pytest.mark.slow  # two recurrent trainings, 30-70 s: run with -m slow
+def test_a_recurrent_export_is_checked_with_sb3s_state_and_a_wrong_one_fails(tmp_path):
+    """Recurrent PPO: the check feeds SB3's own (h, c) to the ONNX policy each step, so its
+    own export passes with no action differing; another model's export fails at the first
+    step it acts otherwise. The free-running disagreements are counted, not refused."""
+    from timegen import sb3
+    from timegen.sb3 import RECURRENT_STATE, ExportMismatch, RLConfig, check_export
+
+    def trained(seed: int):
+        config = RLConfig("recurrent-ppo", "timegen/CartPole-v1", horizon=50, seed=seed,
+                          timesteps=256, out=str(tmp_path))  # fmt: skip
+        return config, sb3.train(config, progress=False)
+
+    config, model = trained(0)
+    _, other = trained(1)
+    obs, alive = sb3.sample_observations(config, model, lifetimes=4, steps=50)
+    own = tmp_path / "own.onnx"
+    assert sb3.export_onnx(model, own) == RECURRENT_STATE
+    check = check_export(model, own, RECURRENT_STATE, obs, alive)
+    assert check["compared"] == int(alive.sum()) and check["ties"] == 0
+    assert 0 <= check["free_running_disagreements"] <= check["compared"]
+    foreign = tmp_path / "foreign.onnx"
+    sb3.export_onnx(other, foreign)
+    with pytest.raises(ExportMismatch, match=r"at step \d+, lifetime \d+, SB3 acts"):
+        check_export(model, foreign, RECURRENT_STATE, obs, alive)

@@ -283,27 +283,41 @@ def check_export(model: Any, path: Path, state: dict[str, str], observations: np
     as scoring runs it) on the same observations ``(steps, n, obs_dim)``; raise
     :class:`ExportMismatch` when an action differs where ``alive``. A discrete action may
     differ only where the ONNX logits' best two are within ``tie`` (float rounding); a Box
-    action by at most ``tie``."""
+    action by at most ``tie``.
+
+    A recurrent policy is checked one step at a time: the ONNX policy gets SB3's own state
+    before each step, so the check compares the two functions (obs, state) -> (action,
+    state). Run free, two float32 implementations of a chaotic LSTM part ways after ~100
+    steps however exact the export (``recurrent-ppo-h400-s2``: its float32 and float64
+    logits differ by 1e-7 at step 0, 4e-4 at step 100 and 1.0 at step 199). The free-running
+    ONNX policy's disagreements with SB3 are counted beside (``free_running_disagreements``),
+    not refused."""
     steps, n, obs_dim = observations.shape
     space = model.action_space
     policy = OnnxPolicy(path, obs_dim, action_spec(space), state)
-    batch = policy.batched(n)
-    batch.reset(list(range(n)))
+    forced, free = policy.batched(n), policy.batched(n)
+    forced.reset(list(range(n)))
+    free.reset(list(range(n)))
     sb3_state, starts = None, np.ones(n, bool)
-    compared = ties = 0
+    compared = ties = free_running = 0
     worst = 0.0
     for t in range(steps):
+        if sb3_state is not None:  # SB3's (h, c): [layers, n, hidden]; ONNX's: [n, layers, hidden]
+            forced.states = [np.ascontiguousarray(np.swapaxes(s, 0, 1), np.float32)
+                             for s in sb3_state]  # fmt: skip
+        raw, *_ = policy.run(observations[t], forced.states)
         expected, sb3_state = model.predict(observations[t], state=sb3_state, episode_start=starts,
                                             deterministic=True)  # fmt: skip
         starts = np.zeros(n, bool)
-        raw, *_ = policy.run(observations[t], batch.states)
-        got = batch.act(observations[t])
+        got = forced.act(observations[t])
         live = alive[t]
         compared += int(live.sum())
         if isinstance(space, gym.spaces.Discrete):
+            expected = np.asarray(expected).reshape(n)
+            free_running += int((live & (free.act(observations[t]) != expected)).sum())
             top = np.sort(raw, axis=1)[:, -2:] if raw.ndim == 2 else None
             margin = np.full(n, np.inf) if top is None else top[:, 1] - top[:, 0]
-            differ = live & (np.asarray(expected).reshape(n) != got)
+            differ = live & (expected != got)
             if (differ & (margin > tie)).any():
                 i = int(np.flatnonzero(differ & (margin > tie))[0])
                 raise ExportMismatch(f"{path.name}: at step {t}, lifetime {i}, SB3 acts "
@@ -316,7 +330,8 @@ def check_export(model: Any, path: Path, state: dict[str, str], observations: np
             if worst > tie:
                 raise ExportMismatch(f"{path.name}: at step {t} SB3's and the ONNX policy's "
                                      f"actions differ by {worst:.3g} (> {tie:g})")  # fmt: skip
-    return {"compared": compared, "ties": ties, "max_abs_difference": worst}
+    return {"compared": compared, "ties": ties, "max_abs_difference": worst,
+            "free_running_disagreements": free_running}  # fmt: skip
 
 
 def versions() -> dict[str, str]:
@@ -353,7 +368,8 @@ def train_and_export(config: RLConfig, progress: bool = True,
     temporary.replace(onnx_path)  # last: its existence says the run is complete
     log(
         f"{onnx_path}: trained {config.timesteps:,} steps in {trained:.0f} s; ONNX = SB3 on "
-        f"{check['compared']:,} sample observations ({check['ties']} near-ties)"
+        f"{check['compared']:,} sample observations ({check['ties']} near-ties; run free, "
+        f"{check['free_running_disagreements']:,} actions differ)"
     )
     return onnx_path
 
