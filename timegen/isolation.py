@@ -70,6 +70,10 @@ DEFAULT_LIFETIME_TIMEOUT = 3600.0
 STREAM_POLL = 0.02
 """Seconds between two reads of a streaming child's action ring (its reply at the end wakes
 timegen at once; the ring holds about half a second of CartPole steps)."""
+STREAM_SETUP = 10.0
+"""Seconds a streaming child has beyond ``step_timeout`` for its first value: before the first
+reset it builds its copies of the env (and the agent's batch), timegen's own work, which a
+loaded machine can slow past a tight ``step_timeout``."""
 
 
 def build(process: AgentProcess, entry_point: str, kwargs: dict[str, Any] | None = None, *,
@@ -167,7 +171,8 @@ class IsolatedAgent:
         (``module:callable``, built with ``kwargs``) and yield what it writes into the action
         ring as it comes (int64 arrays: actions, :data:`~timegen.channel.STARTED` and
         :data:`~timegen.channel.END` marks), last an :class:`InvalidAction` if it gave one.
-        Each reset and action may take ``step_timeout``, each lifetime ``lifetime_timeout``;
+        Each reset and action may take ``step_timeout`` (the first :data:`STREAM_SETUP` more),
+        each lifetime ``lifetime_timeout``;
         past either, or when the child fails, :class:`AgentTimeout` or :class:`AgentCrashed`
         is raised (the child is stopped), after every value it wrote was yielded. A stream
         closed before its end, or one whose end came with fewer or more lifetimes ended than
@@ -184,7 +189,7 @@ class IsolatedAgent:
         read, phase, finished, ended = 0, "reset", False, 0
         self._start_lifetime(len(request["seeds"]) if batched else 1)
         self._per_end = not batched
-        progress = time.monotonic()
+        progress = time.monotonic() + STREAM_SETUP
         try:
             while True:
                 deadline = min(progress + self.step_timeout, self._lifetime_end)
