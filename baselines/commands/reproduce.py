@@ -1,6 +1,7 @@
 """``timegen reproduce cartpole|ant [--quick | --shipped] [--setup NAME]``: the paper's
 experiments end to end; ``timegen reproduce snn-screen [--reduced]``: the pre-registered SNN
-front-end screen (:mod:`timegen.baselines.snn_screen`).
+front-end screen (:mod:`timegen.baselines.snn_screen`); ``timegen reproduce sensitivity``: the
+verdicts' sensitivity table from finished setup runs (:mod:`timegen.baselines.sensitivity`).
 
 Every trained agent is evaluated plastic (its mean θ, the headline), as its frozen twin and
 with its best θ, beside the random and constant-action yardsticks
@@ -22,6 +23,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from timegen.baselines import report, reproduce, snn_screen
+from timegen.baselines.commands import reproduce_sensitivity
 from timegen.commands.options import add_executor_options, executor_problem, positive_int
 
 HELP = "reproduce the paper's experiments"
@@ -30,7 +32,7 @@ HELP = "reproduce the paper's experiments"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``timegen reproduce``."""
-    parser.add_argument("experiment", choices=["cartpole", "ant", "snn-screen"],
+    parser.add_argument("experiment", choices=["cartpole", "ant", "snn-screen", "sensitivity"],
                         help="which experiment")  # fmt: skip
     parser.add_argument(
         "--quick", action="store_true",
@@ -62,6 +64,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "Najarro & Risi's network, random initial weights, ES; far beyond 2 cores)",
     )  # fmt: skip
     add_executor_options(parser, "cells")
+    reproduce_sensitivity.add_arguments(parser)
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
 
@@ -87,6 +90,8 @@ def run(args: argparse.Namespace) -> int:
         return _error(problem)
     if args.experiment == "snn-screen":
         return run_screen(args)
+    if args.experiment == "sensitivity":
+        return reproduce_sensitivity.run(args)
     if args.reduced:
         return _error("--reduced is snn-screen's reduced grid; use --quick for a reduced "
                       f"{args.experiment} grid")  # fmt: skip
