@@ -31,6 +31,8 @@ that row's setups, and the headline says so.
 **The headline rule**, fixed here before any sensitivity result existed. For each claim
 (and, the same way, each configuration), over the setups whose grid has it:
 
+0. ``V in X only: no other setup judges it``: a single setup's grid has it; there is no
+   other setup to agree or disagree with, so it is not robust.
 1. ``robust (V)``: every setup was run and every one reached the same conclusive verdict V
    (*reproduces* or *does not reproduce*).
 2. ``agrees (V) in n of N setups; not run: ...``: every setup that was run reached V, but
@@ -44,7 +46,10 @@ that row's setups, and the headline says so.
    conclusive verdict, or was not run, there is nothing to compare a change with, and every
    group with a setup that was run is named.
 
-In 2-4, setups not run are listed (``not run: X``, with ``rests on n of N setups``).
+In 2-4, setups not run are listed (``not run: X``, with ``rests on n of N setups``). A claim's
+verdict in a setup covers the configurations that setup trained; when the setups run judge
+different sets of them, the claim's headline ends with :data:`DIFFERENT_GRIDS` (a difference
+there may be the grids', not the choice's: the rows per configuration compare like with like).
 
 Outputs (:func:`write_outputs`): ``sensitivity.md`` (headlines, one row per claim × setup
 and per configuration × setup, each verdict with its CI, the budget beside it, and the
@@ -96,6 +101,7 @@ CARTPOLE_CLAIMS = (1, 2)
 """The claims a CartPole setup judges (always listed, run or not)."""
 
 NOT_RUN = "not run"
+DIFFERENT_GRIDS = "the setups judge different configurations (compare them one by one below)"
 NOT_IN_GRID = "not in its grid"
 
 GRID_KEYS = ("name", "kinds", "topologies", "horizons", "seeds", "extensions")
@@ -266,6 +272,9 @@ def headline(outcomes: Mapping[str, str | None], groups: Mapping[str, str] | Non
     run), by the rule of the module docstring; ``groups`` maps setup -> group (default
     :func:`group_of`)."""
     groups = groups or {}
+    if len(outcomes) == 1:
+        ((setup, verdict),) = outcomes.items()
+        return f"{verdict or NOT_RUN} in {setup} only: no other setup judges it"
     ran = {s: v for s, v in outcomes.items() if v is not None}
     missing = [s for s, v in outcomes.items() if v is None]
     if not ran:
@@ -413,7 +422,11 @@ def claim_rows(runs: list[SetupRun], number: int) -> list[dict[str, object]]:
         mine = [v for v in run.found if v.number == number]
         summary = verdicts.by_claim(mine)[0] if mine else None
         rows.append(_entry("claim", number, "", run, summary, [v.agent for v in mine]))
-    return _with_headline(rows)
+    rows = _with_headline(rows)
+    grids = {r["configuration"] for r in rows if r["status"] == "run"}
+    if len(grids) > 1:
+        rows = [r | {"headline": f"{r['headline']}; {DIFFERENT_GRIDS}"} for r in rows]
+    return rows
 
 
 def configurations_of(runs: Iterable[SetupRun], number: int) -> list[str]:
@@ -539,12 +552,12 @@ def markdown_headlines(table: pd.DataFrame, level: str) -> str:
 def markdown_rows(table: pd.DataFrame, level: str) -> str:
     """One row per (claim or configuration) × setup: verdict with its CI, budget beside it."""
     rows = table[table["level"] == level]
-    first = ["claim", "configuration"] if level == "configuration" else ["claim"]
-    lines = _header([*first, "setup (choice changed)", "measured (95 % CI)", "verdict", "why",
-                     "budget", "cells (excluded)", "lifetimes"])  # fmt: skip
+    first = "configuration" if level == "configuration" else "configurations"
+    lines = _header(["claim", first, "setup (choice changed)", "measured (95 % CI)", "verdict",
+                     "why", "budget", "cells (excluded)", "lifetimes"])  # fmt: skip
     for row in rows.to_dict("records"):
-        what = [row["number"]] + ([f"`{row['configuration']}`"] if level == "configuration"
-                                  else [])  # fmt: skip
+        names = [f"`{c}`" for c in str(row["configuration"]).split(", ") if c]
+        what = [row["number"], ", ".join(names)]
         lines.append(_row([*what, f"`{row['setup']}` ({row['group']})", row["estimate"],
                            _verdict_cell(row), row["reason"], row["budget"], _cells_cell(row),
                            row["lifetimes"]]))  # fmt: skip
@@ -563,13 +576,14 @@ def markdown_setups(setups: pd.DataFrame) -> str:
 
 RULE = (
     "Headline rule (`timegen.baselines.sensitivity`, fixed before any sensitivity result): "
-    "*robust (V)* only when every setup was run and each reached the same conclusive "
-    "verdict V; *agrees (V) in n of N setups* when every setup run reached V but some were "
-    "not run; *inconclusive in every setup run* when none reached a conclusive verdict; "
-    "otherwise *depends on* the choices whose setups' verdicts differ from the reference "
-    f"`{REFERENCE}`'s (all of them when the reference is not conclusive), listing the setups "
-    "by verdict; an inconclusive setup counts as not agreeing. Each setup's verdicts are "
-    "the ones its run wrote (`verdicts.csv`); a claim's, `by_claim` of its configurations'."
+    "*robust (V)* only when every setup (two at least) was run and each reached the same "
+    "conclusive verdict V; *agrees (V) in n of N setups* when every setup run reached V but "
+    "some were not run; *inconclusive in every setup run* when none reached a conclusive "
+    "verdict; otherwise *depends on* the choices whose setups' verdicts differ from the "
+    f"reference `{REFERENCE}`'s (all of them when the reference is not conclusive), listing "
+    "the setups by verdict; an inconclusive setup counts as not agreeing. Each setup's "
+    "verdicts are the ones its run wrote (`verdicts.csv`); a claim's, `by_claim` of its "
+    "configurations'."
 )
 
 
@@ -611,6 +625,7 @@ def write_outputs(runs: list[SetupRun], out: Path) -> tuple[pd.DataFrame, pd.Dat
 __all__ = [
     "CARTPOLE_CLAIMS",
     "DEFAULT_ROOT",
+    "DIFFERENT_GRIDS",
     "FOLDER_PREFIX",
     "NOT_IN_GRID",
     "NOT_RUN",

@@ -98,6 +98,8 @@ ALL_REPRODUCE = dict.fromkeys(sensitivity.SETUPS, R)
     ({"until-h": CONTROLLER, "fixed-after-h": UNDER_TRAINED},
      "inconclusive in every setup run: until-h (controller), fixed-after-h (under-trained)"),
     ({"until-h": None, "fixed-after-h": None}, "not run in any setup (until-h, fixed-after-h)"),
+    ({"scale-1e-2": R}, "reproduces in scale-1e-2 only: no other setup judges it"),
+    ({"scale-1e-2": None}, "not run in scale-1e-2 only: no other setup judges it"),
 ])  # fmt: skip
 def test_the_headline_follows_the_rule_written_before_the_results(outcomes, expected):
     assert headline(outcomes) == expected
@@ -201,10 +203,10 @@ def test_each_verdict_is_printed_with_its_ci_and_budget_beside_it(tmp_path):
     document = sensitivity.markdown_document(sensitivity.sensitivity_table(runs),
                                              sensitivity.setups_table(runs))  # fmt: skip
     lines = document.splitlines()
-    assert ("| 1 | `fixed-after-h` (budget) | A = 14.10 [9.00, 20.00] | **does not reproduce** "
-            "| of 1 configuration(s): does not reproduce: 1 | 64 candidates × 1 lifetime(s); "
-            "≤ 300 generations, until 0.95·H (3 in a row); ran 40–50 (median 45) | 4 (0) | 20 "
-            "|") in lines  # fmt: skip
+    assert ("| 1 | `ann-abcd-ff` | `fixed-after-h` (budget) | A = 14.10 [9.00, 20.00] | "
+            "**does not reproduce** | of 1 configuration(s): does not reproduce: 1 | 64 "
+            "candidates × 1 lifetime(s); ≤ 300 generations, until 0.95·H (3 in a row); ran "
+            "40–50 (median 45) | 4 (0) | 20 |") in lines  # fmt: skip
     assert ("| 2 | `snn-stdp-ff` | `until-h` (budget) | indefinite fraction 1.00 [1.00, 1.00] "
             "| **reproduces** | snn reason | 64 candidates × 1 lifetime(s); ≤ 300 generations, "
             "until 0.95·H (3 in a row); ran 40–50 (median 45) | 4 (0) | 20 |") in lines  # fmt: skip
@@ -291,3 +293,26 @@ def test_the_command_defaults_its_output_beside_the_runs(tmp_path, capsys):
 def test_the_command_refuses_what_it_cannot_use(tmp_path, capsys, extra, message):
     assert main(["reproduce", "sensitivity", "--runs", str(tmp_path), *extra]) == 2
     assert message in capsys.readouterr().err
+
+
+def test_setups_judging_different_configurations_say_so_in_the_claims_headline(tmp_path):
+    root = write_grid(tmp_path, {s: R for s in sensitivity.SETUPS if s != "until-h"})
+    with_oja = replace(GRID, kinds=("ann-abcd", "ann-oja", "snn-stdp"))
+    oja = replace(slope(F), agent="ann-oja-ff")
+    write_run(sensitivity.setup_folder(root, "until-h"), [slope(R), oja, indefinite(R)],
+              with_oja)  # fmt: skip
+    headlines = claim_headlines(root)
+    assert headlines[1] == (
+        "depends on budget, plasticity scale, rule form: reproduces in fixed-after-h, "
+        "five-lifetimes, scale-1e-2, scale-1e-1, snn-oja-as-printed, stdp-soft-bound; does not "
+        f"reproduce in until-h; {sensitivity.DIFFERENT_GRIDS}"
+    )
+    assert headlines[2] == "robust (reproduces)"
+    table = sensitivity.sensitivity_table(sensitivity.find_runs(root))
+    per_configuration = table[table["level"] == "configuration"].drop_duplicates("configuration")
+    assert dict(zip(per_configuration["configuration"], per_configuration["headline"],
+                    strict=True)) == {
+        "ann-abcd-ff": "robust (reproduces)",
+        "ann-oja-ff": "does not reproduce in until-h only: no other setup judges it",
+        "snn-stdp-ff": "robust (reproduces)",
+    }  # fmt: skip
