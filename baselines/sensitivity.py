@@ -132,7 +132,7 @@ def setup_of_folder(folder: Path) -> str:
 def read_verdicts(path: Path) -> list[Verdict]:
     """The verdict rows of a run's ``verdicts.csv`` (:func:`verdicts.verdict_table`)."""
     table = pd.read_csv(path, dtype=str, keep_default_na=False)
-    names = [f for f in Verdict.__dataclass_fields__]
+    names = list(Verdict.__dataclass_fields__)
     missing = [n for n in names if n not in table.columns]
     if missing:
         raise ValueError(f"{path} is not a verdict table: it lacks column(s) "

@@ -50,7 +50,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--out", type=Path, default=None,
         help="output folder (default: reproduce-<experiment>[-quick|-shipped|-reduced]; "
-        f"snn-screen: {SCREEN_OUT})",
+        f"snn-screen: {SCREEN_OUT}; sensitivity: ROOT/sensitivity)",
     )  # fmt: skip
     parser.add_argument(
         "--max-lifetime", type=positive_int, default=None, metavar="STEPS",
