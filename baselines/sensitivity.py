@@ -25,8 +25,8 @@ never recomputed: the per-configuration verdicts as written, the per-claim verdi
 :func:`timegen.baselines.verdicts.by_claim` over them. Only the configurations in the
 setup's grid enter (a row with no cell at all, reached or excluded, is a configuration the
 setup did not train: a reduced grid's ``ann-oja-rnn``, say). A setup whose grid has none of
-a claim's configurations (or lacks one configuration) is *not in its grid* there: it leaves
-that row's setups, and the headline says so.
+a claim's configurations (or, for a configuration's row, lacks it) reads *not in its grid*
+there: its row says so, and it is left out of that headline's setups.
 
 **The headline rule**, fixed here before any sensitivity result existed. For each claim
 (and, the same way, each configuration), over the setups whose grid has it:
@@ -46,10 +46,11 @@ that row's setups, and the headline says so.
    conclusive verdict, or was not run, there is nothing to compare a change with, and every
    group with a setup that was run is named.
 
-In 2-4, setups not run are listed (``not run: X``, with ``rests on n of N setups``). A claim's
-verdict in a setup covers the configurations that setup trained; when the setups run judge
-different sets of them, the claim's headline ends with :data:`DIFFERENT_GRIDS` (a difference
-there may be the grids', not the choice's: the rows per configuration compare like with like).
+In 2-4, setups not run are listed (``not run: X``; 3 and 4 add ``rests on n of N setups``).
+A claim's verdict in a setup covers the configurations that setup trained; when the setups
+run judge different sets of them, the claim's headline ends with :data:`DIFFERENT_GRIDS` (a
+difference there may be the grids', not the choice's: the rows per configuration compare
+like with like).
 
 Outputs (:func:`write_outputs`): ``sensitivity.md`` (headlines, one row per claim × setup
 and per configuration × setup, each verdict with its CI, the budget beside it, and the
