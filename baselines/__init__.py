@@ -33,4 +33,7 @@ __all__ = [
     "save_checkpoint",
 ]
 
-from timegen.baselines import najarro_risi  # noqa: F401  (registers the ann-abcd-nr variant)
+from timegen.baselines import (
+    najarro_risi,  # noqa: F401  (registers the ann-abcd-nr variant)
+    rule_forms,  # noqa: F401  (registers the rule-form variants)
+)

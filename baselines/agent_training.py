@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from timegen.baselines.agents import AGENTS, AgentSpec
+from timegen.baselines.agents import AgentSpec, is_spiking
 from timegen.baselines.checkpoint import save_checkpoint
 from timegen.baselines.es import ESHyperParams, ESState, EvolvedParams
 from timegen.baselines.executors import make_executor
@@ -54,7 +54,8 @@ class TrainConfig:
     """
 
     agent: str
-    """Agent kind, a key of :data:`timegen.baselines.AGENTS`, e.g. ann-abcd or snn-stdp."""
+    """Agent kind, a key of :data:`timegen.baselines.AGENTS` or of its variants, e.g. ann-abcd,
+    snn-stdp or snn-stdp-soft."""
     env: str = "timegen/CartPole-v1"
     """The ``timegen/`` id to train on (``timegen envs`` lists them)."""
     horizon: int = 200
@@ -95,8 +96,7 @@ class TrainConfig:
         the option when an ANN is given a front end other than the default, or a value is
         out of range."""
         values = {name: getattr(self, name) for name in SNN_FRONT_END}
-        spiking = self.agent in AGENTS and AGENTS[self.agent].family == "snn"
-        if not spiking:
+        if not is_spiking(self.agent):
             changed = [n for n in SNN_FRONT_END if values[n] != getattr(_SNN, n)]
             if changed:
                 names = ", ".join("--" + n.replace("_", "-") for n in changed)

@@ -32,6 +32,7 @@ from timegen.baselines.networks import (
     Layout,
     SnnPopulation,
     make_groups,
+    snn_coefficients,
 )
 from timegen.baselines.neurons import SNNSettings, decode_continuous, decode_discrete
 from timegen.baselines.parameters import RATES, group_name, initial_theta
@@ -95,7 +96,7 @@ class PlasticAgent:
             self.neuron = self.snn.neuron
             n_in = self.snn.input_size(self.obs_dim)
             n_out = self.action_dim * (1 if self.discrete else 2)
-            coefficients = SNN_RULES[self.rule]
+            coefficients = snn_coefficients(self.rule)
         else:
             if settings:
                 raise TypeError(f"{self.kind} takes no settings, got {sorted(settings)}")
@@ -309,6 +310,12 @@ def agent_class(kind: str) -> type[PlasticAgent]:
     if cls is None:
         raise ValueError(f"unknown agent kind {kind!r}; choose from {sorted(AGENTS | VARIANTS)}")
     return cls
+
+
+def is_spiking(kind: str) -> bool:
+    """Whether ``kind`` (of :data:`AGENTS` or :data:`VARIANTS`) is an SNN; False if unknown."""
+    cls = AGENTS.get(kind) or VARIANTS.get(kind)
+    return cls is not None and cls.family == "snn"
 
 
 def make_agent(

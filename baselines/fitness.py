@@ -39,7 +39,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from timegen.baselines.agents import AGENTS, CARTPOLE_ID, make_agent
+from timegen.baselines.agents import CARTPOLE_ID, is_spiking, make_agent
 from timegen.baselines.kernels import fastest_cartpole_lifetimes
 from timegen.horizon import check_horizon
 from timegen.rollout import run_batched
@@ -141,8 +141,7 @@ class AgentFitness:
             discrete = isinstance(act_space, spaces.Discrete)
             action_dim = int(act_space.n) if discrete else int(np.prod(act_space.shape))
             options = dict(self.agent_options)
-            spiking = self.kind in AGENTS and AGENTS[self.kind].family == "snn"
-            if spiking and options.get("obs_scale") is None:
+            if is_spiking(self.kind) and options.get("obs_scale") is None:
                 options["obs_scale"] = observation_scale(self.task, obs_space)
             self._cache["agent"] = make_agent(
                 self.kind,

@@ -41,6 +41,32 @@ SNN_RULES: dict[str, tuple[str, ...]] = {
 }
 """SNN rule -> coefficient names. ``stdp`` acts every sub-step, ``oja``/``abcd`` on rates."""
 
+SNN_RULE_FORMS: dict[str, tuple[str, ...]] = {
+    "oja-printed": ("eta",),
+    "stdp-soft": ("A_plus", "A_minus"),
+}
+"""Other forms of the SNN rules, outside the reference grid (:mod:`timegen.baselines.rule_forms`):
+``oja-printed`` (:func:`rules.rate_oja_printed`, on rates like ``oja``) and ``stdp-soft``
+(:func:`rules.stdp_soft`, every sub-step like ``stdp``); coefficients as their base rule's."""
+SPIKE_RULES = ("stdp", "stdp-soft")
+"""SNN rules that act every sub-step on spikes and traces."""
+RATE_RULES = ("oja", "abcd", "oja-printed")
+"""SNN rules that act once per env step on spike rates."""
+
+
+def snn_coefficients(rule: str) -> tuple[str, ...]:
+    """Coefficient names of an SNN rule of :data:`SNN_RULES` or :data:`SNN_RULE_FORMS`."""
+    names = SNN_RULES.get(rule, SNN_RULE_FORMS.get(rule))
+    if names is None:
+        raise ValueError(f"unknown SNN rule {rule!r}; choose from {[*SNN_RULES, *SNN_RULE_FORMS]}")
+    return names
+
+
+def stdp_inverse_bounds(layout: Layout) -> dict[str, np.float32]:
+    """``1/w_b`` (float32) of every weight group of ``layout`` under soft-bounded STDP:
+    :func:`parameters.stdp_bound` of the group's presynaptic size."""
+    return {g.name: np.float32(1.0 / parameters.stdp_bound(g.shape[1])) for g in layout.groups}
+
 
 @dataclass(frozen=True)
 class Group:
@@ -185,11 +211,11 @@ class SnnPopulation:
     current (``rate``; with ``direct`` encoding layer 0 is no neurons, its activity is the
     injected current :func:`neurons.direct_current` at every sub-step); layer ``l``
     integrates ``I = W_l s_{l-1}(n) [+ R_l s_l(n-1)]``, spikes where
-    ``V > V_th`` and resets to ``v_rest``. ``stdp`` updates every group each sub-step from
-    spikes and traces; ``oja``/``abcd`` update once per env step from spike rates (counts /
-    substeps; for ``R_l`` the presynaptic rate counts the spikes delivered, i.e. one sub-step
-    late). Output: :func:`neurons.output_score` of the last layer (spike counts, ties
-    broken by the membrane potentials).
+    ``V > V_th`` and resets to ``v_rest``. ``stdp`` (and ``stdp-soft``) updates every group
+    each sub-step from spikes and traces; ``oja``/``abcd`` (and ``oja-printed``) update once
+    per env step from spike rates (counts / substeps; for ``R_l`` the presynaptic rate counts
+    the spikes delivered, i.e. one sub-step late). Output: :func:`neurons.output_score` of the
+    last layer (spike counts, ties broken by the membrane potentials).
     """
 
     def __init__(
@@ -199,6 +225,7 @@ class SnnPopulation:
         self.d_plus = rules.trace_decay(settings.tau_plus, settings.dt)
         self.d_minus = rules.trace_decay(settings.tau_minus, settings.dt)
         self.gains = settings.input_gains(settings.observation_size(sizes[0]))
+        self.inv_bounds = stdp_inverse_bounds(layout)
 
     def reset(self, params: np.ndarray) -> None:
         """Start lifetimes: weights from params, membranes at rest, spikes and traces zero."""
@@ -231,13 +258,13 @@ class SnnPopulation:
                     current = current + matvec(m[f"R{k}"], self.spikes[k])
                 bad |= nonfinite_rows(current)
                 new.append(self._fire(k, current))
-                if self.rule == "stdp":
+                if self.rule in SPIKE_RULES:
                     self._stdp(k, new, recurrent)
             for k in range(len(self.sizes)):
                 counts[k] = counts[k] + new[k]
                 delivered[k] = delivered[k] + self.spikes[k]
             self.spikes = new
-        if self.rule in ("oja", "abcd"):
+        if self.rule in RATE_RULES:
             rate = [neurons.spike_rate(c, s.substeps) for c in counts]
             rec_rate = [neurons.spike_rate(c, s.substeps) for c in delivered]
             for g in self.layout.groups:
@@ -250,7 +277,7 @@ class SnnPopulation:
         ``current0`` itself (``direct``, with its STDP trace advanced like a spike train's)."""
         if self.s.encoding != "direct":
             return self._fire(0, current0)
-        if self.rule == "stdp":
+        if self.rule in SPIKE_RULES:
             self.x_plus[0] = rules.stdp_trace(self.x_plus[0], current0, self.d_plus)
         return current0
 
@@ -260,32 +287,37 @@ class SnnPopulation:
         if k == len(self.sizes) - 1:
             self.v_free = v  # the output layer's potential before the reset (for the score)
         spikes, self.v[k] = neurons.fire(v, self.s.v_th, self.s.v_rest)
-        if k == 0 and self.rule == "stdp":
+        if k == 0 and self.rule in SPIKE_RULES:
             self.x_plus[0] = rules.stdp_trace(self.x_plus[0], spikes, self.d_plus)
         return spikes
 
     def _stdp(self, k: int, new: list[np.ndarray], recurrent: bool) -> None:
         """STDP on ``W_l`` (and ``R_l``) at this sub-step, then advance layer ``l``'s traces."""
-        m = self.mats
         y_decayed = rules.stdp_trace(self.y_minus[k], np.float32(0.0), self.d_minus)
-        a_p, a_m = m[f"W{k}.A_plus"], m[f"W{k}.A_minus"]
-        m[f"W{k}"] = rules.stdp(
-            m[f"W{k}"], new[k - 1], new[k], self.x_plus[k - 1], y_decayed, a_p, a_m
-        )
+        self._spike_update(f"W{k}", new[k - 1], new[k], self.x_plus[k - 1], y_decayed)
         if recurrent:
-            a_p, a_m = m[f"R{k}.A_plus"], m[f"R{k}.A_minus"]
             # presynaptic spikes of R_l are layer l's previous spikes; their trace is x_plus[k]
-            m[f"R{k}"] = rules.stdp(
-                m[f"R{k}"], self.spikes[k], new[k], self.x_plus[k], y_decayed, a_p, a_m
-            )
+            self._spike_update(f"R{k}", self.spikes[k], new[k], self.x_plus[k], y_decayed)
         self.x_plus[k] = rules.stdp_trace(self.x_plus[k], new[k], self.d_plus)
         self.y_minus[k] = rules.stdp_trace(self.y_minus[k], new[k], self.d_minus)
 
+    def _spike_update(self, key: str, pre_s, post_s, pre_x, post_y) -> None:
+        """Group ``key`` under the spike rule (``stdp`` or ``stdp-soft``) at this sub-step."""
+        m = self.mats
+        a_p, a_m = m[f"{key}.A_plus"], m[f"{key}.A_minus"]
+        if self.rule == "stdp":
+            m[key] = rules.stdp(m[key], pre_s, post_s, pre_x, post_y, a_p, a_m)
+        else:
+            inv = self.inv_bounds[key]
+            m[key] = rules.stdp_soft(m[key], pre_s, post_s, pre_x, post_y, a_p, a_m, inv)
+
 
 def snn_rate_update(rule: str, m: dict, key: str, pre: np.ndarray, post: np.ndarray) -> np.ndarray:
-    """Apply a rate-based SNN rule (``oja`` or ``abcd``) to group ``key``."""
+    """Apply a rate-based SNN rule (``oja``, ``oja-printed`` or ``abcd``) to group ``key``."""
     w = m[key]
     if rule == "oja":
         return rules.rate_oja(w, pre, post, m[f"{key}.eta"])
+    if rule == "oja-printed":
+        return rules.rate_oja_printed(w, pre, post, m[f"{key}.eta"])
     c = [m[f"{key}.{n}"] for n in SNN_RULES["abcd"]]
     return rules.rate_abcd(w, pre, post, *c)

@@ -46,6 +46,12 @@ lets evolution raise a rate to ~2·10⁻³ within 100 generations where plastici
 SNN_WEIGHT_SCALE = 6.0
 """SNN weights are ``(SNN_WEIGHT_SCALE/√n_pre)·θ``: at θ ~ N(0, 1) the layers spike at the
 default neuron settings."""
+STDP_BOUND_THETA = 4.0
+"""Soft-bounded STDP (``snn-stdp-soft``, :func:`timegen.baselines.rules.stdp_soft`) bounds a
+weight to ``±w_b`` with ``w_b = STDP_BOUND_THETA·(SNN_WEIGHT_SCALE/√n_pre)``: the value
+of θ = ±4 in the SNN weight units. Chosen before any result, from θ₀ alone: θ₀ ~ N(0, 1)
+puts all but 6·10⁻⁵ of the initial weights inside the bounds, so a fresh network starts
+where the rule is defined, and the bound scales with the weights as n_pre does."""
 RATES = ("alpha", "eta", "A_plus", "A_minus")
 """Coefficient names that are rates (learning rates, STDP amplitudes)."""
 INITIAL_RATE_THETA = 0.1
@@ -62,6 +68,13 @@ def group_name(key: str) -> str:
 def weight_scale(family: str, n_pre: int) -> float:
     """Value of a weight per unit of θ: 1 (ANN) or ``6/√n_pre`` (SNN)."""
     return SNN_WEIGHT_SCALE / np.sqrt(n_pre) if family == "snn" else 1.0
+
+
+def stdp_bound(n_pre: int) -> float:
+    """Soft-bounded STDP's bound ``w_b = 4·6/√n_pre`` (:data:`STDP_BOUND_THETA`) of an SNN
+    weight matrix with ``n_pre`` presynaptic neurons: weights are drawn towards
+    ``[−w_b, w_b]``."""
+    return STDP_BOUND_THETA * weight_scale("snn", n_pre)
 
 
 def to_values(key: str, theta: np.ndarray, family: str) -> np.ndarray:

@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from timegen.baselines.numerics import flush_subnormal, matvec_t
+from timegen.baselines.numerics import flush_subnormal, matvec, matvec_t
+
+_ONE, _ZERO = np.float32(1.0), np.float32(0.0)
 
 
 def _outer(post: np.ndarray, pre: np.ndarray) -> np.ndarray:
@@ -120,6 +122,39 @@ def stdp(
     return w + a_plus * _outer(post_spikes, pre_trace) - a_minus * _outer(post_trace, pre_spikes)
 
 
+def stdp_soft(
+    w: np.ndarray,
+    pre_spikes: np.ndarray,
+    post_spikes: np.ndarray,
+    pre_trace: np.ndarray,
+    post_trace: np.ndarray,
+    a_plus: np.ndarray,
+    a_minus: np.ndarray,
+    inv_bound: np.float32,
+) -> np.ndarray:
+    """Soft-bounded STDP: ``ΔW = A₊(W) ⊙ (s_post x_preᵀ) − A₋(W) ⊙ (y_post s_preᵀ)``.
+
+    The paper's weight-dependent trace form ``ΔW_j = A₊(W_j) x(t) Σ δ(t − t_post) −
+    A₋(W_j) y(t) Σ δ(t − t_pre_j)`` with the multiplicative soft bounds of van Rossum et al.
+    (2000) / Gütig et al. (2003, μ = 1), ``A₊(W) = A₊ ⊙ (w_max − W)``, ``A₋(W) = A₋ ⊙ (W −
+    w_min)``, on weights measured in units of the bound ``w_b`` (``w_max = w_b = −w_min``,
+    ``inv_bound = 1/w_b``, :func:`timegen.baselines.parameters.stdp_bound`):
+    ``A₊(W) = A₊ ⊙ [1 − W/w_b]₊``, ``A₋(W) = A₋ ⊙ [1 + W/w_b]₊``. At ``W = 0`` both
+    factors are 1, so the rule starts as :func:`stdp`; potentiation fades towards ``w_max``,
+    depression towards ``w_min``. The ``[·]₊ = max(·, 0)`` keeps the signs the paper fixes
+    (potentiation never lowers a weight, depression never raises one) for a weight outside
+    ``[w_min, w_max]``, which depression (above) or potentiation (below) then draws back.
+    Spikes, traces and their timing are those of :func:`stdp`.
+
+    Computed per weight as ``u = W·(1/w_b)``, ``(W + (A₊·max(1 − u, 0))·(s_post x_pre)) −
+    (A₋·max(1 + u, 0))·(y_post s_pre)``, both factors from ``W(t)``.
+    """
+    u = w * inv_bound
+    a_up = a_plus * np.maximum(_ONE - u, _ZERO)
+    a_down = a_minus * np.maximum(_ONE + u, _ZERO)
+    return (w + a_up * _outer(post_spikes, pre_trace)) - a_down * _outer(post_trace, pre_spikes)
+
+
 def rate_oja(
     w: np.ndarray, pre_rate: np.ndarray, post_rate: np.ndarray, eta: np.ndarray
 ) -> np.ndarray:
@@ -131,6 +166,37 @@ def rate_oja(
     line up), applied once per environment step.
     """
     return oja(w, pre_rate, post_rate, eta)
+
+
+def rate_oja_printed(
+    w: np.ndarray, pre_rate: np.ndarray, post_rate: np.ndarray, eta: np.ndarray
+) -> np.ndarray:
+    """The paper's SNN-Oja equation as printed (Eq. SNNOJA):
+
+    ``W^(l)(t+Δτ) = (1 − η^(l)) W^(l)(t) + η^(l) (x̄^(l) − W^(l)(t) x̄^(l-1))ᵀ × x̄^(l-1)``,
+    ``x̄ = Σ_{i<N} x_i / N``.
+
+    How the printed symbols map onto the code: ``W^(l)`` is ``w (P, post, pre)``, so
+    ``x̄^(l)`` is ``post_rate (P, post)`` and ``x̄^(l-1)`` is ``pre_rate (P, pre)``;
+    ``W x̄^(l-1)`` is then a postsynaptic vector and the residual ``e = x̄^(l) − W x̄^(l-1)``
+    lines up with ``x̄^(l)``. The paper's ``aᵀ × b`` of a postsynaptic ``a`` and a
+    presynaptic ``b`` is the outer product ``a bᵀ`` (module docstring), so
+    ``ΔW_ij = η_ij (e_i x̄^(l-1)_j − W_ij)``: the residual of the postsynaptic rate
+    *predicted from* the presynaptic rates, times the presynaptic rate (a delta rule with
+    decay). :func:`rate_oja` instead subtracts the reconstruction ``Wᵀ x̄^(l)`` of the
+    presynaptic rates (subspace Oja); the printed form needs no reading to line up.
+
+    ``N``: the paper leaves the window open ("spiking activity averaged across several
+    timesteps"). Chosen before any result: ``N`` = the sub-steps of one environment step
+    and ``Δτ`` = one environment step, i.e. the window of :func:`rate_oja` (the printed
+    ``Σ_{i=0}^{N}`` is read as the ``N`` sub-steps ``i = 0 … N−1``). It is the window the
+    spiking network itself defines (the sub-steps that turn one observation into one
+    action), adds no free setting, and leaves the rule's form as the only difference from
+    ``snn-oja``. Computed as ``flush(W + η ⊙ (e x̄^(l-1)ᵀ − W))``, ``W x̄`` summed over the
+    presynaptic index in increasing order (:func:`~timegen.baselines.numerics.matvec`).
+    """
+    e = post_rate - matvec(w, pre_rate)
+    return flush_subnormal(w + eta * (_outer(e, pre_rate) - w))
 
 
 def rate_abcd(

@@ -26,8 +26,9 @@ import sys
 from dataclasses import fields
 from pathlib import Path
 
-from timegen.baselines import AGENTS, agent_training
+from timegen.baselines import agent_training
 from timegen.baselines.agent_training import TrainConfig
+from timegen.baselines.agents import agent_class
 from timegen.baselines.es import ESHyperParams
 from timegen.baselines.training import RunDirectoryError
 from timegen.commands.options import (
@@ -127,8 +128,10 @@ def _error(message: str) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Check every argument, then train; 0 on success, 2 on bad input."""
-    if args.agent not in AGENTS:
-        return _error(f"unknown agent kind {args.agent!r}; choose from {', '.join(AGENTS)}")
+    try:
+        agent_class(args.agent)
+    except ValueError as error:
+        return _error(str(error))
     try:
         get_task(args.env)
     except ValueError as error:

@@ -12,6 +12,7 @@ from timegen.baselines.kernels.common import (
     ABCD,
     HEBBIAN,
     OJA,
+    OJA_PRINTED,
     ZERO,
     _abcd_rule,
     _linear_rule,
@@ -61,10 +62,28 @@ def _oja_input(w, pre, post, u):
 
 
 @kernel()
+def _printed_oja_residual(w, pre, post, e):
+    """The printed SNN-Oja's residual ``e = x^(l) − W x^(l-1)`` (``pre`` = x^(l-1), ``post``
+    = x^(l)), ``W x`` summed over j in increasing order (as ``rules.rate_oja_printed``)."""
+    _matvec(w, pre, e)
+    for i in range(w.shape[0]):
+        for p in range(w.shape[2]):
+            e[i, p] = post[i, p] - e[i, p]
+
+
+@kernel()
 def _update(rule, w, c, pre, post, u):
-    """One step of an activity/rate rule (hebbian, oja, abcd) on weights ``w`` (as ``rules``)."""
+    """One step of an activity/rate rule (hebbian, oja, abcd, oja-printed) on weights ``w``
+    (as ``rules``)."""
     ni, nj, nb = w.shape[0], w.shape[1], w.shape[2]
-    if rule not in (HEBBIAN, OJA, ABCD):
+    if rule not in (HEBBIAN, OJA, ABCD, OJA_PRINTED):
+        return
+    if rule == OJA_PRINTED:
+        _printed_oja_residual(w, pre, post, u)
+        for i in range(ni):
+            for j in range(nj):
+                for p in range(nb):
+                    w[i, j, p] = _linear_rule(w[i, j, p], c[0, i, j, p], u[i, p], pre[j, p])
         return
     if rule == ABCD:
         for i in range(ni):

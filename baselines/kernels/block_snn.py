@@ -9,19 +9,20 @@ from numba import prange
 
 from timegen.baselines.kernels.block_rules import _cartpole_env_step, _matvec, _update
 from timegen.baselines.kernels.common import (
-    ABCD,
     DIRECT,
     ENCODING,
     GAINS,
-    OJA,
     ONE,
     POP_K,
     POPULATION,
-    STDP,
+    RATE_CODES,
+    SPIKE_CODES,
+    STDP_SOFT,
     ZERO,
     _clip_gain,
     _flush,
     _score,
+    _soft_stdp_rule,
     _tuned,
     kernel,
 )
@@ -40,6 +41,28 @@ def _stdp(w, c, pre_s, post_s, pre_x, post_y):
                     + c[0, i, j, p] * (post_s[i, p] * pre_x[j, p])
                     - c[1, i, j, p] * (post_y[i, p] * pre_s[j, p])
                 )
+
+
+@kernel()
+def _stdp_soft(w, c, pre_s, post_s, pre_x, post_y, inv_b):
+    """Soft-bounded STDP, ``W += A₊(W) (s_post x_preᵀ) − A₋(W) (y_post s_preᵀ)`` with
+    ``1/w_b = inv_b`` (as ``rules.stdp_soft``)."""
+    nb = w.shape[2]
+    for i in range(w.shape[0]):
+        for j in range(w.shape[1]):
+            for p in range(nb):
+                w[i, j, p] = _soft_stdp_rule(w[i, j, p], c[0, i, j, p], c[1, i, j, p], inv_b,
+                                             post_s[i, p] * pre_x[j, p],
+                                             post_y[i, p] * pre_s[j, p])  # fmt: skip
+
+
+@kernel(inline="always")
+def _spike_rule(rule, w, c, pre_s, post_s, pre_x, post_y, inv_b):
+    """The spike rule ``rule`` (``stdp`` or ``stdp-soft``) on one matrix of the block."""
+    if rule == STDP_SOFT:
+        _stdp_soft(w, c, pre_s, post_s, pre_x, post_y, inv_b)
+    else:
+        _stdp(w, c, pre_s, post_s, pre_x, post_y)
 
 
 @kernel()
@@ -81,7 +104,7 @@ def _trace(x, s, d):
 @kernel()
 def _snn_step(
     rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv, rt, acc, acc2, ydec, u,
-    chk, sc, substeps, consts, b,
+    chk, sc, substeps, consts, bounds, b,
 ):  # fmt: skip
     """One env step (``substeps`` sub-steps) of the SNN for block ``b``.
 
@@ -90,6 +113,7 @@ def _snn_step(
     ``dlv``). ``consts`` = (decay, gain, bias, v_th, v_rest, d_plus, d_minus, 1/N, encoding
     code, the population code's constants, input gain of each observation component); under
     direct encoding, layer 0's activity is ``cur0[b]`` itself (no input neurons).
+    ``bounds``: soft-bounded STDP's ``1/w_b`` per matrix (:func:`stdp_bound_table`).
     """
     n_layers = len(ws)
     direct = consts[ENCODING] == DIRECT
@@ -109,7 +133,7 @@ def _snn_step(
             _copy(cur0[b], new[0][b])
         else:
             _fire(v[0][b], cur0[b], new[0][b], consts, sc[b], False)
-        if rule == STDP:
+        if rule in SPIKE_CODES:
             _trace(xp[0][b], new[0][b], d_plus)
         for k in range(1, n_layers + 1):
             _matvec(ws[k - 1][b], new[k - 1][b], ac)
@@ -122,15 +146,17 @@ def _snn_step(
                     ck[p] += a - a
                     ac[i, p] = a
             _fire(v[k][b], ac, new[k][b], consts, sc[b], k == n_layers)
-            if rule == STDP:
+            if rule in SPIKE_CODES:
                 y = ym[k][b]
                 for i in range(n):
                     for p in range(nb):
                         yd[i, p] = _flush(d_minus * y[i, p] + ZERO)
                 s_pre, s_post = new[k - 1][b], new[k][b]
-                _stdp(ws[k - 1][b], cw[k - 1][b], s_pre, s_post, xp[k - 1][b], yd)
+                _spike_rule(rule, ws[k - 1][b], cw[k - 1][b], s_pre, s_post, xp[k - 1][b], yd,
+                            bounds[k - 1])  # fmt: skip
                 if rec:
-                    _stdp(rs[k - 1][b], cr[k - 1][b], spk[k][b], s_post, xp[k][b], yd)
+                    _spike_rule(rule, rs[k - 1][b], cr[k - 1][b], spk[k][b], s_post, xp[k][b],
+                                yd, bounds[n_layers + k - 1])  # fmt: skip
                 _trace(xp[k][b], s_post, d_plus)
                 _trace(y, s_post, d_minus)
         for k in range(n_layers + 1):
@@ -140,7 +166,7 @@ def _snn_step(
                     c[i, p] += s_new[i, p]
                     d[i, p] += s_old[i, p]
                     s_old[i, p] = s_new[i, p]
-    if rule in (OJA, ABCD):
+    if rule in RATE_CODES:
         for k in range(n_layers + 1):
             c, d, r = cnt[k][b], dlv[k][b], rt[k][b]
             for i in range(c.shape[0]):
@@ -159,16 +185,17 @@ def _snn_step(
 
 @kernel(parallel=True)
 def _snn_step_all(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv, rt, acc, acc2,
-                  ydec, u, chk, sc, substeps, consts):  # fmt: skip
+                  ydec, u, chk, sc, substeps, consts, bounds):  # fmt: skip
     """One env step of the SNN for every block (in parallel)."""
     for b in prange(chk.shape[0]):
         _snn_step(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv, rt, acc, acc2,
-                  ydec, u, chk, sc, substeps, consts, b)  # fmt: skip
+                  ydec, u, chk, sc, substeps, consts, bounds, b)  # fmt: skip
 
 
 @kernel(parallel=True)
 def _snn_cartpole(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv, rt, acc, acc2,
-                  ydec, u, chk, sc, substeps, consts, state, cap, life, term, div):  # fmt: skip
+                  ydec, u, chk, sc, substeps, consts, bounds, state, cap, life, term,
+                  div):  # fmt: skip
     """Whole CartPole lifetimes of an SNN population (see :func:`cartpole_lifetimes`)."""
     for b in prange(chk.shape[0]):
         st, lf, cur, out = state[b], life[b], cur0[b], sc[b]
@@ -192,7 +219,7 @@ def _snn_cartpole(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv
                         cur[k, p] = max(o, ZERO) * g
                         cur[k + 4, p] = max(-o, ZERO) * g
             _snn_step(rule, rec, ws, rs, cw, cr, cur0, v, spk, new, xp, ym, cnt, dlv, rt, acc,
-                      acc2, ydec, u, chk, sc, substeps, consts, b)  # fmt: skip
+                      acc2, ydec, u, chk, sc, substeps, consts, bounds, b)  # fmt: skip
             alive -= _cartpole_env_step(st, out, chk[b], lf, term[b], div[b], t)
             t += 1
         for p in range(nb):

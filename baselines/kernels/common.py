@@ -11,6 +11,7 @@ import numpy as np
 from gymnasium.utils import seeding
 from numba import njit
 
+from timegen.baselines.networks import Layout, stdp_inverse_bounds
 from timegen.baselines.neurons import (
     POPULATION_NEURONS,
     TIE_WEIGHT,
@@ -23,6 +24,10 @@ from timegen.envs.cartpole import end_causes_of_states
 from timegen.horizon import step_limit
 
 STATIC, HEBBIAN, OJA, ABCD, STDP = 0, 1, 2, 3, 4
+OJA_PRINTED, STDP_SOFT = 5, 6
+"""The rule forms of :mod:`timegen.baselines.rule_forms` (``oja-printed``, ``stdp-soft``)."""
+SPIKE_CODES = (STDP, STDP_SOFT)
+RATE_CODES = (OJA, ABCD, OJA_PRINTED)
 
 
 ENCODING = 8
@@ -39,7 +44,8 @@ GAINS = POP_CENTRES + POP_K
 (:func:`snn_constants`); the number of observation components is ``len(consts) - GAINS``."""
 
 
-RULE_CODES = {"static": STATIC, "hebbian": HEBBIAN, "oja": OJA, "abcd": ABCD, "stdp": STDP}
+RULE_CODES = {"static": STATIC, "hebbian": HEBBIAN, "oja": OJA, "abcd": ABCD, "stdp": STDP,
+              "oja-printed": OJA_PRINTED, "stdp-soft": STDP_SOFT}  # fmt: skip
 
 ONE = np.float32(1.0)
 
@@ -88,6 +94,27 @@ def _linear_rule(w, alpha, y, v):
 def _abcd_rule(w, a, b, c, d, eta, y, x):
     """One weight of the ABCD update, ``w + η (A y x + B y + C x + D)``, as ``rules.abcd``."""
     return w + eta * ((a * (y * x) + b * y + c * x) + d)
+
+
+@kernel(inline="always")
+def _soft_stdp_rule(w, a_plus, a_minus, inv_b, up, down):
+    """One weight of soft-bounded STDP, ``(w + A₊[1 − w/w_b]₊·up) − A₋[1 + w/w_b]₊·down`` with
+    ``up = s_post x_pre``, ``down = y_post s_pre`` (as ``rules.stdp_soft``)."""
+    u = w * inv_b
+    return (w + (a_plus * max(ONE - u, ZERO)) * up) - (a_minus * max(ONE + u, ZERO)) * down
+
+
+def stdp_bound_table(layout: Layout) -> np.ndarray:
+    """The SNN kernels' ``bounds``: ``1/w_b`` of soft-bounded STDP, ``(2L,)`` float32, entry
+    ``l − 1`` for ``W_l``, ``L + l − 1`` for ``R_l`` (1 where the network has no ``R``)
+    (``networks.stdp_inverse_bounds``, the reference's numbers). One axis, so that no state
+    array's zeroing (``KernelPopulation.zero``) can mistake it for a block."""
+    inv = stdp_inverse_bounds(layout)
+    n_layers = sum(not g.recurrent for g in layout.groups)
+    table = np.ones(2 * n_layers, DTYPE)
+    for g in layout.groups:
+        table[n_layers * g.recurrent + g.layer - 1] = inv[g.name]
+    return table
 
 
 @kernel(inline="always")

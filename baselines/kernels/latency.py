@@ -43,6 +43,7 @@ from timegen.baselines.kernels.common import (
     cartpole_arguments,
     cartpole_initial_states,
     snn_constants,
+    stdp_bound_table,
 )
 from timegen.baselines.kernels.population import cartpole_lifetimes
 from timegen.baselines.kernels.single_ann import _ann_lifetimes
@@ -89,8 +90,9 @@ def cartpole_lifetimes_single(
     else:
         s = agent.snn
         consts = snn_constants(s, s.observation_size(int(sizes[0])))
+        bounds = stdp_bound_table(agent.layout)
         _snn_lifetimes(code, rec, w, r, cw, cr, sizes, woff, roff, int(s.substeps), consts,
-                       state, cap, life, term, div, actions)  # fmt: skip
+                       bounds, state, cap, life, term, div, actions)  # fmt: skip
     truncated = is_censored(term | div, is_truncated(life, cap))
     res = CartPoleLifetimes(life, term, truncated, div, state)
     if record_actions:

@@ -18,6 +18,7 @@ from timegen.baselines.kernels.common import (
     cartpole_arguments,
     cartpole_initial_states,
     snn_constants,
+    stdp_bound_table,
 )
 from timegen.baselines.networks import Layout
 from timegen.baselines.neurons import SNNSettings, input_currents
@@ -127,6 +128,7 @@ class KernelPopulation:
         s = self.snn
         self.substeps = int(s.substeps)
         self.consts = snn_constants(s, s.observation_size(n[0]))
+        self.bounds = stdp_bound_table(self.layout)
         self.gains = self.consts[GAINS:]  # for encoding observations on the Python side
         self.cur0 = np.zeros((nbk, n[0], block), DTYPE)
         self.score = np.zeros((nbk, n[-1], block), DTYPE)
@@ -139,7 +141,7 @@ class KernelPopulation:
         return (
             self.code, self.rec, self.ws, self.rs, self.cw, self.cr, self.cur0, self.v, self.spk,
             self.new, self.xp, self.ym, self.cnt, self.dlv, self.rt, self.acc, self.acc2,
-            self.ydec, self.u, self.chk, self.score, self.substeps, self.consts,
+            self.ydec, self.u, self.chk, self.score, self.substeps, self.consts, self.bounds,
         )  # fmt: skip
 
     def _ann_args(self) -> tuple:

@@ -18,6 +18,7 @@ from timegen.baselines.kernels.common import (
     ABCD,
     HEBBIAN,
     OJA,
+    OJA_PRINTED,
     ZERO,
     _abcd_rule,
     _finite,
@@ -124,6 +125,17 @@ def _update(rule, w, c, p, off, pre, kpre, post, kpost, u, n_pre, n_post):
                     w[p, q], c[p, 0, q], c[p, 1, q], c[p, 2, q], c[p, 3, q], c[p, 4, q], y, x
                 )
                 w[p, q] = v
+                ok &= _finite(v)
+    elif rule == OJA_PRINTED:  # ΔW = η (e x^(l-1)ᵀ − W), e = x^(l) − W x^(l-1)
+        _matvec(w, p, off, pre, kpre, u, n_post, n_pre)
+        for i in range(n_post):
+            u[i] = post[kpost, i] - u[i]
+        for j in range(n_pre):
+            xj = pre[kpre, j]
+            b = off + j * n_post
+            for i in range(n_post):
+                v = _linear_rule(w[p, b + i], c[p, 0, b + i], u[i], xj)
+                w[p, b + i] = v
                 ok &= _finite(v)
     return not ok
 

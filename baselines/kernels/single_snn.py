@@ -8,20 +8,21 @@ import numpy as np
 from numba import prange
 
 from timegen.baselines.kernels.common import (
-    ABCD,
     DIRECT,
     ENCODING,
     GAINS,
-    OJA,
     ONE,
     POP_K,
     POPULATION,
-    STDP,
+    RATE_CODES,
+    SPIKE_CODES,
+    STDP_SOFT,
     ZERO,
     _clip_gain,
     _finite,
     _flush,
     _score,
+    _soft_stdp_rule,
     _tuned,
     kernel,
 )
@@ -114,7 +115,47 @@ def _stdp(w, c, p, off, idx, r_pre, n_pre_spikes, r_post, n_post_spikes, xp, kx,
 
 
 @kernel()
-def _snn_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p, st, cap, substeps, consts,
+def _stdp_soft(w, c, p, off, idx, r_pre, n_pre_spikes, r_post, n_post_spikes, xp, kx, yd, n_pre,
+               n_post, pre_vals, kv, post_vals, kp, inv_b):  # fmt: skip
+    """Soft-bounded STDP, ``W += A₊(W) (s_post x_preᵀ) − A₋(W) (y_post s_preᵀ)``, touching
+    only the synapses that a spike changes: first the rows of presynaptic spikes (both
+    terms, every postsynaptic neuron), then the columns of postsynaptic spikes at the
+    presynaptic neurons that did not spike (the potentiation term).
+
+    Each touched weight is updated once, by the dense expression of
+    :func:`~timegen.baselines.kernels.common._soft_stdp_rule` with ``A₊(W)``, ``A₋(W)`` from the
+    weight before this update (so the order of the two passes cannot matter). Presynaptic
+    activities are ``pre_vals[kv]`` (spikes, or direct encoding's real values), listed where
+    nonzero in ``idx[r_pre]``; postsynaptic spikes ``post_vals[kp]``, listed in
+    ``idx[r_post]``; ``x_pre = xp[kx]``, ``y_post = yd``, ``1/w_b = inv_b``. Returns whether an
+    updated weight is non-finite.
+    """
+    off, n_pre, n_post = _u(off), _u(n_pre), _u(n_post)
+    ok = True
+    for q in range(n_pre_spikes):
+        j = _u(idx[r_pre, q])
+        b = off + j * n_post
+        s, x = pre_vals[kv, j], xp[kx, j]
+        for i in range(n_post):
+            v = _soft_stdp_rule(w[p, b + i], c[p, 0, b + i], c[p, 1, b + i], inv_b,
+                                post_vals[kp, i] * x, yd[i] * s)  # fmt: skip
+            w[p, b + i] = v
+            ok &= _finite(v)
+    for q in range(n_post_spikes):
+        i = _u(idx[r_post, q])
+        for j in range(n_pre):
+            if pre_vals[kv, j] != ZERO:
+                continue  # a presynaptic spike: its row was updated above
+            at = off + j * n_post + i
+            v = _soft_stdp_rule(w[p, at], c[p, 0, at], c[p, 1, at], inv_b,
+                                post_vals[kp, i] * xp[kx, j], yd[i] * pre_vals[kv, j])  # fmt: skip
+            w[p, at] = v
+            ok &= _finite(v)
+    return not ok
+
+
+@kernel()
+def _snn_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p, st, cap, substeps, consts, bounds,
               actions):  # fmt: skip
     """One SNN lifetime of individual ``p`` (state column ``st[:, p]``):
     ``(lifespan, terminated, diverged)``.
@@ -122,7 +163,8 @@ def _snn_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p, st, cap, substeps, 
     ``consts`` = (decay, gain, bias, v_th, v_rest, d_plus, d_minus, 1/N, encoding code,
     the population code's constants, input gain of each observation component); under
     direct encoding layer 0 holds the injected activity ``g_k o_k`` instead of input
-    neurons' spikes.
+    neurons' spikes. ``bounds``: soft-bounded STDP's ``1/w_b`` per matrix
+    (:func:`~timegen.baselines.kernels.common.stdp_bound_table`).
     """
     decay, gain, bias, v_th, v_rest = consts[0], consts[1], consts[2], consts[3], consts[4]
     d_plus, d_minus, inv_n = consts[5], consts[6], consts[7]
@@ -154,7 +196,8 @@ def _snn_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p, st, cap, substeps, 
     n_spk = np.zeros(n_layers + 1, np.int64)
     r_prev = n_layers + 1
     n_prev = 0
-    rate_rule = rule in (OJA, ABCD)
+    rate_rule = rule in RATE_CODES
+    spike_rule = rule in SPIKE_CODES
     n_out = sizes[n_layers]
     n_obs = consts.shape[0] - GAINS
     code = consts[ENCODING]
@@ -212,19 +255,30 @@ def _snn_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p, st, cap, substeps, 
                         v[k, i] = v_rest if spike else vv
                         cnt[k, i] += s
                 n_spk[k] = _spike_list(new, k, n, idx, k)
-                if rule == STDP:
+                if spike_rule:
                     if k > 0:
                         for i in range(n):
                             decayed = _flush(d_minus * ym[k, i] + ZERO)
                             yd[i] = decayed
                             # = flush(d₋ y + s): traces are >= 0, and 1 + (subnormal) = 1
                             ym[k, i] = _flush(decayed + new[k, i])
-                        if _stdp(w, cw, p, woff[k - 1], idx, k - 1, n_spk[k - 1], k, n_spk[k],
-                                 xp, k - 1, yd, n_pre, n, new, direct and k == 1):  # fmt: skip
-                            nfw[k - 1] = True
-                        if rec and _stdp(r, cr, p, roff[k - 1], idx, r_prev, n_prev, k,
-                                         n_spk[k], xp, k, yd, n, n, new, False):  # fmt: skip
-                            nfr[k - 1] = True
+                        if rule == STDP_SOFT:
+                            if _stdp_soft(w, cw, p, woff[k - 1], idx, k - 1, n_spk[k - 1], k,
+                                          n_spk[k], xp, k - 1, yd, n_pre, n, new, k - 1, new, k,
+                                          bounds[k - 1]):  # fmt: skip
+                                nfw[k - 1] = True
+                            if rec and _stdp_soft(r, cr, p, roff[k - 1], idx, r_prev, n_prev, k,
+                                                  n_spk[k], xp, k, yd, n, n, spk, k, new, k,
+                                                  bounds[n_layers + k - 1]):  # fmt: skip
+                                nfr[k - 1] = True
+                        else:
+                            if _stdp(w, cw, p, woff[k - 1], idx, k - 1, n_spk[k - 1], k,
+                                     n_spk[k], xp, k - 1, yd, n_pre, n, new,
+                                     direct and k == 1):  # fmt: skip
+                                nfw[k - 1] = True
+                            if rec and _stdp(r, cr, p, roff[k - 1], idx, r_prev, n_prev, k,
+                                             n_spk[k], xp, k, yd, n, n, new, False):  # fmt: skip
+                                nfr[k - 1] = True
                     if k < n_layers or rec:  # x₊ is read as a presynaptic trace only
                         for i in range(n):
                             xp[k, i] = _flush(d_plus * xp[k, i] + new[k, i])
@@ -256,8 +310,9 @@ def _snn_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p, st, cap, substeps, 
 
 
 @kernel(parallel=True)
-def _snn_lifetimes(rule, rec, w, r, cw, cr, sizes, woff, roff, substeps, consts, state, cap,
-                   life, term, div, actions):  # fmt: skip
+def _snn_lifetimes(rule, rec, w, r, cw, cr, sizes, woff, roff, substeps, consts, bounds, state,
+                   cap, life, term, div, actions):  # fmt: skip
     for p in prange(life.shape[0]):
         life[p], term[p], div[p] = _snn_life(rule, rec, w, r, cw, cr, sizes, woff, roff, p,
-                                             state, cap, substeps, consts, actions)  # fmt: skip
+                                             state, cap, substeps, consts, bounds,
+                                             actions)  # fmt: skip
