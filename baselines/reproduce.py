@@ -234,6 +234,34 @@ SETUPS = {
 """Named setups other than timegen's own: (experiment, setup, quick) -> grid."""
 ANT_ANN = {ANT_NAJARRO_RISI.name: f"{najarro_risi.KIND}-ff"}
 """The ANN claim 3 judges in an Ant grid whose ANN is not ``ann-abcd-ff``."""
+RULE_FORM_SETUPS: dict[str, dict[str, str]] = {
+    "snn-oja-as-printed": {"snn-oja": "snn-oja-printed"},
+    "stdp-soft-bound": {"snn-stdp": "snn-stdp-soft"},
+}
+"""The rule-form setups of the CartPole sensitivity study: setup -> {kind of the grid: the kind
+that replaces it} (:mod:`timegen.baselines.rule_forms`). ``snn-oja-as-printed``: the paper's
+SNN-Oja equation as printed (``η (x̄_post − W x̄_pre) x̄_preᵀ`` with decay) instead of the
+subspace form; ``stdp-soft-bound``: STDP with multiplicative soft bounds ``A₊(W)``,
+``A₋(W)`` instead of additive amplitudes. Everything else (front end, θ units, ES, budget,
+seeds) is the grid's own. :func:`with_rule_form` builds a setup's grid."""
+
+
+def with_rule_form(exp: Experiment, setup: str) -> Experiment:
+    """The grid of rule-form ``setup`` on ``exp``: only the kinds it replaces, each swapped
+    for its rule form (the other rows are ``exp``'s own: same seeds and settings, same bits),
+    named ``<exp.name>-<setup>``. Agents in its tables are named by the new kinds (e.g.
+    ``snn-oja-printed-ff`` where ``exp`` has ``snn-oja-ff``)."""
+    swap = RULE_FORM_SETUPS.get(setup)
+    if swap is None:
+        raise ValueError(f"unknown rule-form setup {setup!r}; choose from {list(RULE_FORM_SETUPS)}")
+    kinds = tuple(swap[k] for k in exp.kinds if k in swap)
+    if not kinds:
+        raise ValueError(
+            f"setup {setup!r} replaces {sorted(swap)}, none of which is in {exp.name}'s kinds "
+            f"{list(exp.kinds)}"
+        )
+    extensions = tuple(swap[k] for k in exp.extensions if k in swap)
+    return replace(exp, name=f"{exp.name}-{setup}", kinds=kinds, extensions=extensions)
 
 
 def shipped_checkpoints() -> Path:
