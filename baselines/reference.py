@@ -1,7 +1,8 @@
 """The reference agents as a ``timegen.agents`` plugin: how the scorer loads ``kind = ...``.
 
 ``pyproject.toml`` registers :data:`REFERENCE` in the ``timegen.agents`` entry-point group,
-so a submission naming a kind of :data:`timegen.baselines.agents.AGENTS` is scored from its
+so a submission naming a kind of :data:`timegen.baselines.agents.AGENTS` (or of its
+``VARIANTS``: ``ann-abcd-nr``, ``snn-oja-printed``, ``snn-stdp-soft``) is scored from its
 checkpoint files without the core importing this package.
 """
 
@@ -11,14 +12,14 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from timegen.baselines.agents import AGENTS, PlasticAgent
+from timegen.baselines.agents import AGENTS, VARIANTS, PlasticAgent
 from timegen.baselines.checkpoint import CheckpointError, load_checkpoint
 
 
 class ReferenceKinds:
     """:class:`timegen.agents.AgentKinds` of the reference plastic agents."""
 
-    kinds = tuple(AGENTS)
+    kinds = (*AGENTS, *VARIANTS)  # timegen.baselines has registered its variants on import
     checkpoint_folders = (Path(__file__).resolve().parent / "checkpoints",)
     """The checkpoints shipped with timegen: a submission may list them from anywhere
     (:mod:`timegen.confine`)."""

@@ -372,7 +372,7 @@ def test_kernels_agree_on_random_lifetimes(kind):
 
 
 @pytest.mark.parametrize("kind", KINDS)
-def test_timegen_train_runs_and_its_checkpoints_load(kind, tmp_path):
+def test_timegen_train_runs_and_its_checkpoints_load_and_evaluate(kind, tmp_path):
     args = _train(tmp_path, "--population", "4", "--generations", "2", "--executor", "serial",
                   "--hidden", "4,4", agent=kind, horizon="20")  # fmt: skip
     assert main(args) == 0
@@ -383,6 +383,9 @@ def test_timegen_train_runs_and_its_checkpoints_load(kind, tmp_path):
         assert agent.snn.obs_scale is not None  # trained as an SNN: CartPole's input scale
         agent.set_params(ckpt.params)
         assert agent.act(np.zeros(4)) in (0, 1)
+        path = str(tmp_path / f"agent_{which}.npz")
+        for frozen in ([], ["--frozen"]):  # the scorer's plugin loads the kind, and its twin
+            assert main(["evaluate", path, "--episodes", "1", "--max-lifetime", "50", *frozen]) == 0
 
 
 def test_unknown_kind_is_still_refused_by_train(tmp_path, capsys):
