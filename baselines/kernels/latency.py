@@ -22,7 +22,9 @@ initial states and physics. How, where the layout differs:
   started at +0 is never −0), and STDP touches only the columns of postsynaptic spikes
   (``w + A₊ x_pre``) and then the rows of presynaptic spikes (``w − A₋ y_post``): all other
   synapses get ``w + (±0) − (±0)``, unchanged up to the sign of a zero weight, which no
-  later operation can observe. Spikes are kept as index lists, built without branches;
+  later operation can observe. Soft-bounded STDP touches the same synapses, each once with
+  the dense per-weight expression (its factors read the weight before the update). Spikes
+  are kept as index lists, built without branches;
 - divergence: the reference flags a non-finite input sum; any non-finite weight makes its
   row's sum non-finite (``inf·0`` is NaN), which a sparse sum would not see, so each matrix
   carries a flag set when an update (or the initial parameters) left a non-finite weight,

@@ -4,10 +4,13 @@ reference bit for bit, training, checkpoints and the sensitivity setups."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from gymnasium.envs.classic_control.cartpole import CartPoleEnv
 
+import timegen.baselines.reproduce as reproduce
 from tests.baselines.options import CARTPOLE_OBS_SCALE, cartpole_options
 from tests.baselines.test_frozen import _actions, _hand_wired
 from tests.baselines.test_kernels_single import (
@@ -27,11 +30,13 @@ from timegen.baselines.reproduce import (
     CARTPOLE,
     PAPER_KINDS,
     RULE_FORM_SETUPS,
+    run_cell,
     with_rule_form,
 )
 from timegen.baselines.rule_forms import RULE_FORM_KINDS
 from timegen.cli import main
 from timegen.horizon import step_limit
+from timegen.lifetimes import read_table
 
 f32 = np.float32
 KINDS = ("snn-oja-printed", "snn-stdp-soft")
@@ -408,7 +413,22 @@ def test_rule_form_setups_replace_one_paper_kind_each():
 def test_rule_form_setup_errors_name_the_choices():
     with pytest.raises(ValueError, match="choose from"):
         with_rule_form(CARTPOLE, "soft-oja")
-    from dataclasses import replace
-
     with pytest.raises(ValueError, match="none of which"):
         with_rule_form(replace(CARTPOLE, kinds=("ann-oja",), extensions=()), "stdp-soft-bound")
+
+
+@pytest.mark.parametrize("setup", sorted(RULE_FORM_SETUPS))
+def test_a_reduced_rule_form_grid_trains_and_evaluates_its_cells(setup, tmp_path):
+    """The reproduction's cell jobs on a tiny rule-form grid: each trains the new kind and
+    writes its plastic, frozen and best lifetimes under the new agent name."""
+    tiny = replace(CARTPOLE, topologies=("ff",), horizons=(20,), seeds=(0,), generations=2,
+                   episodes=1, max_lifetime=200, es=replace(CARTPOLE.es, population=4),
+                   hidden=(4, 4))  # fmt: skip
+    grid = with_rule_form(tiny, setup)
+    (cell,) = grid.cells()
+    (tmp_path / "cells").mkdir()  # run_experiment makes it
+    timing = run_cell((cell, str(tmp_path), "test"))
+    assert timing["generations"] >= 1 and not reproduce.pending(cell, tmp_path)
+    for evaluation in ("mean", "frozen", "best"):
+        table = read_table(reproduce.cell_file(tmp_path, cell, evaluation))
+        assert set(table["agent"]) == {f"{grid.kinds[0]}-ff"} and len(table) == 1
