@@ -22,7 +22,9 @@ initial states and physics. How, where the layout differs:
   started at +0 is never −0), and STDP touches only the columns of postsynaptic spikes
   (``w + A₊ x_pre``) and then the rows of presynaptic spikes (``w − A₋ y_post``): all other
   synapses get ``w + (±0) − (±0)``, unchanged up to the sign of a zero weight, which no
-  later operation can observe. Spikes are kept as index lists, built without branches;
+  later operation can observe. Soft-bounded STDP touches the same synapses, each once with
+  the dense per-weight expression (its factors read the weight before the update). Spikes
+  are kept as index lists, built without branches;
 - divergence: the reference flags a non-finite input sum; any non-finite weight makes its
   row's sum non-finite (``inf·0`` is NaN), which a sparse sum would not see, so each matrix
   carries a flag set when an update (or the initial parameters) left a non-finite weight,
@@ -43,6 +45,7 @@ from timegen.baselines.kernels.common import (
     cartpole_arguments,
     cartpole_initial_states,
     snn_constants,
+    stdp_bound_table,
 )
 from timegen.baselines.kernels.population import cartpole_lifetimes
 from timegen.baselines.kernels.single_ann import _ann_lifetimes
@@ -89,8 +92,9 @@ def cartpole_lifetimes_single(
     else:
         s = agent.snn
         consts = snn_constants(s, s.observation_size(int(sizes[0])))
+        bounds = stdp_bound_table(agent.layout)
         _snn_lifetimes(code, rec, w, r, cw, cr, sizes, woff, roff, int(s.substeps), consts,
-                       state, cap, life, term, div, actions)  # fmt: skip
+                       bounds, state, cap, life, term, div, actions)  # fmt: skip
     truncated = is_censored(term | div, is_truncated(life, cap))
     res = CartPoleLifetimes(life, term, truncated, div, state)
     if record_actions:
