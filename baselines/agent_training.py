@@ -22,7 +22,7 @@ from timegen.baselines.executors import make_executor
 from timegen.baselines.fitness import AgentFitness
 from timegen.baselines.networks import TOPOLOGIES
 from timegen.baselines.neurons import ENCODINGS, NEURONS, SNNSettings
-from timegen.baselines.parameters import PARAMETER_MAP
+from timegen.baselines.parameters import PARAMETER_MAP, RATE_SCALE, check_rate_scale
 from timegen.baselines.run_directory import check_run_directory
 from timegen.baselines.training import RECIPE, StopRule, TrainResult, run_es, run_identity
 from timegen.files import atomic_path
@@ -74,6 +74,9 @@ class TrainConfig:
     """SNN current per unit of scaled observation (SNN agents only)."""
     hidden: tuple[int, ...] = (32, 32)
     """Hidden layer sizes."""
+    rate_scale: float = RATE_SCALE
+    """Value of a plasticity rate per unit of θ (rate = scale·max(θ, 0); θ₀ of a rate is
+    U(0, 0.1) at any scale, so the initial rates scale with it); recorded in the checkpoints."""
     generations: int = 100
     """Number of ES generations in total. Not part of the run's identity: a run can be
     extended."""
@@ -87,6 +90,10 @@ class TrainConfig:
     early. Like ``generations``, not part of the run's identity."""
     patience: int = 3
     """Consecutive generations at ``stop_at`` that end the run."""
+    extra_generations: int = 0
+    """With ``stop_at``: generations to train on after reaching it (a fixed budget after
+    reaching H); a run that never reaches it still ends at ``generations``. Not part of the
+    run's identity."""
     es: ESHyperParams = RECIPE
     """The ES hyper-parameters (population, σ, α, sampling, shaping, optimizer, decays)."""
 
@@ -116,13 +123,22 @@ class TrainConfig:
             topology=self.topology,
             neuron=self.neuron,
             episodes=self.episodes,
-            agent_options={"hidden": tuple(self.hidden), **self.snn_settings()},
+            agent_options={
+                "hidden": tuple(self.hidden),
+                "rate_scale": check_rate_scale(self.rate_scale),
+                **self.snn_settings(),
+            },
         )
 
     def stop_rule(self, fitness: AgentFitness) -> StopRule | None:
         """The :class:`StopRule` of ``stop_at`` and ``patience`` (None when ``stop_at`` is 0);
         an error on a task without a best possible fitness (reward tasks)."""
         if not self.stop_at:
+            if self.extra_generations:
+                raise ValueError(
+                    "extra_generations counts from reaching stop_at; set stop_at too (or "
+                    f"train {self.extra_generations} more generations with --generations)"
+                )
             return None
         if not 0 < self.stop_at <= 1:
             raise ValueError(f"stop_at must be in (0, 1], got {self.stop_at!r}")
@@ -131,7 +147,7 @@ class TrainConfig:
                 f"stop_at needs a task with a best possible fitness; {self.env} is a reward "
                 "task (train it for a fixed number of generations)"
             )
-        return StopRule(self.stop_at * fitness.max_fitness, self.patience)
+        return StopRule(self.stop_at * fitness.max_fitness, self.patience, self.extra_generations)
 
     def problem(self, fitness: AgentFitness) -> dict[str, Any]:
         """What the run optimises (part of its identity in ``run.json``)."""

@@ -34,7 +34,13 @@ from timegen.baselines.networks import (
     make_groups,
 )
 from timegen.baselines.neurons import SNNSettings, decode_continuous, decode_discrete
-from timegen.baselines.parameters import RATES, group_name, initial_theta
+from timegen.baselines.parameters import (
+    RATE_SCALE,
+    RATES,
+    check_rate_scale,
+    group_name,
+    initial_theta,
+)
 from timegen.lifetimes import unit_reward_record
 
 CARTPOLE_ID = "timegen/CartPole-v1"
@@ -56,11 +62,17 @@ class AgentSpec:
     neuron: str | None = None
     hidden: tuple[int, ...] = (32, 32)
     settings: dict[str, Any] = field(default_factory=dict)
+    rate_scale: float = RATE_SCALE
+    """Value of a rate per unit of θ (:mod:`timegen.baselines.parameters`)."""
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain dict; ``make_agent(**spec.to_dict())`` rebuilds the agent."""
+        """Plain dict; ``make_agent(**spec.to_dict())`` rebuilds the agent. ``rate_scale`` is
+        left out at the default :data:`RATE_SCALE`, so the run identities written before it
+        existed stay exactly as they were."""
         d = asdict(self)
         d["hidden"] = list(self.hidden)
+        if self.rate_scale == RATE_SCALE:
+            del d["rate_scale"]
         return d
 
 
@@ -82,6 +94,7 @@ class PlasticAgent:
         neuron: str | None = "lif",
         hidden: Sequence[int] = (32, 32),
         backend: str = "numpy",
+        rate_scale: float = RATE_SCALE,
         **settings: Any,
     ):
         if backend not in BACKENDS:
@@ -103,7 +116,9 @@ class PlasticAgent:
             n_in, n_out = self.obs_dim, self.action_dim
             coefficients = ANN_RULES[self.rule]
         self.sizes = (n_in, *self.hidden, n_out)
-        self.layout = Layout(make_groups(self.sizes, topology), coefficients, self.family)
+        self.rate_scale = check_rate_scale(rate_scale)
+        groups = make_groups(self.sizes, topology)
+        self.layout = Layout(groups, coefficients, self.family, self.rate_scale)
         self.backend = backend
         self.net: AnnPopulation | SnnPopulation | KernelPopulation
         if backend == "numba":
@@ -127,6 +142,7 @@ class PlasticAgent:
             neuron=self.neuron,
             hidden=self.hidden,
             settings=self.snn.to_dict() if self.snn else {},
+            rate_scale=self.rate_scale,
         )
 
     @property
@@ -174,7 +190,7 @@ class PlasticAgent:
 
     def frozen_params(self, params: np.ndarray) -> np.ndarray:
         """The frozen twin's θ: a copy of ``params`` (``(M,)`` or ``(P, M)``) with every rate
-        entry set to 0, so that ``rate = RATE_SCALE·max(0, 0) = 0`` and ``Δw = 0`` under every
+        entry set to 0, so that ``rate = rate_scale·max(0, 0) = 0`` and ``Δw = 0`` under every
         rule (Hebbian, Oja, ABCD and rate-ABCD scale Δw by α or η; STDP's
         ``ΔW = A₊ ⊙ (s_post x_preᵀ) − A₋ ⊙ (y_post s_preᵀ)`` has both amplitudes 0). The
         initial weights and every other coefficient are kept: the same network, static."""
@@ -321,11 +337,13 @@ def make_agent(
     hidden: Sequence[int] = (32, 32),
     settings: dict[str, Any] | None = None,
     backend: str = "numpy",
+    rate_scale: float = RATE_SCALE,
     **more_settings: Any,
 ) -> PlasticAgent:
-    """Build an agent of ``kind`` (a key of :data:`AGENTS`); ``neuron`` is ignored for ANNs."""
+    """Build an agent of ``kind`` (a key of :data:`AGENTS`); ``neuron`` is ignored for ANNs;
+    ``rate_scale``: value of a rate per unit of θ (:mod:`timegen.baselines.parameters`)."""
     cls = agent_class(kind)
     s = {**(settings or {}), **more_settings}
     if cls.family == "snn":
         s.pop("neuron", None)
-    return cls(obs_dim, action_dim, discrete, topology, neuron, hidden, backend, **s)
+    return cls(obs_dim, action_dim, discrete, topology, neuron, hidden, backend, rate_scale, **s)

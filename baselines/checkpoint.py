@@ -3,11 +3,11 @@
 A checkpoint holds two arrays: ``params`` (float64, ``(M,)`` for one individual or
 ``(P, M)``) and ``metadata``, a JSON string (0-d unicode array) with ``format``
 (:data:`FORMAT`), ``parameter_map``, ``kind``, ``obs_dim``, ``action_dim``, ``discrete``,
-``topology``, ``neuron``, ``hidden``, ``settings`` (the agent spec), ``env_id``, ``horizon``
-(training horizon H, or null), ``timegen_version``, ``params_sha256`` and any ``extra`` the
-caller adds (e.g. ES generation, fitness). Files are read with ``allow_pickle=False``;
-anything truncated, corrupt or mismatched raises :class:`CheckpointError` naming the file
-and the problem.
+``topology``, ``neuron``, ``hidden``, ``settings``, ``rate_scale`` (the agent spec),
+``env_id``, ``horizon`` (training horizon H, or null), ``timegen_version``,
+``params_sha256`` and any ``extra`` the caller adds (e.g. ES generation, fitness). Files
+are read with ``allow_pickle=False``; anything truncated, corrupt or mismatched raises
+:class:`CheckpointError` naming the file and the problem.
 
 ``params`` is the evolved vector θ, which becomes the network's values through the mapping
 of :mod:`timegen.baselines.parameters`; ``parameter_map`` records that mapping's version
@@ -15,7 +15,9 @@ of :mod:`timegen.baselines.parameters`; ``parameter_map`` records that mapping's
 mapping is refused. Format 1 (``timegen-agent-checkpoint/1``) stored θ in the units before
 the mapping existed (rates and SNN weights as raw θ entries); there is no exact conversion,
 so a format-1 file is refused with an error saying so: retrain it with ``timegen train`` or
-use the checkpoints shipped with this version.
+use the checkpoints shipped with this version. ``rate_scale`` (the value of a rate per unit of
+θ) is written into every checkpoint; one written before it was recorded loads at
+:data:`~timegen.baselines.parameters.RATE_SCALE` (10⁻³), the scale it was trained at.
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ import numpy as np
 
 from timegen.agents import AgentLoadError
 from timegen.baselines.agents import AGENTS, VARIANTS, AgentSpec, PlasticAgent, make_agent
-from timegen.baselines.parameters import PARAMETER_MAP
+from timegen.baselines.parameters import PARAMETER_MAP, RATE_SCALE
 from timegen.npz import BoundedNpz, NpzError
 
 FORMAT = "timegen-agent-checkpoint/2"
@@ -106,6 +108,7 @@ def save_checkpoint(
         "format": FORMAT,
         "parameter_map": PARAMETER_MAP,
         **spec.to_dict(),
+        "rate_scale": spec.rate_scale,
         "env_id": str(env_id),
         "horizon": None if horizon is None else int(horizon),
         "timegen_version": _version(),
@@ -183,6 +186,7 @@ def _metadata(path: Path, text: np.ndarray) -> tuple[dict[str, Any], AgentSpec, 
         **{k: meta[k] for k in SPEC_FIELDS if k != "hidden"},
         hidden=tuple(meta["hidden"]),
         settings=meta.get("settings", {}),
+        rate_scale=meta.get("rate_scale", RATE_SCALE),  # not recorded: trained at the default
     )
     try:
         m = make_agent(**spec.to_dict()).num_params

@@ -60,7 +60,7 @@ import numpy as np
 from timegen.baselines.agents import VARIANTS, PlasticAgent
 from timegen.baselines.es import ESHyperParams
 from timegen.baselines.fitness import AgentFitness
-from timegen.baselines.parameters import group_name
+from timegen.baselines.parameters import RATE_SCALE, group_name
 
 SETUP = "najarro-risi"
 """The setup's name (``timegen reproduce ant --setup najarro-risi``)."""
@@ -164,6 +164,9 @@ class RandomInitAbcd(PlasticAgent):
         super().__init__(*args, **kwargs)
         if self.backend != "numpy":
             raise ValueError(f"{KIND} runs on the numpy backend only, got {self.backend!r}")
+        if self.rate_scale != RATE_SCALE:
+            raise ValueError(f"{KIND}'s η is θ itself (unit scale); it takes no rate_scale, "
+                             f"got {self.rate_scale!r}")  # fmt: skip
         self._slots: list[tuple[str, slice]] = []
         start = 0
         for key, (r, c) in self.layout.entries:

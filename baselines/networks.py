@@ -78,6 +78,8 @@ class Layout:
     coefficients: tuple[str, ...]
     family: str = "ann"
     """``ann`` or ``snn``: which weight scale applies (:func:`parameters.weight_scale`)."""
+    rate_scale: float = parameters.RATE_SCALE
+    """Value of a rate per unit of θ (:func:`parameters.to_values`)."""
 
     @property
     def entries(self) -> list[tuple[str, tuple[int, int]]]:
@@ -107,7 +109,7 @@ class Layout:
     def unflatten(self, params: np.ndarray) -> dict[str, np.ndarray]:
         """θ ``(P, M)`` -> the network's values ``{key: (P, post, pre) float32}`` (copies)."""
         return {
-            key: np.ascontiguousarray(parameters.to_values(key, theta, self.family), dtype=DTYPE)
+            key: np.ascontiguousarray(self._values(key, theta), dtype=DTYPE)
             for key, theta in self.split(params).items()
         }
 
@@ -115,11 +117,17 @@ class Layout:
         """Inverse of :meth:`unflatten`: values ``{key: (P, post, pre)}`` -> θ ``(P, M)``."""
         return np.concatenate(
             [
-                parameters.to_theta(k, mats[k], self.family).reshape(mats[k].shape[0], -1)
+                parameters.to_theta(k, mats[k], self.family, self.rate_scale).reshape(
+                    mats[k].shape[0], -1
+                )
                 for k, _ in self.entries
             ],
             axis=1,
         )
+
+    def _values(self, key: str, theta: np.ndarray) -> np.ndarray:
+        """θ of one matrix -> its values (float64), at this layout's rate scale."""
+        return parameters.to_values(key, theta, self.family, self.rate_scale)
 
 
 class AnnPopulation:

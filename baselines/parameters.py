@@ -14,11 +14,14 @@ group                  value                           initial θ₀
 =====================  ==============================  ===========================
 ANN weights W, R       ``θ``                           ``N(0, 1/n_pre)``
 SNN weights W, R       ``(6/√n_pre)·θ``                ``N(0, 1)``
-rates α, η, A₊, A₋     ``RATE_SCALE·max(θ, 0)``        ``U(0, 0.1)`` (rates ≤ 10⁻⁴)
+rates α, η, A₊, A₋     ``rate_scale·max(θ, 0)``        ``U(0, 0.1)`` (rates ≤ 10⁻⁴)
 ABCD's A, B, C, D      ``θ``                           ``U(−0.1, 0.1)``
 =====================  ==============================  ===========================
 
-``n_pre`` is the number of presynaptic neurons of the weight matrix. The initial rates are
+``n_pre`` is the number of presynaptic neurons of the weight matrix; ``rate_scale`` is an
+agent's recorded setting (:data:`RATE_SCALE`, 10⁻³, unless it says otherwise: the paper
+leaves the plasticity scale open). θ₀ of a rate is ``U(0, 0.1)`` at any scale, so the
+initial rates scale with it: ``rate_scale·U(0, 0.1)``. The initial rates are
 small, so a fresh agent is nearly static and stays finite: its plasticity grows only where
 evolution finds it useful. The mapping is applied in one place, :func:`to_values`, which
 ``networks.Layout.unflatten`` calls for the numpy reference and both compiled kernels alike;
@@ -34,7 +37,8 @@ PARAMETER_MAP = "timegen-units/2"
 """Version of the θ -> value mapping; checkpoints record it (format 2)."""
 
 RATE_SCALE = 0.001
-"""Value of a rate per unit of θ: ``rate = RATE_SCALE·max(θ, 0)``.
+"""Value of a rate per unit of θ by default: ``rate = RATE_SCALE·max(θ, 0)``; an agent's
+``rate_scale`` may say otherwise (every checkpoint without one was written at this scale).
 
 Measured at H = 200 with the default ES recipe (``benchmarks/learning_table.py``, 3 seeds):
 against 0.01 it took ann-hebbian rnn from 0/3 to 3/3 seeds within 100 generations and
@@ -49,7 +53,8 @@ default neuron settings."""
 RATES = ("alpha", "eta", "A_plus", "A_minus")
 """Coefficient names that are rates (learning rates, STDP amplitudes)."""
 INITIAL_RATE_THETA = 0.1
-"""θ₀ of a rate is ``U(0, INITIAL_RATE_THETA)``: rates start in ``U(0, 10⁻⁴)``."""
+"""θ₀ of a rate is ``U(0, INITIAL_RATE_THETA)`` at every rate scale: rates start in
+``rate_scale·U(0, 0.1)`` (``U(0, 10⁻⁴)`` at the default :data:`RATE_SCALE`)."""
 INITIAL_ABCD_THETA = 0.1
 """θ₀ of ABCD's A, B, C, D is ``U(−INITIAL_ABCD_THETA, INITIAL_ABCD_THETA)``."""
 
@@ -64,18 +69,31 @@ def weight_scale(family: str, n_pre: int) -> float:
     return SNN_WEIGHT_SCALE / np.sqrt(n_pre) if family == "snn" else 1.0
 
 
-def to_values(key: str, theta: np.ndarray, family: str) -> np.ndarray:
-    """θ of one matrix ``(P, post, pre)`` -> its values in the group's units (float64)."""
+def check_rate_scale(rate_scale: float) -> float:
+    """``rate_scale`` as a float, or an error naming it when it is not finite and > 0."""
+    value = float(rate_scale)
+    if not (np.isfinite(value) and value > 0):
+        raise ValueError(f"rate_scale must be a finite number > 0, got {rate_scale!r}")
+    return value
+
+
+def to_values(
+    key: str, theta: np.ndarray, family: str, rate_scale: float = RATE_SCALE
+) -> np.ndarray:
+    """θ of one matrix ``(P, post, pre)`` -> its values in the group's units (float64);
+    a rate is ``rate_scale·max(θ, 0)``."""
     name = group_name(key)
     theta = np.asarray(theta, dtype=np.float64)
     if name == "W":
         return weight_scale(family, theta.shape[-1]) * theta
     if name in RATES:
-        return RATE_SCALE * np.maximum(theta, 0.0)
+        return rate_scale * np.maximum(theta, 0.0)
     return theta  # ABCD's A, B, C, D: unit scale
 
 
-def to_theta(key: str, values: np.ndarray, family: str) -> np.ndarray:
+def to_theta(
+    key: str, values: np.ndarray, family: str, rate_scale: float = RATE_SCALE
+) -> np.ndarray:
     """Inverse of :func:`to_values`; rates must be ``>= 0`` (a negative rate has no θ)."""
     name = group_name(key)
     values = np.asarray(values, dtype=np.float64)
@@ -84,7 +102,7 @@ def to_theta(key: str, values: np.ndarray, family: str) -> np.ndarray:
     if name in RATES:
         if (values < 0).any():
             raise ValueError(f"{key}: rates are non-negative by construction, got {values.min()}")
-        return values / RATE_SCALE
+        return values / rate_scale
     return values
 
 

@@ -93,10 +93,15 @@ class StopRule:
 
     target: float
     patience: int = 3
+    extra: int = 0
+    """Generations to run on once the rule is met (a fixed budget after reaching H); a run
+    that never meets it still ends at its ``generations``."""
 
     def __post_init__(self) -> None:
         if not (isinstance(self.patience, int) and self.patience >= 1):
             raise ValueError(f"patience must be an int >= 1, got {self.patience!r}")
+        if isinstance(self.extra, bool) or not (isinstance(self.extra, int) and self.extra >= 0):
+            raise ValueError(f"extra generations must be an int >= 0, got {self.extra!r}")
 
     def reached_at(self, means: Sequence[float]) -> int | None:
         """The number of generations after which the rule was first met (None: not yet)."""
@@ -106,6 +111,12 @@ class StopRule:
             if streak >= self.patience:
                 return generation
         return None
+
+    def finished(self, means: Sequence[float], generations: int) -> bool:
+        """Whether a run with these per-generation means is over: ``extra`` generations after
+        the rule was met, else after ``generations``."""
+        reached = self.reached_at(means)
+        return len(means) >= (generations if reached is None else reached + self.extra)
 
 
 @dataclass
@@ -252,7 +263,7 @@ def run_es(
     ``checkpoint_interval`` > 0, checkpoints are at least that many seconds apart (the last
     generation is always written). ``executor`` defaults to in-process evaluation. With
     ``stop``, the run ends early once the :class:`StopRule` is met (``generations`` is then
-    the most it runs).
+    the most it runs unless the rule's ``extra`` generations take it further).
     """
     if isinstance(generations, bool) or not isinstance(generations, int) or generations < 0:
         raise ValueError(f"generations must be an int >= 0, got {generations!r}")
@@ -270,9 +281,10 @@ def run_es(
     # been killed between them)
     checkpoints.hold(params, state, history, derived_only=saved is not None)
     executor = executor or SerialExecutor(fitness)
-    start = min(state.generation, generations)
-    with tqdm(total=generations, initial=start, unit="gen", disable=not progress) as bar:
-        while state.generation < generations and not _met(stop, history):
+    total = generations + (stop.extra if stop else 0)  # at most
+    start = min(state.generation, total)
+    with tqdm(total=total, initial=start, unit="gen", disable=not progress) as bar:
+        while not _finished(stop, history, state.generation, generations):
             params, state = _generation(strategy, executor, params, state, history, checkpoints)
             checkpoints.hold(params, state, history)
             _show(bar, history)
@@ -287,8 +299,12 @@ def run_es(
     )
 
 
-def _met(stop: StopRule | None, history: History) -> bool:
-    return stop is not None and stop.reached_at(history.columns["mean"]) is not None
+def _finished(stop: StopRule | None, history: History, done: int, generations: int) -> bool:
+    """Whether a run that has ``done`` generations is over: ``generations`` run, or what
+    ``stop`` says."""
+    if stop is None:
+        return done >= generations
+    return stop.finished(history.columns["mean"], generations)
 
 
 __all__ = [

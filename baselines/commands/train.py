@@ -10,6 +10,9 @@ candidate) to ``--out`` (see :mod:`timegen.baselines.run_directory`). Every argu
 checked before any work starts. SNN agents take their front end from ``--encoding``,
 ``--substeps``, ``--tau-m`` and ``--input-gain`` (:class:`~timegen.baselines.neurons.SNNSettings`;
 the defaults are today's front end, which leaves an SNN run's identity as it was).
+``--rate-scale X`` sets the value of a plasticity rate per unit of θ (default 10⁻³, which
+leaves a run's identity as it was; checkpoints record it), and ``--extra-generations G``
+trains G generations more once ``--stop-at`` is reached (a fixed budget after H).
 
 The options of the run and of the ES are the fields of
 :class:`~timegen.baselines.agent_training.TrainConfig` and
@@ -54,7 +57,8 @@ EPILOG = (
     "candidate with the same fitness: ES has no gradient there)."
 )
 
-RUN_OPTIONS = ("agent", "topology", "neuron", "hidden", "env", "horizon", "episodes")
+RUN_OPTIONS = ("agent", "topology", "neuron", "hidden", "rate_scale", "env", "horizon",
+               "episodes")  # fmt: skip
 """The :class:`~timegen.baselines.agent_training.TrainConfig` fields under "what to train"; its
 other fields (``generations``, ``seed``) come under "evolution strategy", before every
 ``ESHyperParams`` field."""
@@ -67,6 +71,8 @@ TYPES = {
     "horizon": positive_int,
     "episodes": positive_int,
     "generations": nonnegative_int,
+    "extra_generations": nonnegative_int,
+    "rate_scale": positive_float,
     "seed": nonnegative_int,
     "substeps": positive_int,
     "tau_m": positive_float,
@@ -79,6 +85,8 @@ METAVARS = {
     "hidden": "N,N",
     "horizon": "H",
     "generations": "G",
+    "extra_generations": "G",
+    "rate_scale": "X",
     "seed": "S",
     "population": "P",
     "substeps": "N",

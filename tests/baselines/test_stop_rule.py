@@ -52,3 +52,40 @@ def test_stop_at_is_a_fraction_of_h_and_refused_on_reward_tasks():
     ant = TrainConfig(agent="ann-abcd", env="timegen/Ant-v5", horizon=50, stop_at=0.9)
     with pytest.raises(ValueError, match="reward task"):
         ant.stop_rule(ant.fitness())
+
+
+def test_extra_generations_run_exactly_that_many_after_the_rule_is_met(tmp_path):
+    fitness = Sphere(num_params=5)
+    rule = StopRule(target=-1.0, patience=3)
+    met = run_es(fitness, HYPER, np.zeros(5), seed=0, generations=500, stop=rule).reached_at
+    extended = StopRule(target=-1.0, patience=3, extra=7)
+    result = run_es(fitness, HYPER, np.zeros(5), 0, 500, out=tmp_path / "run", stop=extended)
+    assert result.reached_at == met and result.state.generation == met + 7
+    # a budget after H may run past `generations`; a resumed run is not extended again
+    short = run_es(fitness, HYPER, np.zeros(5), 0, met, stop=extended)
+    assert short.state.generation == met + 7
+    again = run_es(fitness, HYPER, np.zeros(5), 0, 500, out=tmp_path / "run", resume=True,
+                   stop=extended)  # fmt: skip
+    assert again.state.generation == met + 7
+
+
+def test_a_run_that_never_meets_the_rule_stops_at_generations_despite_extra():
+    rule = StopRule(target=1.0, patience=3, extra=50)  # a sphere's best fitness is 0
+    result = run_es(Sphere(num_params=5), HYPER, np.zeros(5), seed=0, generations=12, stop=rule)
+    assert result.reached_at is None and result.state.generation == 12
+
+
+def test_rule_finished_by_hand():
+    rule = StopRule(target=10.0, patience=2, extra=3)
+    assert not rule.finished([10, 10, 1, 1], generations=4)  # met after 2: runs to 5
+    assert rule.finished([10, 10, 1, 1, 1], generations=4)
+    assert rule.finished([1, 1, 1], generations=3) and not rule.finished([1, 1], generations=3)
+    with pytest.raises(ValueError, match="extra generations must be an int >= 0"):
+        StopRule(1.0, extra=-1)
+
+
+def test_extra_generations_is_a_training_option_that_needs_stop_at():
+    config = TrainConfig(agent="ann-oja", horizon=200, stop_at=0.95, extra_generations=100)
+    assert config.stop_rule(config.fitness()) == StopRule(190.0, 3, extra=100)
+    with pytest.raises(ValueError, match="extra_generations counts from reaching stop_at"):
+        TrainConfig(agent="ann-oja", extra_generations=5).stop_rule(config.fitness())
