@@ -25,6 +25,10 @@ run; a trained one is not trained again). The ES settings of a grid are an
 :class:`~timegen.baselines.es.ESHyperParams` (:data:`~timegen.baselines.training.RECIPE`
 unless the grid says otherwise).
 
+Beside timegen's own grids, named setups (:data:`SETUPS`) change what the paper leaves open:
+Najarro & Risi's for the Ant, and on CartPole the sensitivity setups of :data:`SETUP_NOTES`
+(budget, plasticity scale) on :data:`CARTPOLE_SENSITIVITY`, each in its own run folder.
+
 Outputs: ``lifetimes.csv`` (the plastic mean θ and the yardsticks), ``lifetimes_frozen.csv``
 and ``lifetimes_best.csv`` (same columns and agent names, so every metric applies to each),
 ``plasticity.csv`` / ``.md`` (plastic vs frozen) and ``best.csv`` / ``.md`` (best vs mean),
@@ -56,6 +60,7 @@ from timegen.baselines.agent_training import AGENT_FILES, TrainConfig, train_age
 from timegen.baselines.agents import PlasticAgent
 from timegen.baselines.checkpoint import load_checkpoint
 from timegen.baselines.es import ESHyperParams
+from timegen.baselines.parameters import RATE_SCALE
 from timegen.baselines.training import RECIPE
 from timegen.baselines.yardsticks import BASELINE_AGENTS, run_yardstick, yardstick_file
 from timegen.evaluate import evaluate
@@ -108,6 +113,11 @@ class Experiment:
     """Independent lifetimes of each yardstick (random, constant action) at each horizon:
     20 give a bootstrap CI of their mean that a trained agent can be told apart from, in
     seconds on CartPole and about a minute for the Ant's 10⁴-step static lifetimes."""
+    extra_generations: int = 0
+    """Generations each cell trains on after it reached H (``TrainConfig.extra_generations``;
+    0: it stops there). A cell that does not reach H still stops at ``generations``."""
+    rate_scale: float = RATE_SCALE
+    """Value of a plasticity rate per unit of θ of every agent (``TrainConfig.rate_scale``)."""
 
     @property
     def frozen_cap(self) -> int:
@@ -232,6 +242,112 @@ SETUPS = {
     ("ant", najarro_risi.SETUP, True): ANT_NAJARRO_RISI_QUICK,
 }
 """Named setups other than timegen's own: (experiment, setup, quick) -> grid."""
+
+# --- CartPole sensitivity setups (issue 25, part 3: the budget and the plasticity scale) ---
+CARTPOLE_SENSITIVITY = replace(
+    CARTPOLE,
+    name="cartpole-until-h",
+    kinds=PAPER_KINDS,
+    extensions=(),
+    topologies=("ff",),
+    horizons=(400, 800, 1600),
+)
+"""The grid every sensitivity setup re-runs (:data:`SETUP_NOTES`): the paper grid
+(:data:`CARTPOLE`, 216 cells) does not fit 2 cores once per setup, so it is the ff rows of
+the 4 paper kinds (ann-oja, ann-abcd, snn-oja, snn-stdp) at H = 400, 800 and 1600, seeds
+0, 1, 2 (36 cells), evaluated like :data:`CARTPOLE`: 5 uncapped lifetimes to 10⁷ steps,
+frozen twins capped at 10⁶, the best θ and the yardsticks. H ≥ 400 is where claim 2 speaks,
+and three horizons still give claim 1 a slope. This choice was fixed (2026-12-21) before
+any sensitivity result was seen. As it stands it is the ``until-h`` setup: timegen's own
+budget and scale."""
+CARTPOLE_SENSITIVITY_QUICK = replace(
+    CARTPOLE_SENSITIVITY,
+    horizons=(400,),
+    seeds=(0,),
+    generations=60,
+    episodes=2,
+    max_lifetime=100_000,
+    es=replace(RECIPE, population=32),
+)
+"""The reduced sensitivity grid (``--quick``): :data:`CARTPOLE_QUICK`'s budget at H = 400."""
+
+
+@dataclass(frozen=True)
+class Setup:
+    """One named setting the paper leaves open, as a change of the sensitivity grid."""
+
+    changes: dict[str, Any]
+    """The :class:`Experiment` fields it sets (the rest is :data:`CARTPOLE_SENSITIVITY`)."""
+    what: str
+    """What it changes, in words."""
+    why: str
+    """Why it is one of the paper's open choices."""
+    quick: dict[str, Any] | None = None
+    """The changes of its ``--quick`` grid, where they differ from ``changes``."""
+
+
+SETUP_NOTES = {
+    "until-h": Setup(
+        {},
+        "nothing: train until the population's mean lifespan reaches 0.95·H in 3 "
+        "consecutive generations (at most 300), 1 lifetime per candidate, rate = "
+        "10⁻³·max(θ, 0)",
+        "the paper gives neither a stopping rule nor a budget; this is timegen's own rule "
+        "(the last generation's worst candidate may live only 0.2-0.5·H)",
+    ),
+    "fixed-after-h": Setup(
+        {"extra_generations": 100},
+        "train 100 more generations after reaching 0.95·H (a cell that never reaches it "
+        "still stops at 300)",
+        "the paper does not say how long past H it trained; a fixed budget after H asks "
+        "whether the verdicts hold once every candidate, not only the mean, lives to H",
+        quick={"extra_generations": 10},
+    ),
+    "five-lifetimes": Setup(
+        {"train_episodes": 5},
+        "5 lifetimes per candidate, its fitness their mean (otherwise until-h)",
+        "the paper does not say how many lifetimes a candidate's fitness averages; one "
+        "lifetime rewards a lucky start",
+    ),
+    "scale-1e-2": Setup(
+        {"rate_scale": 1e-2},
+        "rate = 10⁻²·max(θ, 0); θ₀ of a rate stays U(0, 0.1), so initial rates are 10⁻²·U(0, 0.1)",
+        "the paper gives no scale for the plasticity rates; at 10⁻³ the evolved rates are "
+        "~10⁻⁴ and the agents nearly static",
+    ),
+    "scale-1e-1": Setup(
+        {"rate_scale": 1e-1},
+        "rate = 10⁻¹·max(θ, 0); initial rates 10⁻¹·U(0, 0.1)",
+        "the paper gives no scale for the plasticity rates; one decade above scale-1e-2, "
+        "initial rates up to 10⁻² change a weight within one lifetime",
+    ),
+}
+"""The CartPole sensitivity setups: name -> what it changes of :data:`CARTPOLE_SENSITIVITY`
+and why it is open. ``until-h`` is the 10⁻³ plasticity scale and today's budget. Each is
+``timegen reproduce cartpole --setup NAME`` (``--quick``: on
+:data:`CARTPOLE_SENSITIVITY_QUICK`), in its own run folder
+``reproduce-cartpole-NAME[-quick]``."""
+
+
+def setup_table() -> str:
+    """:data:`SETUP_NOTES` as a Markdown table: setup, its changes, what and why."""
+    rows = ["| setup | changes | what it changes | why it is open |", "|---|---|---|---|"]
+    for name, note in SETUP_NOTES.items():
+        changes = ", ".join(f"{k}={v!r}" for k, v in note.changes.items()) or "none"
+        rows.append(f"| `{name}` | {changes} | {note.what} | {note.why} |")
+    return "\n".join(rows)
+
+
+def setup_grid(name: str, quick: bool) -> Experiment:
+    """The sensitivity grid of setup ``name`` (:data:`SETUP_NOTES`), reduced with ``quick``."""
+    setup = SETUP_NOTES[name]
+    changes = setup.quick if quick and setup.quick is not None else setup.changes
+    base = CARTPOLE_SENSITIVITY_QUICK if quick else CARTPOLE_SENSITIVITY
+    return replace(base, name=f"cartpole-{name}", **changes)
+
+
+SETUPS.update({("cartpole", n, q): setup_grid(n, q) for n in SETUP_NOTES for q in (False, True)})
+# --- end of the CartPole sensitivity setups ---
 ANT_ANN = {ANT_NAJARRO_RISI.name: f"{najarro_risi.KIND}-ff"}
 """The ANN claim 3 judges in an Ant grid whose ANN is not ``ann-abcd-ff``."""
 
@@ -262,6 +378,13 @@ RULE_PANELS = {
         },
     },
 }
+
+
+def rule_panels(exp: Experiment) -> dict[str, dict[str, list[str]]]:
+    """The figures of ``exp`` (:data:`RULE_PANELS`); a grid without its own (a CartPole
+    setup) draws its env's experiment's."""
+    base = "cartpole" if exp.env_id == CARTPOLE.env_id else "ant"
+    return RULE_PANELS.get(exp.name, RULE_PANELS[base])
 
 
 def shipped_training(cell: Cell) -> dict[str, Any]:
@@ -360,6 +483,8 @@ def train_cell(cell: Cell, out: Path, commit: str) -> dict[str, Any]:
         episodes=exp.train_episodes,
         stop_at=exp.stop_at,
         patience=exp.patience,
+        extra_generations=exp.extra_generations,
+        rate_scale=exp.rate_scale,
         es=exp.es,
     )
     start, cpu_start = time.perf_counter(), time.process_time()
@@ -609,7 +734,7 @@ def write_outputs(exp: Experiment, out: Path, start: float, command: str = "",
     verdicts.verdict_table(found).to_csv(out / "verdicts.csv", index=False)
     write_atomic(out / "verdicts.md", verdicts.markdown_document(found))
     report["verdicts"] = [v.to_dict() for v in found]
-    for filename, groups in RULE_PANELS[exp.name].items():
+    for filename, groups in rule_panels(exp).items():
         plots.panels(table, groups, out / filename, kind)
     report["wall_seconds_this_invocation"] = time.perf_counter() - start
     write_atomic(out / "report.json", json.dumps(report, indent=2, default=str) + "\n")

@@ -6,7 +6,9 @@ Every trained agent is evaluated plastic (its mean θ, the headline), as its fro
 with its best θ, beside the random and constant-action yardsticks
 (:mod:`timegen.baselines.reproduce`); ``--shipped`` evaluates the shipped checkpoints
 (``<cell>.npz`` and, where shipped, ``<cell>-best.npz``). ``--setup najarro-risi`` trains the
-Ant under Najarro & Risi's setup (:mod:`timegen.baselines.najarro_risi`) instead of timegen's.
+Ant under Najarro & Risi's setup (:mod:`timegen.baselines.najarro_risi`) instead of timegen's;
+``timegen reproduce cartpole --setup NAME`` runs one CartPole sensitivity setup
+(:data:`timegen.baselines.reproduce.SETUP_NOTES`) in ``reproduce-cartpole-NAME[-quick]``.
 
 Progress goes to stderr: the cells' bar and a line before each phase that shows none (the
 kernels' compilation on a first run, then the tables and figures); stdout has the results
@@ -57,14 +59,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     parser.add_argument(
         "--setup", choices=["timegen", *sorted({s for _, s, _ in reproduce.SETUPS})],
-        default="timegen",
-        help="whose training setup: timegen's (default) or najarro-risi (Ant only: "
-        "Najarro & Risi's network, random initial weights, ES; far beyond 2 cores)",
+        default="timegen", metavar="NAME",
+        help="whose training setup: timegen's (default); najarro-risi (Ant only: "
+        "Najarro & Risi's network, random initial weights, ES; far beyond 2 cores); or a "
+        "CartPole sensitivity setup on the sensitivity grid (ff paper kinds, H = 400, 800, "
+        f"1600, 3 seeds), each in its own folder: {', '.join(reproduce.SETUP_NOTES)} "
+        "(timegen.baselines.reproduce.SETUP_NOTES says what each changes and why)",
     )  # fmt: skip
     add_executor_options(parser, "cells")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
 
+EXPERIMENT_NAMES = {"cartpole": "CartPole", "ant": "Ant"}
+"""How the messages name each experiment that takes a ``--setup``."""
 SCREEN_OUT = Path("reproduction/snn-screen")
 """Where the full SNN screen's results go by default (committed with the repository)."""
 
@@ -98,9 +105,9 @@ def run(args: argparse.Namespace) -> int:
         )
     setup = getattr(args, "setup", "timegen")
     if setup != "timegen" and (args.experiment, setup, args.quick) not in reproduce.SETUPS:
-        return _error(
-            f"--setup {setup} applies to the Ant only; run 'timegen reproduce ant --setup {setup}'"
-        )
+        other = min(e for e, s, _ in reproduce.SETUPS if s == setup)
+        return _error(f"--setup {setup} applies to the {EXPERIMENT_NAMES[other]} only; run "
+                      f"'timegen reproduce {other} --setup {setup}'")  # fmt: skip
     if setup != "timegen" and args.shipped:
         return _error(f"--setup {setup} trains its agents; drop --shipped")
     if args.shipped and args.quick:
