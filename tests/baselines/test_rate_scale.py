@@ -12,7 +12,7 @@ import pytest
 
 from tests.baselines.test_kernels import check_steps_equal_reference
 from tests.baselines.test_kernels_single import check_single_actions_equal_reference
-from timegen.baselines import load_checkpoint, make_agent, save_checkpoint
+from timegen.baselines import load_checkpoint, make_agent, najarro_risi, save_checkpoint
 from timegen.baselines.agent_training import TrainConfig, train_agent
 from timegen.baselines.es import ESHyperParams
 from timegen.baselines.parameters import RATE_SCALE, to_theta, to_values
@@ -127,3 +127,9 @@ def test_the_rate_scale_option_reaches_the_agent(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(bad)
     assert "--rate-scale: must be a finite number > 0, got '0'" in capsys.readouterr().err
+
+
+def test_najarro_risis_unit_scale_rates_refuse_another_scale():
+    with pytest.raises(ValueError, match="takes no rate_scale"):
+        make_agent(najarro_risi.KIND, 4, 2, True, hidden=(4, 4), rate_scale=1e-2)
+    assert make_agent(najarro_risi.KIND, 4, 2, True, hidden=(4, 4)).rate_scale == RATE_SCALE
