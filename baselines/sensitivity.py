@@ -68,16 +68,16 @@ import numpy as np
 import pandas as pd
 
 from timegen.baselines import verdicts
-from timegen.baselines.reproduce import CARTPOLE
+from timegen.baselines.reproduce import CARTPOLE, SETUP_NOTES
 from timegen.baselines.verdicts import Verdict
 from timegen.files import make_folder, write_atomic
 
 SETUP_GROUPS: dict[str, tuple[str, ...]] = {
-    "budget": ("until-h", "fixed-after-h", "five-lifetimes"),
-    "plasticity scale": ("scale-1e-2", "scale-1e-1"),
-    "rule form": ("snn-oja-as-printed", "stdp-soft-bound"),
+    group: tuple(name for name, note in SETUP_NOTES.items() if note.group == group)
+    for group in dict.fromkeys(note.group for note in SETUP_NOTES.values())
 }
-"""The choice each setup changes (the reference ``until-h`` is filed under budget)."""
+"""The choice each setup changes, from :data:`timegen.baselines.reproduce.SETUP_NOTES` (the
+reference ``until-h`` is filed under budget)."""
 
 SETUPS = tuple(setup for group in SETUP_GROUPS.values() for setup in group)
 """Every setup of the sensitivity grid, in the tables' order."""
