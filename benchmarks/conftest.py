@@ -22,6 +22,14 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the tests' fixtures (tests/)
 
 
+@pytest.hookimpl(tryfirst=True)
+def pytest_cmdline_main(config):
+    """Benchmarks run in one process: the test run's ``-n auto`` (pyproject's addopts,
+    pytest-xdist) would make pytest-benchmark disable every benchmark."""
+    if getattr(config.option, "numprocesses", None):
+        config.option.numprocesses = 0
+
+
 def _benchmarks(config):
     session = getattr(config, "_benchmarksession", None)
     if session is None:

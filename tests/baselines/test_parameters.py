@@ -139,7 +139,12 @@ def test_silent_outputs_are_not_action_zero():
     assert actions.tolist() == [1, 0]
 
 
-@pytest.mark.parametrize("kind", sorted(AGENTS))
+STATIC_MORE = [pytest.mark.slow, pytest.mark.configs]  # a static kind has no rule to blow up
+
+
+@pytest.mark.parametrize(
+    "kind", [pytest.param(k, marks=STATIC_MORE) if "static" in k else k for k in sorted(AGENTS)]
+)
 @pytest.mark.parametrize("topology", ["ff", "rnn"])
 @pytest.mark.parametrize(
     "length", [2_000, pytest.param(10_000, marks=pytest.mark.slow, id="10000-slow")]

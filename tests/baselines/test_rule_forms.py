@@ -253,10 +253,12 @@ def _settings(encoding: str) -> dict:
     return {"encoding": encoding, **scale}
 
 
+MORE = [pytest.mark.slow, pytest.mark.configs]  # beyond the default run (tests/baselines/conftest)
 CASES = [(k, t, "lif", "rate") for k in KINDS for t in ("ff", "rnn")]
-CASES += [(k, "rnn", "if", "rate") for k in KINDS] + [(k, "ff", "lif", "direct") for k in KINDS]
 CASES += [("snn-stdp-soft", "rnn", "lif", "population")]
-CASE_IDS = ["-".join(c) for c in CASES]
+CASES += [pytest.param(k, "rnn", "if", "rate", marks=MORE) for k in KINDS]
+CASES += [pytest.param(k, "ff", "lif", "direct", marks=MORE) for k in KINDS]
+CASE_IDS = ["-".join(c.values if hasattr(c, "values") else c) for c in CASES]
 
 
 @pytest.mark.parametrize(("kind", "topology", "neuron", "encoding"), CASES, ids=CASE_IDS)
