@@ -13,7 +13,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from timegen.baselines import sensitivity
+from timegen.baselines import sensitivity, sensitivity_report
 from timegen.files import OutputError
 
 
@@ -58,10 +58,10 @@ def run(args: argparse.Namespace) -> int:
         explicit = dict(sensitivity.parse_run(text) for text in args.run)
         runs = sensitivity.find_runs(args.runs, explicit)
         out = args.out or args.runs / "sensitivity"
-        table, setups = sensitivity.write_outputs(runs, out)
+        table, setups = sensitivity_report.write_outputs(runs, out)
     except (ValueError, OutputError) as exc:
         return _error(str(exc))
-    for line in sensitivity.summary_lines(table, setups):
+    for line in sensitivity_report.summary_lines(table, setups):
         print(line)
     print(f"tables in {out}/: sensitivity.md, sensitivity.csv")
     return 0

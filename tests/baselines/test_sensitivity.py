@@ -9,7 +9,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from timegen.baselines import sensitivity, verdicts
+from timegen.baselines import sensitivity, sensitivity_report, verdicts
 from timegen.baselines.reproduce import CARTPOLE
 from timegen.baselines.sensitivity import headline
 from timegen.cli import main
@@ -200,7 +200,7 @@ def test_a_setup_whose_grid_lacks_a_claim_leaves_that_claims_headline(tmp_path):
 def test_each_verdict_is_printed_with_its_ci_and_budget_beside_it(tmp_path):
     root = write_grid(tmp_path, ALL_REPRODUCE | {"fixed-after-h": F})
     runs = sensitivity.find_runs(root)
-    document = sensitivity.markdown_document(sensitivity.sensitivity_table(runs),
+    document = sensitivity_report.markdown_document(sensitivity.sensitivity_table(runs),
                                              sensitivity.setups_table(runs))  # fmt: skip
     lines = document.splitlines()
     assert ("| 1 | `ann-abcd-ff` | `fixed-after-h` (budget) | A = 14.10 [9.00, 20.00] | "
