@@ -237,3 +237,44 @@ def test_submission_and_panel_figures_are_written(tmp_path):
 def test_spans_decades():
     assert plots.spans_decades([100, 10**6]) and not plots.spans_decades([250, 1000])
     assert not plots.spans_decades([0, 5, math.nan]) and not plots.spans_decades([7])
+
+
+def many_agents_table(n=plots.MAX_SERIES + 2):
+    """``n`` agents, agent ``k`` living ``(k + 2)·H`` (agent 0 to 10⁶ at H = 3000)."""
+    rows = []
+    for k in range(n):
+        for h in HORIZONS:
+            for e in range(2):
+                life = 10**6 if (k == 0 and h == 3000) else (k + 2) * h + e
+                rows.append(row(f"agent-{k:02d}", h, e, life, censored=life == 10**6))
+    return make_table(rows)
+
+
+@pytest.mark.parametrize("kind", ["lifespan_vs_horizon", "survival"])
+def test_past_max_series_agents_each_agent_gets_its_own_panel_on_shared_axes(kind):
+    table = many_agents_table()
+    fig = plots.per_agent_figure(table, kind, "many")
+    shown = [ax for ax in fig.axes if ax.get_visible()]
+    assert len(shown) == table["agent"].nunique()  # the grid's spare panels are hidden
+    titles = [ax.get_title().split("\n")[0] for ax in shown]
+    assert titles == sorted(table["agent"].unique())
+    if kind == "lifespan_vs_horizon":
+        assert all("fit y = " in ax.get_title() for ax in shown)
+        assert {ax.get_yscale() for ax in shown} == {"log"}  # the whole table spans decades
+        assert shown[-1].get_ylim() == shown[0].get_ylim()  # shared
+    assert {ax.get_xscale() for ax in shown} == {"log"}
+    names = [t.get_text() for t in fig.legends[0].get_texts()]
+    reference = "lifespan = H" if kind == "lifespan_vs_horizon" else "L = H"
+    assert any(name.startswith(reference) for name in names)  # named once, below the grid
+    plots.pyplot().close(fig)
+
+
+def test_the_board_draws_one_panel_per_agent_only_past_max_series(tmp_path, monkeypatch):
+    from timegen.leaderboard.figures import draw_task
+
+    drawn = []
+    monkeypatch.setattr(plots, "per_agent_figure", lambda *a: drawn.append(a[1]) or axes()[0])
+    draw_task("timegen/CartPole-v1", many_agents_table(plots.MAX_SERIES), tmp_path)
+    assert drawn == []  # up to MAX_SERIES agents: one panel
+    draw_task("timegen/CartPole-v1", many_agents_table(plots.MAX_SERIES + 1), tmp_path)
+    assert drawn == ["lifespan_vs_horizon", "survival"]

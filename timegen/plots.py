@@ -6,7 +6,9 @@
 - :func:`plot_ratio_survival`: Kaplan–Meier survival of the lifespan ratio per agent, in the
   metric the leaderboard ranks by (``L/H``, or ``(L − T)/H`` after a perturbation at T);
 - :func:`plot_reward_over_time`: cumulative reward over time with the training horizons
-  (the paper's Figures 6–7); :func:`reward_figure` draws one panel per horizon.
+  (the paper's Figures 6–7); :func:`reward_figure` draws one panel per horizon;
+- :func:`per_agent_figure`: one of the above per agent in a grid of panels on shared axes,
+  for tables of more than :data:`MAX_SERIES` agents (one panel with 27 series is unreadable).
 
 Conventions every figure keeps: an axis is logarithmic when its values span more than
 :data:`LOG_SPAN` (lifespans, steps); every line is named in the legend, which sits outside
@@ -49,6 +51,10 @@ COLOURS = (
 grey: those are the reference lines')."""
 MARKERS = ("o", "s", "^", "D", "v", "P", "X", "<", ">", "*", "h", "p")
 LINESTYLES = ("-", "--", "-.", ":")
+MAX_SERIES = 8
+"""Most agents one panel shows; a table with more is drawn one panel per agent."""
+PANEL_COLUMNS = 4
+"""Columns of :func:`per_agent_figure`'s grid."""
 
 
 def pyplot() -> Any:
@@ -114,9 +120,10 @@ def _dodge(x: np.ndarray, i: int, n: int, log: bool) -> np.ndarray:
 
 def plot_lifespan_vs_horizon(
     table: pd.DataFrame, ax: Any, title: str | None = None, where: str = "right"
-) -> None:
+) -> tuple[list[Any], list[str]]:
     """Mean uncapped lifespan (95% CI) per training horizon and agent, with each agent's
-    least-squares line, the line lifespan = H and, for a perturbed table, the step T."""
+    least-squares line, the line lifespan = H and, for a perturbed table, the step T; returns
+    the legend's handles and labels (the agents' first, then the reference lines')."""
     from matplotlib.legend_handler import HandlerTuple  # deferred with matplotlib
 
     summary = metrics.lifespan_by_horizon(table)
@@ -178,6 +185,7 @@ def plot_lifespan_vs_horizon(
     ax.set_ylabel("mean uncapped lifespan (steps)" + (", log scale" if log_y else ""))
     ax.set_title(title or "lifespan vs training horizon")
     legend(ax, where, handles, labels, handler_map={tuple: HandlerTuple(ndivide=None)})
+    return handles, labels
 
 
 def _step_curve(ax: Any, t: np.ndarray, s: np.ndarray, i: int, n: int, label: str) -> None:
@@ -342,6 +350,57 @@ def reward_figure(table: pd.DataFrame, title: str) -> Any:
             ax.set_ylabel("")
     fig.suptitle(title, y=1.03)
     return fig
+
+
+def per_agent_figure(table: pd.DataFrame, kind: str, title: str) -> Any:
+    """One panel per agent (sorted by name) in a grid of :data:`PANEL_COLUMNS`, every panel on
+    the same axes: ``kind`` ``lifespan_vs_horizon`` (each panel titled with the agent's fit)
+    or ``survival`` (:func:`plot_ratio_survival`); the reference lines are named once, in a
+    legend below the grid."""
+    agents = sorted(table["agent"].unique())
+    rows = -(-len(agents) // PANEL_COLUMNS)
+    fig, grid = pyplot().subplots(rows, PANEL_COLUMNS, figsize=(3.1 * PANEL_COLUMNS, 2.5 * rows),
+                                  sharex=True, sharey=True, squeeze=False)  # fmt: skip
+    axes = list(grid.flat)
+    for ax, agent in zip(axes, agents, strict=False):
+        mine = table[table["agent"] == agent]
+        if kind == "lifespan_vs_horizon":
+            handles, labels = plot_lifespan_vs_horizon(mine, ax, where="none")
+            ax.set_title(labels[0].replace(": fit", "\nfit"), fontsize=7)
+            references = handles[1:], labels[1:]
+        else:
+            plot_ratio_survival(mine, ax, where="none")
+            ax.set_title(str(agent), fontsize=7)
+            handles, labels = ax.get_legend_handles_labels()
+            references = handles[1:], labels[1:]
+    xlabel, ylabel = axes[0].get_xlabel(), axes[0].get_ylabel()
+    for ax in axes:
+        ax.set_xlabel("")
+        ax.set_ylabel("")
+    for ax in axes[len(agents) :]:
+        ax.set_visible(False)
+    _shared_scales(table, kind, axes[0])
+    fig.supxlabel(xlabel, fontsize=9)
+    fig.supylabel(ylabel, fontsize=9)
+    fig.legend(*references, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=3, fontsize=7,
+               frameon=False)  # fmt: skip
+    fig.suptitle(title)
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.98))
+    return fig
+
+
+def _shared_scales(table: pd.DataFrame, kind: str, ax: Any) -> None:
+    """The scales of the whole ``table`` on shared axes (one panel's data alone may not span
+    enough decades for the log scale the others need)."""
+    if kind == "lifespan_vs_horizon":
+        summary = metrics.lifespan_by_horizon(table)
+        horizons = summary["horizon"].to_numpy(float)
+        ax.set_xscale("log" if spans_decades(horizons) else "linear")
+        both = np.concatenate([summary["mean_lifespan"], horizons])
+        ax.set_yscale("log" if spans_decades(both) else "linear")
+    else:
+        ratios = metrics.lifespan_ratio(table).to_numpy(float)
+        ax.set_xscale("log" if spans_decades(ratios[ratios > 0]) else "linear")
 
 
 def save(fig: Any, path: Path) -> Path:

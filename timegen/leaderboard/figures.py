@@ -37,16 +37,18 @@ def caption(env_id: str, kind: str) -> str:
     if kind == "lifespan_vs_horizon":
         return (
             "Mean uncapped lifespan (95% CI) of each agent's lifetimes against the training "
-            "horizon H, with each agent's least-squares line y = A·H + B (dashed, named in the "
-            "legend). Above the dotted line lifespan = H an agent outlives the horizon it was "
-            "trained for; points are shifted a little sideways so that they do not hide each "
-            f"other.{after}"
+            "horizon H, with each agent's least-squares line y = A·H + B (dashed; its "
+            "equation in the legend, or above the agent's panel when a task has more than "
+            f"{plots.MAX_SERIES} agents, one panel each on shared axes). Above the dotted line "
+            "lifespan = H an agent outlives the horizon it was trained for; in one panel, "
+            f"points are shifted a little sideways so that they do not hide each other.{after}"
         )
     if kind == "survival":
         ratio = "(L − T)/H, the lifespan after the perturbation" if suite else "L/H"
         return (
             f"Kaplan–Meier survival of the lifespan ratio {ratio} over the training horizon, "
-            "each agent's lifetimes pooled over horizons: the share still alive at each "
+            "each agent's lifetimes pooled over horizons (one panel per agent past "
+            f"{plots.MAX_SERIES} agents): the share still alive at each "
             "ratio. Where a curve crosses ½ is the table's KM median; a curve that ends "
             "above ½ has an infinite median (lifetimes censored at max_lifetime)."
         )
@@ -78,12 +80,24 @@ def draw_task(env_id: str, table: pd.DataFrame, out: Path) -> list[Path]:
     if get_task(env_id).kind == "reward":
         fig = plots.reward_figure(table, f"{env_id}: reward over time")
         return [plots.save(fig, out / f"{name}_reward_over_time.png")]
+    written = []
+    for kind, title in (("lifespan_vs_horizon", "lifespan vs training horizon"),
+                        ("survival", "survival")):  # fmt: skip
+        written.append(plots.save(_lifespan_figure(table, kind, f"{env_id}: {title}"),
+                                  out / f"{name}_{kind}.png"))  # fmt: skip
+    return written
+
+
+def _lifespan_figure(table: pd.DataFrame, kind: str, title: str) -> object:
+    """One panel, or one per agent past :data:`timegen.plots.MAX_SERIES` agents."""
+    if table["agent"].nunique() > plots.MAX_SERIES:
+        return plots.per_agent_figure(table, kind, title)
     fig, (ax,) = plots.new_figure(6.5, 4.5)
-    plots.plot_lifespan_vs_horizon(table, ax, f"{env_id}: lifespan vs training horizon")
-    written = [plots.save(fig, out / f"{name}_lifespan_vs_horizon.png")]
-    fig, (ax,) = plots.new_figure(6.5, 4.5)
-    plots.plot_ratio_survival(table, ax, f"{env_id}: survival")
-    return [*written, plots.save(fig, out / f"{name}_survival.png")]
+    if kind == "lifespan_vs_horizon":
+        plots.plot_lifespan_vs_horizon(table, ax, title)
+    else:
+        plots.plot_ratio_survival(table, ax, title)
+    return fig
 
 
 def write_plots(root: Path, board: Mapping[str, Sequence[tuple[int, Entry]]]) -> list[Path]:
