@@ -67,6 +67,22 @@ def test_training_envs_are_truncated_at_the_horizon(tmp_path):
     assert dones.all() and all(info["TimeLimit.truncated"] for info in infos)
 
 
+def test_training_counts_the_episodes_that_reached_h(tmp_path):
+    """At H = 7 an untrained CartPole policy lives ~20 steps, so (nearly) every training
+    episode is truncated at H; at H = 10⁶ none can be in 256 steps: H never shaped it."""
+    from timegen.sb3 import RLConfig, TrainingEpisodes, train
+
+    counts = {}
+    for horizon in (7, 10**6):
+        counts[horizon] = TrainingEpisodes()
+        config = RLConfig("ppo", "timegen/CartPole-v1", horizon=horizon, timesteps=256,
+                          out=str(tmp_path))  # fmt: skip
+        train(config, progress=False, episodes=counts[horizon])
+    short, long = counts[7], counts[10**6]
+    assert short.ended >= 256 // 7 - 8 and short.truncated >= 0.8 * short.ended
+    assert long.ended > 0 and long.truncated == 0
+
+
 def test_a_mismatching_export_fails_loudly(tmp_path):
     """An ONNX file that is not the model's policy (here: a constant action, the one SB3
     takes least often) is refused by the check, naming the step and both actions."""

@@ -149,20 +149,36 @@ def make_envs(config: RLConfig, n_envs: int) -> Any:
                         seed=config.seed)  # fmt: skip
 
 
-def train(config: RLConfig, progress: bool = True) -> Any:
-    """Train one agent of ``config`` (seeded, one torch thread) and return the SB3 model."""
+@dataclass
+class TrainingEpisodes:
+    """How the training episodes ended: ``ended`` in all, ``truncated`` of them at H (the
+    others terminated). None truncated: the training never reached H, so H did not shape it."""
+
+    ended: int = 0
+    truncated: int = 0
+
+
+def train(config: RLConfig, progress: bool = True,
+          episodes: TrainingEpisodes | None = None) -> Any:  # fmt: skip
+    """Train one agent of ``config`` (seeded, one torch thread) and return the SB3 model;
+    ``episodes``, when given, counts how the training episodes ended."""
     cls = algorithm_class(config.algo)  # first: a missing extra is an ImportError naming it
     import torch  # deferred: the optional extra timegen[sb3]
     from stable_baselines3.common.callbacks import BaseCallback  # deferred: timegen[sb3]
 
+    count = episodes if episodes is not None else TrainingEpisodes()
+
     class _Bar(BaseCallback):
-        """A tqdm bar of the environment steps taken."""
+        """A tqdm bar of the environment steps taken; counts the episodes that ended."""
 
         def _on_training_start(self) -> None:
             self.bar = tqdm(total=config.timesteps, desc=config.stem, unit="step",
                             disable=not progress, dynamic_ncols=True)  # fmt: skip
 
         def _on_step(self) -> bool:
+            for done, info in zip(self.locals["dones"], self.locals["infos"], strict=True):
+                count.ended += int(done)
+                count.truncated += int(bool(done and info.get("TimeLimit.truncated", False)))
             self.bar.n = min(self.num_timesteps, config.timesteps)
             self.bar.refresh() if self.n_calls % 64 == 0 else None
             return True
@@ -353,7 +369,8 @@ def train_and_export(config: RLConfig, progress: bool = True,
         log(f"{onnx_path}: exists, skipped")
         return onnx_path
     start = time.perf_counter()
-    model = train(config, progress)
+    episodes = TrainingEpisodes()
+    model = train(config, progress, episodes)
     trained = time.perf_counter() - start
     model.save(model_path)
     temporary = onnx_path.with_suffix(".onnx.part")
@@ -362,14 +379,16 @@ def train_and_export(config: RLConfig, progress: bool = True,
     record = {"config": {k: v for k, v in asdict(config).items() if k != "out"},
               "hyperparameters": {k: str(v) for k, v in hyperparameters(
                   config.algo, config.env).items()} | {k: str(v) for k, v in config.extra.items()},
-              "state": state, "check": check, "train_seconds": round(trained, 1),
+              "state": state, "check": check, "training_episodes": asdict(episodes),
+              "train_seconds": round(trained, 1),
               "versions": versions()}  # fmt: skip
     record_path.write_text(json.dumps(record, indent=2) + "\n")
     temporary.replace(onnx_path)  # last: its existence says the run is complete
     log(
         f"{onnx_path}: trained {config.timesteps:,} steps in {trained:.0f} s; ONNX = SB3 on "
         f"{check['compared']:,} sample observations ({check['ties']} near-ties; run free, "
-        f"{check['free_running_disagreements']:,} actions differ)"
+        f"{check['free_running_disagreements']:,} actions differ); {episodes.truncated:,} of "
+        f"{episodes.ended:,} training episodes reached H"
     )
     return onnx_path
 
@@ -382,6 +401,7 @@ __all__ = [
     "RECURRENT_STATE",
     "ExportMismatch",
     "RLConfig",
+    "TrainingEpisodes",
     "algorithm_class",
     "check_export",
     "export_onnx",
