@@ -149,7 +149,8 @@ def test_an_agent_that_reports_its_own_lifespan_is_not_believed(tmp_path):
     (at,) = errors
     assert at == len(table) - 1 and table["lifespan"].tolist()[:at] == honest[:at]
     row = table.iloc[at]
-    assert 4 <= row["lifespan"] <= honest[at] and not row["censored"]
+    # the early OK may come before any of its 4 actions was published: an error row at 0
+    assert 0 <= row["lifespan"] <= honest[at] and not row["censored"]
     assert row["total_return"] == row["lifespan"]
 
 
