@@ -263,6 +263,8 @@ def test_past_max_series_agents_each_agent_gets_its_own_panel_on_shared_axes(kin
         assert {ax.get_yscale() for ax in shown} == {"log"}  # the whole table spans decades
         assert shown[-1].get_ylim() == shown[0].get_ylim()  # shared
     assert {ax.get_xscale() for ax in shown} == {"log"}
+    if kind == "survival":  # every curve starts at the same ratio, the whole table's
+        assert len({float(ax.get_lines()[0].get_xdata()[0]) for ax in shown}) == 1
     names = [t.get_text() for t in fig.legends[0].get_texts()]
     reference = "lifespan = H" if kind == "lifespan_vs_horizon" else "L = H"
     assert any(name.startswith(reference) for name in names)  # named once, below the grid

@@ -223,17 +223,22 @@ def plot_survival(
 
 
 def plot_ratio_survival(
-    table: pd.DataFrame, ax: Any, title: str | None = None, where: str = "right"
+    table: pd.DataFrame,
+    ax: Any,
+    title: str | None = None,
+    where: str = "right",
+    left: float | None = None,
 ) -> None:
     """Kaplan–Meier survival of the lifespan ratio, one curve per agent (horizons pooled):
     ``L/H``, or for a perturbed table ``(L − T)/H``, the lifespan after the perturbation
-    (0 for a lifetime that died before T; its share is given in the legend)."""
+    (0 for a lifetime that died before T; its share is given in the legend). ``left``: where
+    the curves start (default: below the smallest positive ratio on a log axis, else 0)."""
     perturbed = bool(_perturbation_steps(table))
-    ratios = metrics.post_perturbation_ratio(table) if perturbed else metrics.lifespan_ratio(table)
-    ratios = ratios.to_numpy(float)
+    ratios = _survival_ratios(table)
     positive = ratios[ratios > 0]
     log_x = spans_decades(positive)
-    left = positive.min() / 1.5 if positive.size else 0.0
+    if left is None:
+        left = positive.min() / 1.5 if positive.size and log_x else 0.0
     agents = sorted(table["agent"].unique())
     for i, agent in enumerate(agents):
         mine = (table["agent"] == agent).to_numpy()
@@ -241,7 +246,7 @@ def plot_ratio_survival(
         times, survival = metrics.kaplan_meier(ratio, censored)
         died = times <= 0
         start = survival[died][-1] if died.any() else 1.0
-        t = np.concatenate([[left if log_x else 0.0], times[~died], [ratio.max()]])
+        t = np.concatenate([[left], times[~died], [ratio.max()]])
         s = np.concatenate([[start], survival[~died], [survival[-1] if survival.size else 1.0]])
         label = str(agent)
         if perturbed:
@@ -369,7 +374,7 @@ def per_agent_figure(table: pd.DataFrame, kind: str, title: str) -> Any:
             ax.set_title(labels[0].replace(": fit", "\nfit"), fontsize=7)
             references = handles[1:], labels[1:]
         else:
-            plot_ratio_survival(mine, ax, where="none")
+            plot_ratio_survival(mine, ax, where="none", left=_survival_start(table))
             ax.set_title(str(agent), fontsize=7)
             handles, labels = ax.get_legend_handles_labels()
             references = handles[1:], labels[1:]
@@ -389,6 +394,21 @@ def per_agent_figure(table: pd.DataFrame, kind: str, title: str) -> Any:
     return fig
 
 
+def _survival_ratios(table: pd.DataFrame) -> np.ndarray:
+    """The ratio :func:`plot_ratio_survival` draws: ``L/H``, or ``(L − T)/H`` when perturbed."""
+    perturbed = bool(_perturbation_steps(table))
+    ratios = metrics.post_perturbation_ratio(table) if perturbed else metrics.lifespan_ratio(table)
+    return ratios.to_numpy(float)
+
+
+def _survival_start(table: pd.DataFrame) -> float:
+    """Where every panel's survival curve starts: below the whole table's smallest positive
+    ratio on a log axis, else 0 (as :func:`plot_ratio_survival` starts one panel's)."""
+    ratios = _survival_ratios(table)
+    positive = ratios[ratios > 0]
+    return positive.min() / 1.5 if positive.size and spans_decades(positive) else 0.0
+
+
 def _shared_scales(table: pd.DataFrame, kind: str, ax: Any) -> None:
     """The scales of the whole ``table`` on shared axes (one panel's data alone may not span
     enough decades for the log scale the others need)."""
@@ -399,7 +419,7 @@ def _shared_scales(table: pd.DataFrame, kind: str, ax: Any) -> None:
         both = np.concatenate([summary["mean_lifespan"], horizons])
         ax.set_yscale("log" if spans_decades(both) else "linear")
     else:
-        ratios = metrics.lifespan_ratio(table).to_numpy(float)
+        ratios = _survival_ratios(table)
         ax.set_xscale("log" if spans_decades(ratios[ratios > 0]) else "linear")
 
 
