@@ -68,14 +68,15 @@ import numpy as np
 import pandas as pd
 
 from timegen.baselines import verdicts
-from timegen.baselines.reproduce import CARTPOLE, SETUP_NOTES
+from timegen.baselines.reproduce import CARTPOLE
+from timegen.baselines.setups import SETUP_NOTES
 from timegen.baselines.verdicts import Verdict
 
 SETUP_GROUPS: dict[str, tuple[str, ...]] = {
     group: tuple(name for name, note in SETUP_NOTES.items() if note.group == group)
     for group in dict.fromkeys(note.group for note in SETUP_NOTES.values())
 }
-"""The choice each setup changes, from :data:`timegen.baselines.reproduce.SETUP_NOTES` (the
+"""The choice each setup changes, from :data:`timegen.baselines.setups.SETUP_NOTES` (the
 reference ``until-h`` is filed under budget)."""
 
 SETUPS = tuple(setup for group in SETUP_GROUPS.values() for setup in group)

@@ -9,7 +9,7 @@ with its best θ, beside the random and constant-action yardsticks
 (``<cell>.npz`` and, where shipped, ``<cell>-best.npz``). ``--setup najarro-risi`` trains the
 Ant under Najarro & Risi's setup (:mod:`timegen.baselines.najarro_risi`) instead of timegen's;
 ``timegen reproduce cartpole --setup NAME`` runs one CartPole sensitivity setup
-(:data:`timegen.baselines.reproduce.SETUP_NOTES`) in ``reproduce-cartpole-NAME[-quick]``.
+(:data:`timegen.baselines.setups.SETUP_NOTES`) in ``reproduce-cartpole-NAME[-quick]``.
 
 Progress goes to stderr: the cells' bar and a line before each phase that shows none (the
 kernels' compilation on a first run, then the tables and figures); stdout has the results
@@ -24,7 +24,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from timegen.baselines import report, reproduce, snn_screen
+from timegen.baselines import report, reproduce, setups, snn_screen
 from timegen.baselines.commands import reproduce_sensitivity
 from timegen.commands.options import add_executor_options, executor_problem, positive_int
 
@@ -60,13 +60,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "10,000,000 for the full CartPole grid; the frozen twins' never exceeds it)",
     )  # fmt: skip
     parser.add_argument(
-        "--setup", choices=["timegen", *sorted({s for _, s, _ in reproduce.SETUPS})],
+        "--setup", choices=["timegen", *sorted({s for _, s, _ in setups.ALL_SETUPS})],
         default="timegen", metavar="NAME",
         help="whose training setup: timegen's (default); najarro-risi (Ant only: "
         "Najarro & Risi's network, random initial weights, ES; far beyond 2 cores); or a "
         "CartPole sensitivity setup on the sensitivity grid (ff paper kinds, H = 400, 800, "
-        f"1600, 3 seeds), each in its own folder: {', '.join(reproduce.SETUP_NOTES)} "
-        "(timegen.baselines.reproduce.SETUP_NOTES says what each changes and why)",
+        f"1600, 3 seeds), each in its own folder: {', '.join(setups.SETUP_NOTES)} "
+        "(timegen.baselines.setups.SETUP_NOTES says what each changes and why)",
     )  # fmt: skip
     add_executor_options(parser, "cells")
     reproduce_sensitivity.add_arguments(parser)
@@ -109,8 +109,8 @@ def run(args: argparse.Namespace) -> int:
             f"{args.experiment}', or run 'timegen reproduce cartpole --shipped'"
         )
     setup = getattr(args, "setup", "timegen")
-    if setup != "timegen" and (args.experiment, setup, args.quick) not in reproduce.SETUPS:
-        other = min(e for e, s, _ in reproduce.SETUPS if s == setup)
+    if setup != "timegen" and (args.experiment, setup, args.quick) not in setups.ALL_SETUPS:
+        other = min(e for e, s, _ in setups.ALL_SETUPS if s == setup)
         return _error(f"--setup {setup} applies to the {EXPERIMENT_NAMES[other]} only; run "
                       f"'timegen reproduce {other} --setup {setup}'")  # fmt: skip
     if setup != "timegen" and args.shipped:
@@ -120,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
     if args.shipped:
         experiment = reproduce.CARTPOLE_SHIPPED
     elif setup != "timegen":
-        experiment = reproduce.SETUPS[(args.experiment, setup, args.quick)]
+        experiment = setups.ALL_SETUPS[(args.experiment, setup, args.quick)]
     else:
         experiment = reproduce.EXPERIMENTS[(args.experiment, args.quick)]
     if args.max_lifetime is not None:

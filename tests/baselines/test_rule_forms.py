@@ -26,14 +26,9 @@ from timegen.baselines.kernels.common import snn_constants, stdp_bound_table
 from timegen.baselines.kernels.single_rules import _matrices
 from timegen.baselines.kernels.single_snn import _snn_lifetimes
 from timegen.baselines.networks import stdp_inverse_bounds
-from timegen.baselines.reproduce import (
-    CARTPOLE,
-    PAPER_KINDS,
-    RULE_FORM_SETUPS,
-    run_cell,
-    with_rule_form,
-)
+from timegen.baselines.reproduce import CARTPOLE, PAPER_KINDS, run_cell
 from timegen.baselines.rule_forms import RULE_FORM_KINDS
+from timegen.baselines.setups import RULE_FORM_SETUPS, with_rule_form
 from timegen.cli import main
 from timegen.horizon import step_limit
 from timegen.lifetimes import read_table

@@ -10,14 +10,10 @@ import pandas as pd
 import pytest
 
 import timegen.baselines.reproduce as reproduce
-from timegen.baselines import load_checkpoint
-from timegen.baselines.reproduce import (
-    CARTPOLE,
-    CARTPOLE_SENSITIVITY,
-    CARTPOLE_SENSITIVITY_QUICK,
-    SETUP_NOTES,
-    SETUPS,
-)
+from timegen.baselines import load_checkpoint, setups
+from timegen.baselines.reproduce import CARTPOLE
+from timegen.baselines.setups import ALL_SETUPS as SETUPS
+from timegen.baselines.setups import CARTPOLE_SENSITIVITY, CARTPOLE_SENSITIVITY_QUICK, SETUP_NOTES
 from timegen.cli import main
 
 INTENDED = {
@@ -78,7 +74,7 @@ def test_every_setup_has_one_note_saying_what_and_why():
     assert cartpole == set(SETUP_NOTES) >= set(INTENDED)
     for note in SETUP_NOTES.values():
         assert note.what and note.why and "paper" in note.why
-    table = reproduce.setup_table().splitlines()
+    table = setups.setup_table().splitlines()
     assert table[0].startswith("| setup | changes | what it changes | why it is open |")
     assert len(table) == 2 + len(SETUP_NOTES)
     assert table[3].startswith("| `fixed-after-h` | extra_generations=100 | train 100 more")
