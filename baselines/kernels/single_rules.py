@@ -36,17 +36,43 @@ def _u(i):
     return uint64(i)
 
 
+ROWS = 4
+"""Rows of ``Wᵀ`` (presynaptic neurons) each pass over the outputs takes: a pass reads and
+writes ``out`` once for four rows instead of once per row, and enters its vectorised loop a
+quarter as often, which dominated the run time (a 32×32 ``W x`` ×8 faster in isolation;
+the ``ann-static`` ff latency kernel ×1.47, BENCHMARKS.md). The outputs are still summed over j in increasing order, one rounding per term,
+so the numbers are the same."""
+
+
+@kernel(inline="always")
+def _rows(off, j, n_post):
+    """Starts of rows ``j .. j+3`` of ``Wᵀ`` at ``off`` (rows ``n_post`` long)."""
+    b0 = off + j * n_post
+    return b0, b0 + n_post, b0 + _u(2) * n_post, b0 + _u(3) * n_post
+
+
 @kernel()
 def _matvec(w, p, off, x, kx, out, n_post, n_pre):
-    """``out[i] = Σ_j W[i, j] x[kx, j]``, j increasing, vectorised over i."""
+    """``out[i] = Σ_j W[i, j] x[kx, j]``, j increasing, vectorised over i, :data:`ROWS`
+    rows of ``Wᵀ`` per pass."""
     off, n_post, n_pre = _u(off), _u(n_post), _u(n_pre)
     for i in range(n_post):
         out[i] = ZERO
-    for j in range(n_pre):
+    j = _u(0)
+    while j + _u(ROWS) <= n_pre:
+        b0, b1, b2, b3 = _rows(off, j, n_post)
+        x0, x1 = x[kx, j], x[kx, j + _u(1)]
+        x2, x3 = x[kx, j + _u(2)], x[kx, j + _u(3)]
+        for i in range(n_post):
+            out[i] = (((out[i] + w[p, b0 + i] * x0) + w[p, b1 + i] * x1)
+                      + w[p, b2 + i] * x2) + w[p, b3 + i] * x3  # fmt: skip
+        j += _u(ROWS)
+    while j < n_pre:
         xj = x[kx, j]
         base = off + j * n_post
         for i in range(n_post):
             out[i] += w[p, base + i] * xj
+        j += _u(1)
 
 
 @kernel()
