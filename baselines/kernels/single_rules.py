@@ -40,8 +40,8 @@ ROWS = 4
 """Rows of ``Wᵀ`` (presynaptic neurons) each pass over the outputs takes: a pass reads and
 writes ``out`` once for four rows instead of once per row, and enters its vectorised loop a
 quarter as often, which dominated the run time (a 32×32 ``W x`` ×8 faster in isolation;
-the ``ann-static`` ff latency kernel ×1.47, BENCHMARKS.md). The outputs are still summed over j in increasing order, one rounding per term,
-so the numbers are the same."""
+the ``ann-static`` ff latency kernel ×1.47, BENCHMARKS.md). The outputs are still summed
+over j in increasing order, one rounding per term, so the numbers are the same."""
 
 
 @kernel(inline="always")
