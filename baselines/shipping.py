@@ -10,6 +10,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from timegen.baselines import snn_screen
+from timegen.baselines.agent_training import AGENT_FILES
 from timegen.baselines.reproduce import Cell, Experiment, best_checkpoint
 from timegen.confine import SHIPPED, shipped_folders
 from timegen.files import write_atomic
@@ -122,6 +124,48 @@ def ship(exp: Experiment, out: Path, checkpoints: Path, submissions: Path,
     return written
 
 
+SCREEN_PREFIX = "snn-screen-"
+"""File prefix of the SNN screen's shipped checkpoints (``snn-screen-<cell>.npz``)."""
+
+
+def ship_screen(out: Path, checkpoints: Path, command: str) -> list[Path]:
+    """Ship the finished SNN screen's evidence: the ES mean θ of every step-2 cell of the
+    front end its gate chose (each horizon and seed), as ``checkpoints/snn-screen-<cell>.npz``.
+
+    ``MANIFEST.json`` lists each file with its front end, budget, horizon, seed and the
+    evaluation lifespans the gate read (``timegen evaluate`` on the file with the screen's
+    protocol gives them again), and the gate itself under ``experiments["snn-screen"]``.
+    Refused while the screen is unfinished (no ``gate.json``). Returns the files written.
+    """
+    result, cells = snn_screen.chosen_cells(out)
+    missing = [c.name for c in cells if not (out / "runs" / c.name / AGENT_FILES["mean"]).is_file()]
+    if missing:
+        raise FileNotFoundError(f"{out}/runs/{missing[0]}/ has no {AGENT_FILES['mean']}: "
+                                "ship the screen folder its cells were trained in")  # fmt: skip
+    checkpoints.mkdir(parents=True, exist_ok=True)
+    manifest_path = checkpoints / "MANIFEST.json"
+    manifest = json.loads(manifest_path.read_text()) if manifest_path.exists() else {"files": {}}
+    screen = cells[0].screen
+    manifest.setdefault("experiments", {})["snn-screen"] = {
+        "command": command, **result,
+        "evaluation": {"episodes": screen.episodes, "max_lifetime": screen.max_lifetime},
+    }  # fmt: skip
+    written = []
+    for cell in cells:
+        record = json.loads(snn_screen.result_file(out, cell).read_text())
+        name = f"{SCREEN_PREFIX}{cell.name}.npz"
+        shutil.copyfile(out / "runs" / cell.name / AGENT_FILES["mean"], checkpoints / name)
+        manifest["files"][name] = {
+            "experiment": "snn-screen", "kind": snn_screen.AGENT, "topology": "ff",
+            "horizon": cell.horizon, "seed": cell.seed, "front_end": cell.front_end.name,
+            "budget": cell.budget.name, "final_mean_fitness": record["final_mean_fitness"],
+            "lifespans": record["lifespans"], "cap": record["cap"], "theta": "mean",
+        }  # fmt: skip
+        written.append(checkpoints / name)
+    write_atomic(manifest_path, json.dumps(manifest, indent=2, default=str) + "\n")
+    return written
+
+
 def checkpoint_name(checkpoints: Path, submissions: Path, kind: str, file: str) -> str:
     """How a submission in ``submissions`` lists ``checkpoints/file``: ``shipped:file`` when
     ``checkpoints`` is a folder agent ``kind`` ships (found wherever the board folder lies,
@@ -185,6 +229,7 @@ def submission_toml(name: str, env_id: str, description: str, kind: str, topolog
 
 
 __all__ = [
+    "SCREEN_PREFIX",
     "SUITE_AGENTS",
     "check_best_checkpoints",
     "checkpoint_name",
@@ -192,6 +237,7 @@ __all__ = [
     "frozen_twin",
     "manifest_entry",
     "ship",
+    "ship_screen",
     "submission_toml",
     "suite_tasks",
 ]

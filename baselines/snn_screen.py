@@ -491,6 +491,39 @@ def write_tables(out: Path, stem: str, screen: Screen, records: Sequence[dict[st
     return verdict
 
 
+def front_end_named(name: str, front_ends: Sequence[FrontEnd] = FRONT_ENDS) -> FrontEnd:
+    """The screen's front end called ``name`` (e.g. ``direct-n4-tau4-g6.667``); an error
+    naming a few valid names otherwise."""
+    for fe in front_ends:
+        if fe.name == name:
+            return fe
+    some = ", ".join(fe.name for fe in front_ends[:: max(1, len(front_ends) // 4)])
+    raise ValueError(f"no SNN front end of the screen is called {name!r}; names are "
+                     f"ENCODING-nSUBSTEPS-tauTAU-gGAIN, e.g. {some}")  # fmt: skip
+
+
+def chosen_cells(out: Path) -> tuple[dict[str, Any], list[Cell]]:
+    """The finished screen in ``out``: its ``gate.json`` and every step-2 cell of the front
+    end its gate chose (each horizon and seed); an error while the screen is unfinished."""
+    path = out / "gate.json"
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"{out} has no gate.json: the SNN screen has not finished there; run "
+            f"'timegen reproduce snn-screen --out {out}' (it resumes) first"
+        )
+    result = json.loads(path.read_text())
+    step1 = REDUCED_BUDGET if result.get("reduced") else BUDGET_SCREEN
+    budget = next(b for b in step1.budgets if b.name == result["budget"])
+    step2 = grid_screen(budget, REDUCED_GRID if result.get("reduced") else None)
+    chosen = front_end_named(result["gate"]["front_end"], step2.front_ends)
+    return result, [cell for cell in step2.cells() if cell.front_end == chosen]
+
+
+def chosen_front_end(out: Path) -> FrontEnd:
+    """The front end the finished screen in ``out`` chose (:func:`chosen_cells`)."""
+    return chosen_cells(out)[1][0].front_end
+
+
 def run_screen(out: Path, reduced: bool = False, executor: str = "process",
                workers: int | None = None, address: str | None = None,
                progress: Progress | None = None) -> dict[str, Any]:  # fmt: skip

@@ -24,7 +24,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from timegen.baselines import report, reproduce, setups, snn_screen
+from timegen.baselines import report, reproduce, setups, shipping, snn_screen
 from timegen.baselines.commands import reproduce_sensitivity
 from timegen.commands.options import add_executor_options, executor_problem, positive_int
 
@@ -44,6 +44,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--reduced", action="store_true",
         help="snn-screen only: a reduced grid (2 front ends, tiny budget, small H, low cap) "
         "that runs in seconds, for tests",
+    )  # fmt: skip
+    parser.add_argument(
+        "--ship", nargs="?", const=SHIP_TO, default=None, type=Path, metavar="DIR",
+        help="snn-screen only: copy the finished screen's evidence (the snn-static "
+        "checkpoints of the front end its gate chose, every H and seed) into DIR "
+        "(default: the package's checkpoints folder) and list them in its MANIFEST.json",
     )  # fmt: skip
     parser.add_argument(
         "--shipped", action="store_true",
@@ -77,6 +83,8 @@ EXPERIMENT_NAMES = {"cartpole": "CartPole", "ant": "Ant"}
 """How the messages name each experiment that takes a ``--setup``."""
 SCREEN_OUT = Path("reproduction/snn-screen")
 """Where the full SNN screen's results go by default (committed with the repository)."""
+SHIP_TO = reproduce.shipped_checkpoints()
+"""Where ``--ship`` copies the screen's checkpoints by default (the package's own)."""
 
 
 def _error(message: str) -> int:
@@ -95,6 +103,10 @@ def run(args: argparse.Namespace) -> int:
     problem = executor_problem(args)
     if problem:
         return _error(problem)
+    if args.ship is not None and args.experiment != "snn-screen":
+        return _error("--ship copies the finished SNN screen's checkpoints; run 'timegen "
+                      "reproduce snn-screen --ship' (a CartPole or Ant run is shipped by "
+                      "timegen.baselines.shipping.ship)")  # fmt: skip
     if args.experiment == "snn-screen":
         return run_screen(args)
     if args.experiment == "sensitivity":
@@ -156,6 +168,15 @@ def run_screen(args: argparse.Namespace) -> int:
                           "timegen.baselines.snn_screen); --reduced runs its reduced "
                           "grid")  # fmt: skip
     out = args.out or (Path("reproduce-snn-screen-reduced") if args.reduced else SCREEN_OUT)
+    if args.ship is not None:
+        try:
+            written = shipping.ship_screen(out, args.ship, args.command_line)
+        except (FileNotFoundError, ValueError) as exc:
+            return _error(str(exc))
+        print(f"shipped {len(written)} checkpoints of the screen's chosen front end into "
+              f"{args.ship}/ ({', '.join(p.name for p in written)}); MANIFEST.json lists "
+              "each with the lifespans 'timegen evaluate' reproduces")  # fmt: skip
+        return 0
 
     def progress(record: dict) -> None:
         if not args.no_progress:

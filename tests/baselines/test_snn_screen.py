@@ -177,3 +177,54 @@ def test_an_interrupted_training_resumes_to_the_uninterrupted_result(tmp_path):
     a, b = load_checkpoint(whole / ckpt), load_checkpoint(cut / ckpt)
     np.testing.assert_array_equal(a.params, b.params)
     assert b.extra["es_generation"] == 2
+
+
+def test_the_finished_screen_ships_its_chosen_front_end_and_evaluate_reproduces_it(
+    tmp_path, capsys
+):
+    out, _ = _reduced(tmp_path, capsys)
+    checkpoints = tmp_path / "checkpoints"
+    argv = ["reproduce", "snn-screen", "--reduced", "--out", str(out)]
+    assert main([*argv, "--ship", str(checkpoints)]) == 0
+    assert "shipped 2 checkpoints" in capsys.readouterr().out
+    gate = json.loads((out / "gate.json").read_text())
+    chosen = gate["gate"]["front_end"]
+    manifest = json.loads((checkpoints / "MANIFEST.json").read_text())
+    assert manifest["experiments"]["snn-screen"]["gate"] == gate["gate"]
+    shipped = sorted(manifest["files"])
+    # the grid's horizons (20, 40) x its one seed, all of the chosen front end
+    assert shipped == [f"snn-screen-{chosen}-{gate['budget']}-h{h}-s0.npz" for h in (20, 40)]
+    for name in shipped:
+        entry = manifest["files"][name]
+        assert entry["front_end"] == chosen and entry["kind"] == "snn-static"
+        record = json.loads((out / "cells" / f"{name[len('snn-screen-') : -4]}.json").read_text())
+        assert entry["lifespans"] == record["lifespans"]
+        # timegen evaluate on the shipped file, with the screen's protocol, gives them again
+        args = ["--episodes", "2", "--max-lifetime", "300"]
+        assert main(["evaluate", str(checkpoints / name), *args]) == 0
+        rows = [line.split() for line in capsys.readouterr().out.splitlines()]
+        episodes = [row for row in rows if row and row[0].isdigit()]  # episode seed lifespan
+        assert [int(row[2].replace(",", "")) for row in episodes] == record["lifespans"]
+        assert load_checkpoint(checkpoints / name).spec.to_dict()["settings"]["encoding"] == (
+            snn_screen.front_end_named(chosen, snn_screen.REDUCED_GRID.front_ends).encoding
+        )
+
+
+def test_an_unfinished_screen_is_not_shipped(tmp_path, capsys):
+    out = tmp_path / "screen"
+    (out / "cells").mkdir(parents=True)
+    code = main(["reproduce", "snn-screen", "--out", str(out), "--ship", str(tmp_path / "c")])
+    assert code == 2
+    assert "has no gate.json" in capsys.readouterr().err
+    assert not (tmp_path / "c").exists()
+
+
+def test_ship_is_the_screens_option_only(capsys):
+    assert main(["reproduce", "cartpole", "--quick", "--ship"]) == 2
+    assert "--ship copies the finished SNN screen" in capsys.readouterr().err
+
+
+def test_a_front_end_is_found_by_its_name_or_named_in_the_error():
+    assert snn_screen.front_end_named("direct-n4-tau4-g6.667") == snn_screen.DIRECT_CENTRE
+    with pytest.raises(ValueError, match="rate-n4-tau2-g5"):
+        snn_screen.front_end_named("rate-n5-tau4-g20")
