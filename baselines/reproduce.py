@@ -57,10 +57,11 @@ from tqdm.auto import tqdm
 from timegen import metrics, plots
 from timegen.baselines import controls, najarro_risi, verdicts
 from timegen.baselines.agent_training import AGENT_FILES, TrainConfig, train_agent
-from timegen.baselines.agents import PlasticAgent
+from timegen.baselines.agents import PlasticAgent, is_spiking
 from timegen.baselines.checkpoint import load_checkpoint
 from timegen.baselines.es import ESHyperParams
 from timegen.baselines.parameters import RATE_SCALE
+from timegen.baselines.snn_screen import FrontEnd
 from timegen.baselines.training import RECIPE
 from timegen.baselines.yardsticks import BASELINE_AGENTS, run_yardstick, yardstick_file
 from timegen.evaluate import evaluate
@@ -121,6 +122,10 @@ class Experiment:
     0: it stops there). A cell that does not reach H still stops at ``generations``."""
     rate_scale: float = RATE_SCALE
     """Value of a plasticity rate per unit of θ of every agent (``TrainConfig.rate_scale``)."""
+    front_end: FrontEnd | None = None
+    """The SNN front end of every SNN cell (encoding, sub-steps, τ_m, input gain; ANN cells
+    take none); None: today's (``SNNSettings``' defaults). ``timegen reproduce --front-end``
+    sets the SNN screen's choice (:mod:`timegen.baselines.snn_screen`)."""
 
     @property
     def frozen_cap(self) -> int:
@@ -371,14 +376,13 @@ def pending(cell: Cell, out: Path) -> list[str]:
     return [e for e in todo if e != "best" or not lacks_best(cell, out)]
 
 
-def train_cell(cell: Cell, out: Path, commit: str) -> dict[str, Any]:
-    """The cell's training record: read back when it was trained before, else trained now
-    (resuming an interrupted ES run) or looked up for a shipped checkpoint, and written."""
-    if timing_file(out, cell).exists():
-        return json.loads(timing_file(out, cell).read_text())
+def cell_config(cell: Cell) -> TrainConfig:
+    """The cell's training run: its kind, topology, H and seed under the experiment's
+    settings, an SNN with the experiment's front end."""
     exp = cell.experiment
-    run_dir = out / "runs" / cell.name
-    config = TrainConfig(
+    fe = exp.front_end
+    front_end = asdict(fe) if fe is not None and is_spiking(cell.kind) else {}
+    return TrainConfig(
         agent=cell.kind,
         env=exp.env_id,
         horizon=cell.horizon,
@@ -393,7 +397,18 @@ def train_cell(cell: Cell, out: Path, commit: str) -> dict[str, Any]:
         extra_generations=exp.extra_generations,
         rate_scale=exp.rate_scale,
         es=exp.es,
+        **front_end,
     )
+
+
+def train_cell(cell: Cell, out: Path, commit: str) -> dict[str, Any]:
+    """The cell's training record: read back when it was trained before, else trained now
+    (resuming an interrupted ES run) or looked up for a shipped checkpoint, and written."""
+    if timing_file(out, cell).exists():
+        return json.loads(timing_file(out, cell).read_text())
+    exp = cell.experiment
+    run_dir = out / "runs" / cell.name
+    config = cell_config(cell)
     start, cpu_start = time.perf_counter(), time.process_time()
     if exp.shipped:
         training = shipped_training(cell)

@@ -74,6 +74,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         f"1600, 3 seeds), each in its own folder: {', '.join(setups.SETUP_NOTES)} "
         "(timegen.baselines.setups.SETUP_NOTES says what each changes and why)",
     )  # fmt: skip
+    parser.add_argument(
+        "--front-end", default="today", metavar="NAME",
+        help="cartpole/ant: the SNN front end of every SNN cell: 'today' (default: two "
+        "input neurons per component, 4 sub-steps, τ_m 4, gain 20), 'screen' (the one the "
+        f"finished SNN screen in {SCREEN_OUT}/ chose, gate.json), or a screen front end's "
+        "name, e.g. direct-n4-tau4-g6.667 (timegen.baselines.snn_screen.FRONT_ENDS)",
+    )  # fmt: skip
     add_executor_options(parser, "cells")
     reproduce_sensitivity.add_arguments(parser)
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -137,8 +144,13 @@ def run(args: argparse.Namespace) -> int:
         experiment = reproduce.EXPERIMENTS[(args.experiment, args.quick)]
     if args.max_lifetime is not None:
         experiment = replace(experiment, max_lifetime=args.max_lifetime)
+    front_end, problem = _front_end(args)
+    if problem:
+        return _error(problem)
+    experiment = replace(experiment, front_end=front_end)
     suffix = "-shipped" if args.shipped else "-quick" if args.quick else ""
     named = "" if setup == "timegen" else f"-{setup}"
+    named += f"-{front_end.name}" if front_end else ""
     out = args.out or Path(f"reproduce-{args.experiment}{named}{suffix}")
     outcome = reproduce.run_experiment(
         experiment,
@@ -158,11 +170,26 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _front_end(args: argparse.Namespace) -> tuple[snn_screen.FrontEnd | None, str]:
+    """``--front-end``'s front end (None: today's) and an error message (empty: none)."""
+    if args.front_end == "today":
+        return None, ""
+    if args.shipped:
+        return None, "--shipped evaluates the shipped checkpoints as trained; drop --front-end"
+    try:
+        if args.front_end == "screen":
+            return snn_screen.chosen_front_end(SCREEN_OUT), ""
+        return snn_screen.front_end_named(args.front_end), ""
+    except (FileNotFoundError, ValueError) as exc:
+        return None, f"--front-end {args.front_end}: {exc}"
+
+
 def run_screen(args: argparse.Namespace) -> int:
     """``timegen reproduce snn-screen``: run (or continue) the screen, print the gate."""
     for flag, given in (("--quick", args.quick), ("--shipped", args.shipped),
                         ("--max-lifetime", args.max_lifetime is not None),
-                        ("--setup", getattr(args, "setup", "timegen") != "timegen")):  # fmt: skip
+                        ("--setup", getattr(args, "setup", "timegen") != "timegen"),
+                        ("--front-end", args.front_end != "today")):  # fmt: skip
         if given:
             return _error(f"snn-screen takes no {flag} (its design is fixed in "
                           "timegen.baselines.snn_screen); --reduced runs its reduced "

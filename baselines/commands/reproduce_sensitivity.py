@@ -37,14 +37,15 @@ def _error(message: str) -> int:
     return 2
 
 
-FOREIGN = ("--quick", "--shipped", "--reduced", "--max-lifetime", "--setup")
+FOREIGN = ("--quick", "--shipped", "--reduced", "--max-lifetime", "--setup", "--front-end")
 """``timegen reproduce`` options that train or evaluate, which the table does not."""
 
 
 def foreign_flag(args: argparse.Namespace) -> str:
     """The first option of :data:`FOREIGN` given (empty: none)."""
     given = (args.quick, args.shipped, args.reduced, args.max_lifetime is not None,
-             getattr(args, "setup", "timegen") != "timegen")  # fmt: skip
+             getattr(args, "setup", "timegen") != "timegen",
+             getattr(args, "front_end", "today") != "today")  # fmt: skip
     return next((flag for flag, on in zip(FOREIGN, given, strict=True) if on), "")
 
 

@@ -12,6 +12,7 @@ import pytest
 import timegen.baselines.report as report_module
 import timegen.baselines.reproduce as reproduce
 from timegen import metrics, plots
+from timegen.baselines.checkpoint import load_checkpoint
 from timegen.baselines.reproduce import (
     ANT,
     ANT_QUICK,
@@ -290,3 +291,30 @@ def test_the_report_names_the_controls_and_keeps_yardsticks_apart():
     yardstick = [line for line in printed if line.strip().startswith("random H=")]
     assert len(yardstick) == 2 and not any("reached H" in line for line in yardstick)
     assert any(line.strip().startswith("x H=  400  median lifespan best") for line in printed)
+
+
+def test_the_front_end_option_trains_every_snn_cell_with_it_and_no_ann_cell(
+    tmp_path, capsys, monkeypatch
+):
+    monkeypatch.setitem(reproduce.EXPERIMENTS, ("cartpole", True), TINY)
+    front_end = "direct-n4-tau4-g6.667"
+    argv = _reproduce("cartpole", tmp_path, "--quick", "--executor", "serial")
+    assert main([*argv, "--front-end", front_end]) == 0
+    capsys.readouterr()
+    for cell in TINY.cells():
+        spec = load_checkpoint(reproduce.mean_checkpoint(cell, tmp_path)).spec.to_dict()
+        settings = spec["settings"]
+        if cell.kind.startswith("snn"):
+            assert (settings["encoding"], settings["substeps"]) == ("direct", 4)
+            assert settings["input_gain"] == pytest.approx(20 / 3)
+        else:
+            assert "encoding" not in settings
+    recorded = json.loads((tmp_path / "experiment.json").read_text())
+    assert recorded["front_end"]["encoding"] == "direct"
+
+
+def test_front_end_errors_name_what_was_wrong_and_what_would_be_right(capsys):
+    assert main(["reproduce", "cartpole", "--quick", "--front-end", "rate-n5"]) == 2
+    assert "ENCODING-nSUBSTEPS-tauTAU-gGAIN, e.g. rate-n4-tau2-g5" in capsys.readouterr().err
+    assert main(["reproduce", "cartpole", "--shipped", "--front-end", "screen"]) == 2
+    assert "drop --front-end" in capsys.readouterr().err
