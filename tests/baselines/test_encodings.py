@@ -17,6 +17,7 @@ from tests.baselines.test_kernels_single import (
 from timegen.baselines import load_checkpoint, make_agent, neurons, save_checkpoint
 from timegen.baselines.networks import SNN_RULES
 from timegen.baselines.reproduce import shipped_checkpoints
+from timegen.baselines.shipping import SCREEN_PREFIX
 
 CONFIGS = [(f"snn-{rule}", topology, "lif") for rule in SNN_RULES for topology in ("ff", "rnn")]
 CONFIGS += [("snn-stdp", "ff", "if"), ("snn-oja", "rnn", "if")]
@@ -146,8 +147,10 @@ def test_a_direct_checkpoint_round_trips(tmp_path):
 
 
 def test_shipped_snn_checkpoints_keep_their_settings():
-    """Every shipped SNN checkpoint is rate coded and its settings read back unchanged."""
-    paths = sorted(shipped_checkpoints().glob("snn-*.npz"))
+    """Every shipped SNN checkpoint of the paper grid is rate coded and its settings read back
+    unchanged (the SNN screen's checkpoints carry their own front ends)."""
+    paths = sorted(p for p in shipped_checkpoints().glob("snn-*.npz")
+                   if not p.name.startswith(SCREEN_PREFIX))  # fmt: skip
     assert paths
     for path in paths[:6]:
         ckpt = load_checkpoint(path)
