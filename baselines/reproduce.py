@@ -47,7 +47,7 @@ import platform
 import shutil
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, replace
+from dataclasses import MISSING, asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -508,6 +508,31 @@ def _quiet(line: str) -> None:
     """The default ``say``: print nothing."""
 
 
+def changed_settings(exp: Experiment, recorded: dict[str, Any]) -> list[str]:
+    """The settings of ``exp`` that differ from a folder's recorded ``experiment.json``;
+    a setting the record lacks (it predates the field) counts as its default."""
+    now = json.loads(json.dumps(asdict(exp)))  # tuples as lists, as recorded
+    required = {f.name: getattr(exp, f.name) for f in fields(Experiment)
+                if f.default is MISSING and f.default_factory is MISSING}  # fmt: skip
+    defaults = json.loads(json.dumps(asdict(Experiment(**required))))
+    return [key for key, value in now.items() if recorded.get(key, defaults[key]) != value]
+
+
+def check_same_experiment(exp: Experiment, out: Path) -> None:
+    """Refuse to continue a run folder whose cells were made under other settings: its
+    finished cells would be read back as if this experiment had made them."""
+    path = out / "experiment.json"
+    if not path.is_file():
+        return
+    changed = changed_settings(exp, json.loads(path.read_text()))
+    if changed:
+        raise ValueError(
+            f"{out} holds a run with other settings ({', '.join(changed)} differ from "
+            f"{path}); its finished cells would be reused as if made with these. Give "
+            "another --out, or run with the recorded settings to continue it"
+        )
+
+
 def run_experiment(
     exp: Experiment,
     out: Path,
@@ -527,6 +552,7 @@ def run_experiment(
     """
     start = time.perf_counter() if start is None else start
     commit = source_commit()  # the code this invocation runs (a file edited later is not it)
+    check_same_experiment(exp, out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "cells").mkdir(exist_ok=True)
     (out / "experiment.json").write_text(json.dumps(asdict(exp), indent=2) + "\n")

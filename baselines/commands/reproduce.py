@@ -152,6 +152,10 @@ def run(args: argparse.Namespace) -> int:
     named = "" if setup == "timegen" else f"-{setup}"
     named += f"-{front_end.name}" if front_end else ""
     out = args.out or Path(f"reproduce-{args.experiment}{named}{suffix}")
+    try:
+        reproduce.check_same_experiment(experiment, out)
+    except ValueError as exc:
+        return _error(str(exc))
     outcome = reproduce.run_experiment(
         experiment,
         out,

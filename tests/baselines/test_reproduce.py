@@ -4,7 +4,8 @@ behind ``-m slow``), resumable, same numbers on any executor, phase lines, wall 
 import json
 import math
 import time
-from dataclasses import replace
+from dataclasses import asdict, replace
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -318,3 +319,31 @@ def test_front_end_errors_name_what_was_wrong_and_what_would_be_right(capsys):
     assert "ENCODING-nSUBSTEPS-tauTAU-gGAIN, e.g. rate-n4-tau2-g5" in capsys.readouterr().err
     assert main(["reproduce", "cartpole", "--shipped", "--front-end", "screen"]) == 2
     assert "drop --front-end" in capsys.readouterr().err
+
+
+def test_a_folder_made_under_other_settings_is_not_continued(tmp_path, capsys, monkeypatch):
+    """Its finished cells would otherwise be read back as this experiment's."""
+    monkeypatch.setitem(reproduce.EXPERIMENTS, ("cartpole", True), TINY)
+    (tmp_path / "experiment.json").write_text(json.dumps(asdict(TINY)) + "\n")
+    argv = _reproduce("cartpole", tmp_path, "--quick", "--executor", "serial")
+    assert main([*argv, "--front-end", "direct-n4-tau4-g6.667"]) == 2
+    err = capsys.readouterr().err
+    assert "holds a run with other settings (front_end differ" in err
+    assert "Give another --out" in err
+    assert not (tmp_path / "cells").exists()  # nothing ran
+    with pytest.raises(ValueError, match="max_lifetime"):
+        run_experiment(replace(TINY, max_lifetime=999), tmp_path, executor="serial")
+
+
+def test_a_record_without_a_newer_setting_counts_as_its_default():
+    recorded = json.loads(json.dumps(asdict(TINY)))
+    del recorded["front_end"], recorded["rate_scale"]
+    assert reproduce.changed_settings(TINY, recorded) == []
+    assert reproduce.changed_settings(replace(TINY, rate_scale=0.01), recorded) == ["rate_scale"]
+
+
+@pytest.mark.parametrize("name", ["cartpole", "ant"])
+def test_the_committed_runs_were_made_with_todays_full_grids(name):
+    folder = Path(__file__).resolve().parents[2] / "reproduction" / name
+    recorded = json.loads((folder / "experiment.json").read_text())
+    assert reproduce.changed_settings(reproduce.EXPERIMENTS[(name, False)], recorded) == []
