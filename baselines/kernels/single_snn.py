@@ -77,11 +77,13 @@ def _value_matvec(w, p, off, idx, r, n_active, vals, kv, out, ko, n_post):
             out[ko, i] += w[p, b + i] * a
 
 
-@kernel()
+@kernel(inline="always")
 def _stdp(w, c, p, off, idx, r_pre, n_pre_spikes, r_post, n_post_spikes, xp, kx, yd, n_pre,
           n_post, vals, weighted):  # fmt: skip
     """``W += A₊ (s_post x_preᵀ) − A₋ (y_post s_preᵀ)``, touching only the columns of
     postsynaptic spikes (first term), then the rows of presynaptic spikes (second term).
+    Inlined into the lifetime loop (as is :func:`_stdp_soft`): as a call, its 17 arguments
+    cost more than its work on a sparse sub-step (``snn-stdp`` ×1.27-1.39, BENCHMARKS.md).
 
     Spikes are listed in ``idx[r_pre]`` and ``idx[r_post]``, ``x_pre = xp[kx]``,
     ``y_post = yd``. ``weighted``: the presynaptic "spikes" are real values ``vals[kx]``
@@ -114,7 +116,7 @@ def _stdp(w, c, p, off, idx, r_pre, n_pre_spikes, r_post, n_post_spikes, xp, kx,
     return not ok
 
 
-@kernel()
+@kernel(inline="always")
 def _stdp_soft(w, c, p, off, idx, r_pre, n_pre_spikes, r_post, n_post_spikes, xp, kx, yd, n_pre,
                n_post, pre_vals, kv, post_vals, kp, inv_b):  # fmt: skip
     """Soft-bounded STDP, ``W += A₊(W) (s_post x_preᵀ) − A₋(W) (y_post s_preᵀ)``, touching
