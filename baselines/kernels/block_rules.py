@@ -20,17 +20,33 @@ from timegen.baselines.kernels.common import (
 )
 from timegen.envs.cartpole import cartpole_step as _cartpole_step
 
+COLUMNS = 4
+"""Columns j of ``W`` each pass over a row's block takes: the row's outputs are read and
+written once per four terms instead of once per term (the block ``W x`` of a 32-32-2
+network ×1.2 in isolation, BENCHMARKS.md). Still summed over j in increasing order, one
+rounding per term, so the numbers are the same."""
+
 
 @kernel()
 def _matvec(w, x, out):
-    """``out[i] = Σ_j w[i, j] x[j]`` summed over j in increasing order (as ``numerics.matvec``)."""
-    nb = w.shape[2]
-    for i in range(w.shape[0]):
+    """``out[i] = Σ_j w[i, j] x[j]`` summed over j in increasing order (as ``numerics.matvec``),
+    :data:`COLUMNS` terms per pass."""
+    ni, nj, nb = w.shape[0], w.shape[1], w.shape[2]
+    for i in range(ni):
         for p in range(nb):
             out[i, p] = ZERO
-        for j in range(w.shape[1]):
+        j = 0
+        while j + COLUMNS <= nj:
+            for p in range(nb):
+                out[i, p] = (
+                    ((out[i, p] + w[i, j, p] * x[j, p]) + w[i, j + 1, p] * x[j + 1, p])
+                    + w[i, j + 2, p] * x[j + 2, p]
+                ) + w[i, j + 3, p] * x[j + 3, p]
+            j += COLUMNS
+        while j < nj:
             for p in range(nb):
                 out[i, p] += w[i, j, p] * x[j, p]
+            j += 1
 
 
 @kernel(inline="always")

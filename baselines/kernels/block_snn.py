@@ -83,6 +83,21 @@ def _fire(v, cur, new, consts, free, keep):
             v[i, p] = v_rest if spike else vv
 
 
+@kernel(inline="always")
+def _tally(c, d, s_old, s_new, count, deliver):
+    """After a layer's sub-step: ``count`` adds its spikes to ``c``; ``deliver`` adds the
+    spikes its recurrent matrix delivered (the previous sub-step's) to ``d`` and keeps the
+    new ones as the previous in ``s_old``. Only what a later read needs is kept."""
+    nb = c.shape[1]
+    for i in range(c.shape[0]):
+        for p in range(nb):
+            if count:
+                c[i, p] += s_new[i, p]
+            if deliver:
+                d[i, p] += s_old[i, p]
+                s_old[i, p] = s_new[i, p]
+
+
 @kernel()
 def _copy(src, dst):
     """``dst = src`` (layer 0's activity under direct encoding: the injected current)."""
@@ -128,6 +143,7 @@ def _snn_step(
             for p in range(nb):
                 c[i, p] = ZERO
                 d[i, p] = ZERO
+    rates = rule in RATE_CODES
     for _ in range(substeps):
         if direct:
             _copy(cur0[b], new[0][b])
@@ -135,6 +151,8 @@ def _snn_step(
             _fire(v[0][b], cur0[b], new[0][b], consts, sc[b], False)
         if rule in SPIKE_CODES:
             _trace(xp[0][b], new[0][b], d_plus)
+        if rates:
+            _tally(cnt[0][b], dlv[0][b], spk[0][b], new[0][b], True, False)
         for k in range(1, n_layers + 1):
             _matvec(ws[k - 1][b], new[k - 1][b], ac)
             if rec:
@@ -159,13 +177,7 @@ def _snn_step(
                                 yd, bounds[n_layers + k - 1])  # fmt: skip
                 _trace(xp[k][b], s_post, d_plus)
                 _trace(y, s_post, d_minus)
-        for k in range(n_layers + 1):
-            c, d, s_old, s_new = cnt[k][b], dlv[k][b], spk[k][b], new[k][b]
-            for i in range(c.shape[0]):
-                for p in range(nb):
-                    c[i, p] += s_new[i, p]
-                    d[i, p] += s_old[i, p]
-                    s_old[i, p] = s_new[i, p]
+            _tally(cnt[k][b], dlv[k][b], spk[k][b], new[k][b], rates or k == n_layers, rec)
     if rule in RATE_CODES:
         for k in range(n_layers + 1):
             c, d, r = cnt[k][b], dlv[k][b], rt[k][b]

@@ -25,22 +25,30 @@ from timegen.baselines.neurons import SNNSettings, input_currents
 from timegen.baselines.numerics import DTYPE
 from timegen.horizon import is_censored, is_truncated
 
-BLOCK_BYTES = 1 << 20
-"""Working set (weights + coefficients) of one block the auto width aims at: half an L2."""
+MAX_BLOCK = 128
+"""Widest auto block. Each row of every matrix enters its vectorised loop once per block, so
+wider blocks pay that set-up less often: width 128 against 64 was ×1.10–1.23 for every kind
+on a Zen 5 (AVX-512) core, and 256 no better (BENCHMARKS.md)."""
+
+BLOCK_BYTES = 2 << 20
+"""Working set (weights + coefficients) of one block the auto width aims at: about an L2
+(past it the streamed weights still measured as fast as at 64 wide)."""
 
 
 def auto_block(n_pop: int, bytes_per_individual: int = 0) -> int:
     """Block width for ``n_pop`` individuals.
 
     Up to 8 individuals: one block of exactly ``n_pop`` (no padding). Otherwise the
-    population split over the threads, a multiple of 16 in ``[16, 64]`` (shorter inner loops
-    do not vectorise), capped so that a block's weights and coefficients stay near
+    population split over the threads into equal blocks of at most :data:`MAX_BLOCK`, each
+    rounded up to a multiple of 16 (shorter inner loops do not vectorise; equal blocks waste
+    the least on padding), capped so that a block's weights and coefficients stay near
     :data:`BLOCK_BYTES` where that still leaves 16.
     """
     if n_pop <= 8:
         return max(1, n_pop)
     per_thread = -(-n_pop // numba.get_num_threads())
-    width = min(64, -(-per_thread // 16) * 16)
+    per_block = -(-per_thread // -(-per_thread // MAX_BLOCK))
+    width = -(-per_block // 16) * 16
     cap = BLOCK_BYTES // max(1, bytes_per_individual) // 16 * 16
     return int(max(16, min(width, cap)))
 
