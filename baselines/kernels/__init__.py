@@ -39,7 +39,13 @@ which says what is set today) and use any layout:
    vector units the last bits may differ, within the tolerances above.
 """
 
-from timegen.baselines.kernels.common import (
+from pathlib import Path
+
+from timegen.baselines.kernels.cache import drop_stale_cache
+
+drop_stale_cache(Path(__file__).parent)  # before any kernel below is loaded from the cache
+
+from timegen.baselines.kernels.common import (  # noqa: E402
     FASTMATH,
     RULE_CODES,
     CartPoleLifetimes,
@@ -47,12 +53,12 @@ from timegen.baselines.kernels.common import (
     num_threads,
     snn_constants,
 )
-from timegen.baselines.kernels.latency import (
+from timegen.baselines.kernels.latency import (  # noqa: E402
     SINGLE_MAX_POPULATION,
     cartpole_lifetimes_single,
     fastest_cartpole_lifetimes,
 )
-from timegen.baselines.kernels.population import (
+from timegen.baselines.kernels.population import (  # noqa: E402
     KernelPopulation,
     auto_block,
     cartpole_lifetimes,

@@ -59,9 +59,8 @@ FASTMATH: frozenset[str] = frozenset()
 (reassociated sums), never ``nnan``/``ninf`` (the kernels detect divergence by testing for
 inf and NaN). None is set: ``contract`` made the kernels 1-8 % faster on this machine
 (BENCHMARKS.md), and it fuses differently in the two kernel families, so that the population
-size, and with it the executor's split, would change an individual's bits. numba's on-disk
-cache keys each kernel by its own module's source, not by this setting: after changing it,
-delete the ``*.nbi``/``*.nbc`` files under ``baselines/kernels/__pycache__``."""
+size, and with it the executor's split, would change an individual's bits. Changing it
+drops the on-disk cache (:mod:`~timegen.baselines.kernels.cache`)."""
 
 
 def kernel(*, parallel: bool = False, inline: str = "never"):
