@@ -40,7 +40,7 @@ import numpy as np
 from gymnasium import spaces
 
 from timegen.baselines.agents import CARTPOLE_ID, is_spiking, make_agent
-from timegen.baselines.kernels import fastest_cartpole_lifetimes
+from timegen.baselines.kernels import FasterKernel
 from timegen.horizon import check_horizon
 from timegen.rollout import run_batched
 from timegen.tasks import get_task
@@ -172,6 +172,7 @@ class AgentFitness:
     def warm_up(self) -> None:
         """Build the agent and envs and run the compiled code once (before timing starts)."""
         self(np.zeros((1, self.num_params)), 0)
+        self._cache.pop("kernel", None)  # its first measurement timed the compilation
 
     # -- evaluation ---------------------------------------------------------------------
 
@@ -205,9 +206,11 @@ class AgentFitness:
         """CartPole lifetimes of the whole batch in compiled code: steps survived ``(n,)`` and
         diverged ``(n,)`` bool.
 
-        The kernel is the faster one for this agent and batch size (same numbers either way).
+        The kernel family is the one measured faster on this run's recent lifetimes
+        (:class:`~timegen.baselines.kernels.choice.FasterKernel`; same numbers either way).
         """
-        result = fastest_cartpole_lifetimes(self.agent, params, self.horizon, seeds=seed)
+        kernel = self._cache.setdefault("kernel", FasterKernel())
+        result = kernel(self.agent, params, self.horizon, seeds=seed)
         return result.lifespan.astype(np.float64), np.asarray(result.diverged, bool)
 
     def gym_episode(self, params: np.ndarray, seed: int) -> tuple[np.ndarray, np.ndarray]:

@@ -10,7 +10,9 @@ Two families of kernels, each split into ANN and SNN:
   whole lifetime per thread, its matrices contiguous; sparse in the spikes for SNNs;
   :func:`cartpole_lifetimes_single`.
 
-:func:`fastest_cartpole_lifetimes` picks between them. Shared pieces (rule codes, the numba
+:func:`fastest_cartpole_lifetimes` picks between them by kind and population size;
+:class:`~timegen.baselines.kernels.choice.FasterKernel` (training) by timing both on the
+run's own lifetimes. Shared pieces (rule codes, the numba
 settings, one-weight rule updates, the result type) are in
 :mod:`~timegen.baselines.kernels.common`, the family's building blocks in ``block_rules``
 and ``single_rules``.
@@ -45,6 +47,7 @@ from timegen.baselines.kernels.cache import drop_stale_cache
 
 drop_stale_cache(Path(__file__).parent)  # before any kernel below is loaded from the cache
 
+from timegen.baselines.kernels.choice import FasterKernel, KernelMismatch  # noqa: E402
 from timegen.baselines.kernels.common import (  # noqa: E402
     FASTMATH,
     RULE_CODES,
@@ -76,6 +79,8 @@ __all__ = [
     "STATE_ATOL",
     "STATE_RTOL",
     "CartPoleLifetimes",
+    "FasterKernel",
+    "KernelMismatch",
     "KernelPopulation",
     "auto_block",
     "cartpole_initial_states",
