@@ -6,7 +6,7 @@ one falls; the latency kernel's SNN cost follows the spikes): on the balancers a
 the throughput kernel was ×0.47-1.98 the latency kernel across SNN kinds and front ends
 (BENCHMARKS.md). Both give the same bits (the tolerance contract's point 4), so
 :class:`FasterKernel` may pick either without changing a number: it runs a call in both,
-keeps the faster, and measures again after 1, 2, 4, ... calls (at most every
+keeps the faster (by :data:`MARGIN`), and measures again after 1, 2, 4, ... calls (at most every
 :data:`MAX_INTERVAL`), since lifetimes lengthen as a run learns. A measured call checks
 that both families agreed, for free.
 """
@@ -29,6 +29,10 @@ KERNELS: dict[str, Callable[..., CartPoleLifetimes]] = {
 """The two kernel families, by name."""
 MAX_INTERVAL = 64
 """Most calls between two measurements (one measured call costs both families' time)."""
+MARGIN = 1.1
+"""The other family must be this much faster to replace the current one: on a shared VM
+two near-equal families would otherwise trade places, and each change restarts the
+measurements at every call."""
 FIELDS = ("lifespan", "terminated", "truncated", "diverged")
 
 
@@ -76,6 +80,8 @@ class FasterKernel:
                         f"the {first} and {name} kernels gave different {field} for {kind}"
                     )
         faster = min(seconds, key=seconds.__getitem__)
+        if self.choice is not None and seconds[self.choice] <= MARGIN * seconds[faster]:
+            faster = self.choice
         self.interval = min(MAX_INTERVAL, self.interval * 2) if faster == self.choice else 1
         self.choice = faster
         self.until_measured = self.interval

@@ -89,3 +89,16 @@ def test_the_real_families_give_the_numbers_of_each(kind):
         single = cartpole_lifetimes_single(agent, params, 300, seeds=seed)
         np.testing.assert_array_equal(got, single.lifespan)
     assert len(kernel.measurements) == 2
+
+
+def test_a_family_barely_faster_does_not_replace_the_current_one():
+    clock, calls = FakeClock(), []
+    cost = {"latency": 1.0, "throughput": 2.0}
+    kernel = FasterKernel(_fakes(clock, cost, calls), clock)
+    kernel("agent", None, 10)
+    cost["throughput"] = 0.95  # 5 % faster: within the margin
+    for _ in range(1 + 2):
+        kernel("agent", None, 10)
+    assert kernel.choice == "latency"
+    assert len(kernel.measurements) == 2
+    assert kernel.interval == 2  # doubled: the measurement kept the choice
