@@ -5,9 +5,12 @@ population (individuals innermost, in blocks); for one long lifetime (the uncapp
 evaluation of a trained agent, up to 10M steps) most of its vector lanes are idle.
 :func:`cartpole_lifetimes_single` runs each individual's lifetime in one compiled loop with
 that individual's matrices contiguous (each stored as ``Wᵀ``, ``(pre, post)``), and runs
-individuals on their own threads (``prange``) when ``P > 1``. For spiking networks it is
-also the faster kernel at any population size (it skips the work of neurons that did not
-spike), so :func:`fastest_cartpole_lifetimes` always picks it for SNNs.
+individuals on their own threads (``prange``) when ``P > 1``. For spiking networks it skips
+the work of neurons that did not spike, which made it the faster kernel at any population
+size on the machine :data:`SINGLE_MAX_POPULATION` was measured on, so
+:func:`fastest_cartpole_lifetimes` picks it for SNNs; on a Zen 5 core with 128-wide blocks
+the throughput kernel is faster for some kinds and front ends (BENCHMARKS.md), and training
+picks by timing both (:class:`~timegen.baselines.kernels.choice.FasterKernel`).
 
 Same numbers as the throughput kernel and the numpy reference (tests hold lifespans and
 outcome flags equal, and per-step actions equal to ``networks.py``): the same float32
