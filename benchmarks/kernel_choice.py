@@ -72,7 +72,9 @@ def main() -> None:
                     for k, r in runs.items()}  # fmt: skip
             shown = "  ".join(f"{k} {v:.3f}s" for k, v in cost.items())
             best = min(cost["latency"], cost["throughput"])
-            print(f"{name:28s} {stage:8s} {shown}  faster/best {cost['faster'] / best:.2f}",
+            chose = runs["faster"]
+            print(f"{name:28s} {stage:8s} {shown}  faster/best {cost['faster'] / best:.2f}"
+                  f"  (chose {chose.choice}, {len(chose.measurements)} calls measured)",
                   flush=True)  # fmt: skip
 
 

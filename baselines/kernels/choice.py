@@ -42,11 +42,12 @@ class KernelMismatch(RuntimeError):
 
 class FasterKernel:
     """``__call__`` = :func:`~timegen.baselines.kernels.cartpole_lifetimes`, in whichever
-    family was faster when last measured. ``clock``: the timer (wall seconds: both
-    families run on every thread)."""
+    family was faster when last measured. ``clock``: the timer, CPU seconds of the process
+    by default (both families use the same threads; on a shared VM wall time also counts
+    the other jobs' turns on the core)."""
 
     def __init__(self, kernels: dict[str, Callable[..., CartPoleLifetimes]] | None = None,
-                 clock: Callable[[], float] = time.perf_counter):  # fmt: skip
+                 clock: Callable[[], float] = time.process_time):  # fmt: skip
         self.kernels = dict(kernels or KERNELS)
         self.clock = clock
         self.choice: str | None = None
