@@ -178,7 +178,7 @@ def _snn_step(
                 _trace(xp[k][b], s_post, d_plus)
                 _trace(y, s_post, d_minus)
             _tally(cnt[k][b], dlv[k][b], spk[k][b], new[k][b], rates or k == n_layers, rec)
-    if rule in RATE_CODES:
+    if rates:
         for k in range(n_layers + 1):
             c, d, r = cnt[k][b], dlv[k][b], rt[k][b]
             for i in range(c.shape[0]):

@@ -6,6 +6,7 @@ import pytest
 from tests.controllers import balancing_params
 from timegen.baselines import make_agent
 from timegen.baselines.kernels import (
+    CartPoleLifetimes,
     FasterKernel,
     KernelMismatch,
     cartpole_lifetimes,
@@ -31,17 +32,11 @@ def _fakes(clock: FakeClock, cost: dict[str, float], calls: list[str], lifespan=
             clock.now += cost[name]
             n = len(lifespan)
             flags = np.zeros(n, bool)
-            return _Result(np.array(lifespan), flags, flags, flags)
+            return CartPoleLifetimes(np.array(lifespan), flags, flags, flags, np.zeros((4, n)))
 
         return run
 
     return {name: make(name) for name in cost}
-
-
-class _Result:
-    def __init__(self, lifespan, terminated, truncated, diverged):
-        self.lifespan, self.terminated = lifespan, terminated
-        self.truncated, self.diverged = truncated, diverged
 
 
 def test_the_faster_family_is_kept_and_measured_again_ever_less_often():
