@@ -21,7 +21,7 @@ from timegen.baselines.es import ESHyperParams, ESState, EvolvedParams
 from timegen.baselines.executors import make_executor
 from timegen.baselines.fitness import AgentFitness
 from timegen.baselines.networks import TOPOLOGIES
-from timegen.baselines.neurons import ENCODINGS, NEURONS, SNNSettings
+from timegen.baselines.neurons import ENCODINGS, NEURONS, SNNSettings, identity_settings
 from timegen.baselines.parameters import PARAMETER_MAP, RATE_SCALE, check_rate_scale
 from timegen.baselines.run_directory import check_run_directory
 from timegen.baselines.training import RECIPE, StopRule, TrainResult, run_es, run_identity
@@ -33,7 +33,8 @@ AGENT_FILES = {"mean": "agent_mean.npz", "best": "agent_best.npz"}
 _INIT_STREAM = 2
 
 _SNN = SNNSettings()
-"""Today's SNN front end: the defaults of the front-end fields of :class:`TrainConfig`."""
+"""The reference SNN front end (the SNN screen's choice): the defaults of the front-end
+fields of :class:`TrainConfig`."""
 SNN_FRONT_END = ("encoding", "substeps", "tau_m", "input_gain")
 """The :class:`TrainConfig` fields that are :class:`~timegen.baselines.neurons.SNNSettings`
 of an SNN agent (its front end); an ANN takes none but their defaults."""
@@ -65,8 +66,9 @@ class TrainConfig:
     neuron: str = field(default="lif", metadata={"choices": NEURONS})
     """Spiking neuron of SNN agents (ignored for ANNs)."""
     encoding: str = field(default=_SNN.encoding, metadata={"choices": ENCODINGS})
-    """SNN observation front end: rate (two spiking input neurons per component) or direct
-    (the scaled observation as current into the first hidden layer); SNN agents only."""
+    """SNN observation front end: direct (the scaled observation as current into the first
+    hidden layer), rate (two spiking input neurons per component) or population (tuned
+    spiking input neurons); SNN agents only."""
     substeps: int = _SNN.substeps
     """SNN sub-steps per environment step (SNN agents only)."""
     tau_m: float = _SNN.tau_m
@@ -151,9 +153,10 @@ class TrainConfig:
 
     def problem(self, fitness: AgentFitness) -> dict[str, Any]:
         """What the run optimises (part of its identity in ``run.json``)."""
-        spec = fitness.agent.spec
+        agent = fitness.agent.spec.to_dict()
+        agent["settings"] = identity_settings(agent["settings"])
         return {
-            "agent": spec.to_dict(),
+            "agent": agent,
             "parameter_map": PARAMETER_MAP,
             "env": self.env,
             "horizon": self.horizon,

@@ -17,7 +17,9 @@ the mapping existed (rates and SNN weights as raw θ entries); there is no exact
 so a format-1 file is refused with an error saying so: retrain it with ``timegen train`` or
 use the checkpoints shipped with this version. ``rate_scale`` (the value of a rate per unit of
 θ) is written into every checkpoint; one written before it was recorded loads at
-:data:`~timegen.baselines.parameters.RATE_SCALE` (10⁻³), the scale it was trained at.
+:data:`~timegen.baselines.parameters.RATE_SCALE` (10⁻³), the scale it was trained at; an SNN
+checkpoint whose ``settings`` lack ``encoding`` loads at ``rate``
+(:func:`~timegen.baselines.neurons.stored_settings`), the encoding it was trained at.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ import numpy as np
 
 from timegen.agents import AgentLoadError
 from timegen.baselines.agents import AGENTS, VARIANTS, AgentSpec, PlasticAgent, make_agent
+from timegen.baselines.neurons import stored_settings
 from timegen.baselines.parameters import PARAMETER_MAP, RATE_SCALE
 from timegen.npz import BoundedNpz, NpzError
 
@@ -185,7 +188,7 @@ def _metadata(path: Path, text: np.ndarray) -> tuple[dict[str, Any], AgentSpec, 
     spec = AgentSpec(
         **{k: meta[k] for k in SPEC_FIELDS if k != "hidden"},
         hidden=tuple(meta["hidden"]),
-        settings=meta.get("settings", {}),
+        settings=stored_settings(meta.get("settings", {})),
         rate_scale=meta.get("rate_scale", RATE_SCALE),  # not recorded: trained at the default
     )
     try:

@@ -6,8 +6,11 @@ exactly for an input current held constant over a sub-step, so a neuron driven b
 current follows the closed-form solution at every sub-step.
 
 Observations enter the network through a front end, the settings' ``encoding``
-(:data:`ENCODINGS`; the paper specifies none, these are timegen's choices). ``rate`` (the
-default, and what a checkpoint without the field means): :func:`encode_observation`, two
+(:data:`ENCODINGS`; the paper specifies none, these are timegen's choices). The defaults
+of :class:`SNNSettings` are the reference SNN: the front end that the pre-registered SNN
+screen's gate chose, ``direct-n4-tau2-g1.667`` (``reproduction/snn-screen/gate.json``;
+:mod:`timegen.baselines.snn_screen`). ``rate`` (what a settings dict without the field
+means, :data:`LEGACY_ENCODING`): :func:`encode_observation`, two
 input neurons per observation component, one for its positive and one for its negative
 part, each component first divided by its scale (``obs_scale``) so that a small but decisive
 value (a nearly balanced pole, |θ| ≈ 0.02 rad) still drives its neuron above threshold.
@@ -38,9 +41,10 @@ POPULATION_NEURONS = 6
 """Input neurons per observation component under ``population`` encoding (K). Even, so that
 no centre sits at 0 and a small value's sign shows in its two nearest neurons' currents."""
 LEGACY_ENCODING = "rate"
-"""The encoding of every checkpoint and run written before the field existed; settings at
-this encoding leave it out of :meth:`SNNSettings.to_dict`, so their metadata and run
-identities stay exactly as before."""
+"""The encoding of every checkpoint and run written before the field existed, and so what a
+stored settings dict without it means (:func:`stored_settings`); run identities leave it out
+at this encoding (:func:`identity_settings`), so those of earlier runs stay exactly as
+before."""
 
 
 @dataclass(frozen=True)
@@ -53,18 +57,21 @@ class SNNSettings:
     """Sub-steps per environment step; rates are spike counts divided by this."""
     dt: float = 1.0
     """Duration of one sub-step (the time unit of ``tau_*``)."""
-    tau_m: float = 4.0
-    """Membrane time constant τ_m."""
+    tau_m: float = 2.0
+    """Membrane time constant τ_m (the screen's choice; the front end before it had 4)."""
     r_m: float = 1.0
     """Membrane resistance R_m (current -> potential)."""
     v_th: float = 1.0
     """Spike threshold V_th: a neuron spikes when V_m > V_th."""
     v_rest: float = 0.0
     """Resting potential: the initial potential, the LIF fixed point, the reset value."""
-    input_gain: float = 20.0
-    """Current per unit of scaled observation ``o_k / obs_scale_k`` fed to the input neurons
-    (an input neuron at rest then spikes, within the N sub-steps of a step or over several
-    steps, where ``|o_k| / obs_scale_k`` exceeds about ``V_th / (R_m·input_gain)`` = 1/20)."""
+    input_gain: float = 5.0 / 3.0
+    """Current per unit of scaled observation ``o_k / obs_scale_k`` fed to the first layer:
+    under ``rate`` encoding an input neuron at rest spikes, within the N sub-steps of a
+    step or over several steps, where ``|o_k| / obs_scale_k`` exceeds about
+    ``V_th / (R_m·input_gain)``; the default 5/3 is the screen's choice for ``direct``
+    encoding (the screen's docstring says why its gains match; the front end before it had
+    ``rate`` at 20)."""
     obs_scale: tuple[float, ...] | None = None
     """Per observation component, the size of its useful range (CartPole: the termination
     thresholds 2.4 and 0.21 for position and angle, 2.0 for the velocities); None: 1 for
@@ -73,7 +80,7 @@ class SNNSettings:
     """STDP presynaptic trace time constant τ₊."""
     tau_minus: float = 4.0
     """STDP postsynaptic trace time constant τ₋."""
-    encoding: str = LEGACY_ENCODING
+    encoding: str = "direct"
     """Observation front end, one of :data:`ENCODINGS` (``rate``: two spiking input neurons
     per component; ``direct``: the scaled observation as current through ``W_1``;
     ``population``: :data:`POPULATION_NEURONS` tuned spiking input neurons per component)."""
@@ -98,11 +105,9 @@ class SNNSettings:
             object.__setattr__(self, "obs_scale", scale)  # a JSON list becomes a tuple
 
     def to_dict(self) -> dict:
-        """Plain dict of the settings (for checkpoints)."""
+        """Plain dict of every setting (for checkpoints); ``SNNSettings(**d)`` rebuilds it."""
         d = asdict(self)
         d["obs_scale"] = None if self.obs_scale is None else list(self.obs_scale)
-        if self.encoding == LEGACY_ENCODING:
-            del d["encoding"]  # as written before the field existed (:data:`LEGACY_ENCODING`)
         return d
 
     @property
@@ -133,6 +138,24 @@ class SNNSettings:
             return np.float32(1.0), np.float32(self.dt * self.r_m / self.tau_m), np.float32(0.0)
         e = np.exp(-self.dt / self.tau_m)
         return np.float32(e), np.float32(self.r_m * (1.0 - e)), np.float32(self.v_rest * (1.0 - e))
+
+
+def stored_settings(settings: dict) -> dict:
+    """An SNN's settings as read from a checkpoint or run file, made explicit: a stored dict
+    without ``encoding`` was written at :data:`LEGACY_ENCODING` (before the field existed,
+    or while it was left out there). An ANN's empty dict stays empty."""
+    if not settings or "encoding" in settings:
+        return dict(settings)
+    return {**settings, "encoding": LEGACY_ENCODING}
+
+
+def identity_settings(settings: dict) -> dict:
+    """``settings`` as a run identity holds them: without ``encoding`` at
+    :data:`LEGACY_ENCODING`, as every run at that encoding was identified before the reference
+    front end changed, so those runs still resume."""
+    if settings.get("encoding") != LEGACY_ENCODING:
+        return dict(settings)
+    return {k: v for k, v in settings.items() if k != "encoding"}
 
 
 def integrate_and_fire(v: np.ndarray, current: np.ndarray, gain: np.float32) -> np.ndarray:

@@ -124,8 +124,9 @@ class Experiment:
     """Value of a plasticity rate per unit of θ of every agent (``TrainConfig.rate_scale``)."""
     front_end: FrontEnd | None = None
     """The SNN front end of every SNN cell (encoding, sub-steps, τ_m, input gain; ANN cells
-    take none); None: today's (``SNNSettings``' defaults). ``timegen reproduce --front-end``
-    sets the SNN screen's choice (:mod:`timegen.baselines.snn_screen`)."""
+    take none); None: the reference SNN's (``SNNSettings``' defaults, the front end the SNN
+    screen's gate chose, :mod:`timegen.baselines.snn_screen`). ``timegen reproduce
+    --front-end NAME`` sets any front end of the screen."""
 
     @property
     def frozen_cap(self) -> int:

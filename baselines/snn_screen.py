@@ -5,7 +5,8 @@ SNN that balances at all. The paper specifies no SNN front end (encoding, sub-st
 input gain); today's (two-neuron rate coding, 4 sub-steps, LIF τ_m = 4, input gain 20) is
 timegen's choice, and its frozen agents reach 10⁶ steps in 10-20 % of lifetimes. The front
 end is therefore chosen by this screen, by the *static* SNN's balance alone, never by a
-plastic outcome.
+plastic outcome. ("Today's" below is the front end before the screen, :data:`TODAY`; since
+the gate passed, the reference SNN is the front end it chose, :func:`reference_front_end`.)
 
 Design (fixed here before any cell was run)
 -------------------------------------------
@@ -98,6 +99,7 @@ import numpy as np
 from timegen.baselines.agent_training import AGENT_FILES, TrainConfig, train_agent
 from timegen.baselines.checkpoint import load_checkpoint
 from timegen.baselines.es import ESHyperParams
+from timegen.baselines.neurons import SNNSettings
 from timegen.baselines.snn_screen_report import table_csv, table_markdown
 from timegen.baselines.training import RECIPE
 from timegen.evaluate import evaluate
@@ -132,6 +134,18 @@ class FrontEnd:
     def name(self) -> str:
         """E.g. ``rate-n4-tau4-g20``."""
         return f"{self.encoding}-n{self.substeps}-tau{self.tau_m:g}-g{self.input_gain:.4g}"
+
+
+REFERENCE = "reference"
+"""The name that ``timegen reproduce --front-end`` gives the reference front end."""
+
+
+def reference_front_end() -> FrontEnd:
+    """The reference SNN's front end: :class:`~timegen.baselines.neurons.SNNSettings`'
+    defaults, which are the front end this screen's gate chose (a test holds them to
+    ``reproduction/snn-screen/gate.json``)."""
+    s = SNNSettings()
+    return FrontEnd(s.encoding, s.substeps, s.tau_m, s.input_gain)
 
 
 @dataclass(frozen=True)
@@ -174,7 +188,7 @@ FRONT_ENDS = tuple(
 )
 """The grid's 81 front ends."""
 TODAY = FrontEnd("rate", 4, 4.0, 20.0)
-"""Today's front end (the shipped SNNs')."""
+"""The front end before the screen (the SNNs of ``reproduction/cartpole`` until it passed)."""
 DIRECT_CENTRE = FrontEnd("direct", 4, 4.0, DIRECT_GAINS[1])
 """The direct front end at the grid's centre."""
 PROBE_BUDGET = Budget(300, 3)

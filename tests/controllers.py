@@ -33,9 +33,9 @@ SNN_GAINS = np.array([2.6, 1.2, 24.0, 4.9])
 """``k`` of the hand-wired SNNs with the default settings (found by a small random search)."""
 
 
-SNN_DIRECT_GAINS = np.array([0.13, 0.06, 1.2, 0.245])
-"""``k`` of the hand-wired SNNs with ``encoding="direct"`` (``SNN_GAINS`` / 20: the default
-input gain already multiplies the injected observation)."""
+SNN_DIRECT_CURRENTS = SNN_GAINS
+"""``k`` of the hand-wired SNNs with ``encoding="direct"`` as currents: ``W_1`` is this over
+the agent's input gain, which already multiplies the injected observation."""
 
 
 SNN_POPULATION_GAINS = 3 * SNN_GAINS
@@ -77,8 +77,8 @@ def balancing_params(agent: PlasticAgent) -> np.ndarray:
         mats["W1"][0, 1, :] = -mats["W1"][0, 0, :]
     elif agent.snn.encoding == "direct":
         # inputs: the scaled observation itself; hidden_0 fires for k·s > 0, hidden_1 for < 0
-        mats["W1"][0, 0, :] = SNN_DIRECT_GAINS
-        mats["W1"][0, 1, :] = -SNN_DIRECT_GAINS
+        mats["W1"][0, 0, :] = SNN_DIRECT_CURRENTS / agent.snn.input_gain
+        mats["W1"][0, 1, :] = -mats["W1"][0, 0, :]
     else:
         # inputs: [s+, s-]; hidden_0 fires for k·s > 0, hidden_1 for k·s < 0
         k = SNN_GAINS

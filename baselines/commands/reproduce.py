@@ -75,11 +75,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "(timegen.baselines.setups.SETUP_NOTES says what each changes and why)",
     )  # fmt: skip
     parser.add_argument(
-        "--front-end", default="today", metavar="NAME",
-        help="cartpole/ant: the SNN front end of every SNN cell: 'today' (default: two "
-        "input neurons per component, 4 sub-steps, τ_m 4, gain 20), 'screen' (the one the "
-        f"finished SNN screen in {SCREEN_OUT}/ chose, gate.json), or a screen front end's "
-        "name, e.g. direct-n4-tau4-g6.667 (timegen.baselines.snn_screen.FRONT_ENDS)",
+        "--front-end", default=snn_screen.REFERENCE, metavar="NAME",
+        help="cartpole/ant: the SNN front end of every SNN cell: 'reference' (default: the "
+        f"one the SNN screen's gate chose, {SCREEN_OUT}/gate.json: direct current, 4 "
+        "sub-steps, τ_m 2, gain 5/3; SNNSettings' defaults) or a screen front end's name, "
+        "e.g. rate-n4-tau4-g20 (the front end before the screen: two input neurons per "
+        "component, τ_m 4, gain 20) (timegen.baselines.snn_screen.FRONT_ENDS)",
     )  # fmt: skip
     add_executor_options(parser, "cells")
     reproduce_sensitivity.add_arguments(parser)
@@ -175,16 +176,15 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _front_end(args: argparse.Namespace) -> tuple[snn_screen.FrontEnd | None, str]:
-    """``--front-end``'s front end (None: today's) and an error message (empty: none)."""
-    if args.front_end == "today":
+    """``--front-end``'s front end (None: the reference, ``SNNSettings``' defaults) and an
+    error message (empty: none)."""
+    if args.front_end == snn_screen.REFERENCE:
         return None, ""
     if args.shipped:
         return None, "--shipped evaluates the shipped checkpoints as trained; drop --front-end"
     try:
-        if args.front_end == "screen":
-            return snn_screen.chosen_front_end(SCREEN_OUT), ""
         return snn_screen.front_end_named(args.front_end), ""
-    except (FileNotFoundError, ValueError) as exc:
+    except ValueError as exc:
         return None, f"--front-end {args.front_end}: {exc}"
 
 
@@ -193,7 +193,7 @@ def run_screen(args: argparse.Namespace) -> int:
     for flag, given in (("--quick", args.quick), ("--shipped", args.shipped),
                         ("--max-lifetime", args.max_lifetime is not None),
                         ("--setup", getattr(args, "setup", "timegen") != "timegen"),
-                        ("--front-end", args.front_end != "today")):  # fmt: skip
+                        ("--front-end", args.front_end != snn_screen.REFERENCE)):  # fmt: skip
         if given:
             return _error(f"snn-screen takes no {flag} (its design is fixed in "
                           "timegen.baselines.snn_screen); --reduced runs its reduced "

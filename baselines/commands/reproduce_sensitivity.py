@@ -13,7 +13,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from timegen.baselines import sensitivity, sensitivity_report
+from timegen.baselines import sensitivity, sensitivity_report, snn_screen
 from timegen.files import OutputError
 
 
@@ -45,7 +45,7 @@ def foreign_flag(args: argparse.Namespace) -> str:
     """The first option of :data:`FOREIGN` given (empty: none)."""
     given = (args.quick, args.shipped, args.reduced, args.max_lifetime is not None,
              getattr(args, "setup", "timegen") != "timegen",
-             getattr(args, "front_end", "today") != "today")  # fmt: skip
+             getattr(args, "front_end", snn_screen.REFERENCE) != snn_screen.REFERENCE)  # fmt: skip
     return next((flag for flag, on in zip(FOREIGN, given, strict=True) if on), "")
 
 

@@ -9,7 +9,9 @@ the paper's plain update. Writes ``run.json``, ``es_state.npz``, ``log.csv``,
 candidate) to ``--out`` (see :mod:`timegen.baselines.run_directory`). Every argument is
 checked before any work starts. SNN agents take their front end from ``--encoding``,
 ``--substeps``, ``--tau-m`` and ``--input-gain`` (:class:`~timegen.baselines.neurons.SNNSettings`;
-the defaults are today's front end, which leaves an SNN run's identity as it was).
+the defaults are the reference SNN, the front end the SNN screen's gate chose: direct
+current, 4 sub-steps, τ_m 2, gain 5/3; ``--encoding rate --tau-m 4 --input-gain 20`` is the
+front end before the screen, and such a run keeps the identity it had).
 ``--rate-scale X`` sets the value of a plasticity rate per unit of θ (default 10⁻³, which
 leaves a run's identity as it was; checkpoints record it), and ``--extra-generations G``
 trains G generations more once ``--stop-at`` is reached (a fixed budget after H).
@@ -102,7 +104,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.epilog = EPILOG
     run = parser.add_argument_group("what to train")
     add_dataclass_options(run, TrainConfig, names=RUN_OPTIONS, **common)
-    snn = parser.add_argument_group("SNN front end (SNN agents only; defaults: today's)")
+    snn = parser.add_argument_group(
+        "SNN front end (SNN agents only; defaults: the reference SNN, the screen's choice)"
+    )
     add_dataclass_options(snn, TrainConfig, names=SNN_OPTIONS, **common)
     es = parser.add_argument_group("evolution strategy (defaults: the recipe that learns)")
     skip = (*RUN_OPTIONS, *SNN_OPTIONS, "es")

@@ -1,11 +1,15 @@
 """SNN observation front ends (``SNNSettings.encoding``): direct current injection and
 population coding against hand-computed values, the compiled kernels against the numpy
-reference under each, and checkpoints without the field loading as today's rate coding."""
+reference under each, the default (the reference SNN, the screen's choice), and checkpoints
+without the field loading as rate coding."""
+
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from tests.baselines.options import CARTPOLE_OBS_SCALE
+from tests.baselines.options import CARTPOLE_OBS_SCALE, PRE_SCREEN
 from tests.baselines.test_kernels import (
     check_lifetimes_equal_reference,
     check_steps_equal_reference,
@@ -14,7 +18,7 @@ from tests.baselines.test_kernels_single import (
     check_single_actions_equal_reference,
     check_single_equals_throughput,
 )
-from timegen.baselines import load_checkpoint, make_agent, neurons, save_checkpoint
+from timegen.baselines import load_checkpoint, make_agent, neurons, save_checkpoint, snn_screen
 from timegen.baselines.networks import SNN_RULES
 from timegen.baselines.reproduce import shipped_checkpoints
 from timegen.baselines.shipping import SCREEN_PREFIX
@@ -43,31 +47,58 @@ CASES = [pytest.param(c, id=i, marks=() if c in DEFAULT_RUN else pytest.mark.slo
 
 
 def _settings(encoding: str) -> dict:
-    """The encoding, with CartPole's observation scale for the population code (its
-    hand-wired balancers need it to balance; the direct ones balance without it)."""
+    """The encoding: ``direct`` at the reference's τ_m and gain (its hand-wired balancers
+    scale with the gain); ``rate`` and ``population`` at the pre-screen τ_m and gain their
+    balancers were tuned at, the population code with CartPole's observation scale (its
+    balancers need it to balance)."""
+    if encoding == "direct":
+        return {"encoding": encoding}
     scale = {"obs_scale": CARTPOLE_OBS_SCALE} if encoding == "population" else {}
-    return {"encoding": encoding, **scale}
+    return {**PRE_SCREEN, "encoding": encoding, **scale}
 
 
-def test_encoding_defaults_to_rate_and_is_checked():
-    assert neurons.SNNSettings().encoding == "rate"
+def test_the_default_front_end_is_the_one_the_screens_gate_chose():
+    """The reference SNN: ``direct``, 4 sub-steps, τ_m 2, gain 5/3, as in the committed
+    ``reproduction/snn-screen/gate.json``."""
+    s = neurons.SNNSettings()
+    assert (s.encoding, s.substeps, s.tau_m, s.input_gain) == ("direct", 4, 2.0, 5.0 / 3.0)
+    screen = Path(__file__).resolve().parents[2] / "reproduction" / "snn-screen"
+    gate = json.loads((screen / "gate.json").read_text())["gate"]
+    assert gate["passed"] and gate["front_end"] == snn_screen.reference_front_end().name
+    assert snn_screen.chosen_front_end(screen) == snn_screen.reference_front_end()
     with pytest.raises(ValueError, match=r"encoding must be one of \('rate', 'direct', 'po"):
         neurons.SNNSettings(encoding="latency")
 
 
-def test_rate_settings_are_written_as_before_the_field_existed():
-    """A rate agent's settings dict has no ``encoding`` key (checkpoints and run identities
-    stay byte for byte as before); a direct one records it."""
-    assert "encoding" not in neurons.SNNSettings().to_dict()
-    assert neurons.SNNSettings(encoding="direct").to_dict()["encoding"] == "direct"
+def test_settings_stored_without_encoding_are_rate_coding():
+    """Checkpoints and run identities written before the field existed, or at ``rate`` while
+    it was left out there, have no ``encoding``: they are read as ``rate``, and a ``rate``
+    run's identity still leaves it out, so those runs resume."""
+    rate = neurons.SNNSettings(**PRE_SCREEN).to_dict()
+    assert rate["encoding"] == "rate"  # written out: the default is direct now
+    old = {k: v for k, v in rate.items() if k != "encoding"}
+    assert neurons.stored_settings(old) == rate
+    assert neurons.stored_settings({}) == {}  # an ANN's
+    assert neurons.identity_settings(rate) == old
+    direct = neurons.SNNSettings().to_dict()
+    assert neurons.identity_settings(direct) == neurons.stored_settings(direct) == direct
+
+
+def test_a_rate_agents_copies_are_rate_coded():
+    """``make_agent(**spec.to_dict())`` (frozen twins, copies) rebuilds a ``rate`` agent as
+    ``rate``, not as the default."""
+    agent = make_agent("snn-stdp", 4, 2, True, **PRE_SCREEN)
+    agent.set_params(agent.init_params(np.random.default_rng(0)))
+    twin = agent.frozen()
+    assert twin.snn == agent.snn and twin.sizes[0] == 8
 
 
 def test_layer_zero_width():
-    assert make_agent("snn-static", 4, 2, True).sizes == (8, 32, 32, 2)
-    assert make_agent("snn-static", 4, 2, True, encoding="direct").sizes == (4, 32, 32, 2)
+    assert make_agent("snn-static", 4, 2, True).sizes == (4, 32, 32, 2)
+    assert make_agent("snn-static", 4, 2, True, encoding="rate").sizes == (8, 32, 32, 2)
     assert make_agent("snn-static", 3, 2, True, encoding="population").sizes == (18, 32, 32, 2)
-    assert neurons.SNNSettings(encoding="direct").observation_size(4) == 4
-    assert neurons.SNNSettings().observation_size(8) == 4
+    assert neurons.SNNSettings().observation_size(4) == 4
+    assert neurons.SNNSettings(encoding="rate").observation_size(8) == 4
 
 
 def test_direct_current_is_the_scaled_signed_observation():
@@ -75,7 +106,8 @@ def test_direct_current_is_the_scaled_signed_observation():
     obs = np.array([[0.25, -1.0]])
     np.testing.assert_allclose(neurons.direct_current(obs, gains), [[2.0, -2.0]])
     np.testing.assert_allclose(
-        neurons.input_currents(obs, gains, neurons.SNNSettings()), [[2.0, 0.0, 0.0, 2.0]]
+        neurons.input_currents(obs, gains, neurons.SNNSettings(encoding="rate")),
+        [[2.0, 0.0, 0.0, 2.0]],
     )
 
 
@@ -93,7 +125,8 @@ def test_population_currents_by_hand():
 
 def test_direct_encoding_feeds_the_first_hidden_layer_through_w1():
     """One sub-step by hand: ``V_1 = gain·W_1 (input_gain·o)``, the LIF gain ``1 − e^{−1/4}``."""
-    agent = make_agent("snn-static", 2, 2, True, encoding="direct", substeps=1, input_gain=2.0)
+    agent = make_agent("snn-static", 2, 2, True, encoding="direct", substeps=1, input_gain=2.0,
+                       tau_m=4.0)  # fmt: skip
     mats = {k: np.zeros((1, *shape)) for k, shape in agent.layout.entries}
     mats["W1"][0, 0] = [1.0, 0.5]
     mats["W1"][0, 1] = [-3.0, 0.0]
@@ -126,16 +159,20 @@ def test_latency_kernel_actions_equal_reference(config):
 
 
 def test_a_checkpoint_without_the_field_loads_as_rate_coding(tmp_path):
-    """Metadata written before the field existed (no ``encoding``) gives the rate front end,
-    and writing it back gives the same settings."""
-    agent = make_agent("snn-stdp", 4, 2, True)
+    """Metadata written before the field existed (no ``encoding``, as in the shipped
+    pre-screen checkpoints) gives the rate front end, not the default."""
+    agent = make_agent("snn-stdp", 4, 2, True, **PRE_SCREEN)
     params = agent.init_params(np.random.default_rng(0))
     path = save_checkpoint(tmp_path / "a.npz", agent, params, "timegen/CartPole-v1", 200)
-    ckpt = load_checkpoint(path)
-    assert "encoding" not in ckpt.spec.settings
-    loaded = ckpt.make_agent()
-    assert loaded.snn.encoding == "rate" and loaded.sizes[0] == 8
-    assert loaded.spec.settings == ckpt.spec.settings
+    with np.load(path, allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files}
+    meta = json.loads(str(arrays["metadata"]))
+    del meta["settings"]["encoding"]
+    arrays["metadata"] = np.array(json.dumps(meta))
+    np.savez(path, **arrays)
+    loaded = load_checkpoint(path).make_agent()
+    assert loaded.snn == agent.snn and loaded.sizes[0] == 8
+    assert loaded.frozen().snn.encoding == "rate"
 
 
 def test_a_direct_checkpoint_round_trips(tmp_path):

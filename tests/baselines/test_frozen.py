@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import timegen.agents as core_agents
+from tests.baselines.options import pre_screen
 from timegen.agents import AgentLoadError, load_agent
 from timegen.baselines import AGENTS, make_agent
 from timegen.baselines.checkpoint import load_checkpoint
@@ -69,7 +70,7 @@ def test_the_frozen_twin_equals_the_static_kind_step_for_step(family, rule, topo
 @pytest.mark.parametrize("kind", sorted(AGENTS))
 @pytest.mark.parametrize("topology", ["ff", "rnn"])
 def test_the_rate_mask_marks_each_kinds_rates(kind, topology):
-    agent = make_agent(kind, 4, 2, True, topology, hidden=HIDDEN)
+    agent = make_agent(kind, 4, 2, True, topology, hidden=HIDDEN, **pre_screen(kind))
     family, rule = kind.split("-")
     synapses = SYNAPSES[(family, topology)]
     coefficients = len((ANN_RULES if family == "ann" else SNN_RULES)[rule])

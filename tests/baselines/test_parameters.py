@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from tests.baselines.options import CARTPOLE_OBS_SCALE as CARTPOLE_SCALE
+from tests.baselines.options import PRE_SCREEN
 from timegen.baselines import AGENTS, make_agent
 from timegen.baselines.neurons import (
     SNNSettings,
@@ -38,7 +39,7 @@ def test_ann_mapping_by_hand():
 
 
 def test_snn_mapping_by_hand():
-    agent = make_agent("snn-stdp", 4, 2, True, "rnn")
+    agent = make_agent("snn-stdp", 4, 2, True, "rnn", **PRE_SCREEN)
     theta = _theta_with(agent, {"W": 1.0, "A_plus": 2.0, "A_minus": -5.0})
     m = agent.layout.unflatten(theta)
     # W1 has 8 presynaptic neurons (two per observation), W2/W3 and R1 have 32
@@ -84,11 +85,11 @@ def test_small_observation_spikes():
     after n sub-steps is 1.905 (1 − e^{−n/4}): 0.421, 0.750, 1.007 > V_th at n = 3.
     Unscaled (the old encoding) the current 0.4 never reaches V_th = 1.
     """
-    settings = SNNSettings(obs_scale=CARTPOLE_SCALE)
+    settings = SNNSettings(obs_scale=CARTPOLE_SCALE, **PRE_SCREEN)
     current = encode_observation(np.array([[0.0, 0.0, 0.02, 0.0]]), settings.input_gains(4))
     np.testing.assert_allclose(current[0, 2], 20 * 0.02 / 0.21, rtol=1e-6)
     assert current[0, 6] == 0  # the negative-part neuron of the angle is silent
-    agent = make_agent("snn-static", 4, 2, True, obs_scale=CARTPOLE_SCALE)
+    agent = make_agent("snn-static", 4, 2, True, obs_scale=CARTPOLE_SCALE, **PRE_SCREEN)
     agent.set_params(np.zeros(agent.num_params))
     agent.act(np.array([0.0, 0.0, 0.02, 0.0], np.float32))
     assert agent.net.spikes[0][0, 2] == 0  # 3rd sub-step spiked and reset; 4th: 0.421 again
@@ -126,7 +127,7 @@ def test_decoder_breaks_ties_by_membrane():
 
 def test_silent_outputs_are_not_action_zero():
     """An SNN whose outputs never fire still acts on its membranes, both ways."""
-    agent = make_agent("snn-static", 4, 2, True, obs_scale=CARTPOLE_SCALE)
+    agent = make_agent("snn-static", 4, 2, True, obs_scale=CARTPOLE_SCALE, **PRE_SCREEN)
     mats = {k: np.zeros((2, *s)) for k, s in agent.layout.entries}
     mats["W1"][:, 0, 2] = 3.0  # hidden_0 fires for a positive angle
     mats["W2"][:, 0, 0] = 3.0

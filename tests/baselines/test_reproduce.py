@@ -317,7 +317,7 @@ def test_the_front_end_option_trains_every_snn_cell_with_it_and_no_ann_cell(
 def test_front_end_errors_name_what_was_wrong_and_what_would_be_right(capsys):
     assert main(["reproduce", "cartpole", "--quick", "--front-end", "rate-n5"]) == 2
     assert "ENCODING-nSUBSTEPS-tauTAU-gGAIN, e.g. rate-n4-tau2-g5" in capsys.readouterr().err
-    assert main(["reproduce", "cartpole", "--shipped", "--front-end", "screen"]) == 2
+    assert main(["reproduce", "cartpole", "--shipped", "--front-end", "direct-n4-tau4-g6.667"]) == 2
     assert "drop --front-end" in capsys.readouterr().err
 
 

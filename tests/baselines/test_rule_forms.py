@@ -11,7 +11,7 @@ import pytest
 from gymnasium.envs.classic_control.cartpole import CartPoleEnv
 
 import timegen.baselines.reproduce as reproduce
-from tests.baselines.options import CARTPOLE_OBS_SCALE, cartpole_options
+from tests.baselines.options import CARTPOLE_OBS_SCALE, PRE_SCREEN, cartpole_options
 from tests.baselines.test_frozen import _actions, _hand_wired
 from tests.baselines.test_kernels_single import (
     check_single_actions_equal_reference,
@@ -187,7 +187,7 @@ def test_soft_stdp_over_a_spike_train_equals_the_equation_per_synapse():
 def test_the_bound_is_four_units_of_the_snn_weight_scale():
     assert parameters.stdp_bound(36) == 4.0  # 4·6/√36
     np.testing.assert_allclose(parameters.stdp_bound(8), 24 / np.sqrt(8))
-    agent = make_agent("snn-stdp-soft", 4, 2, True, "rnn")  # sizes 8, 32, 32, 2
+    agent = make_agent("snn-stdp-soft", 4, 2, True, "rnn", **PRE_SCREEN)  # sizes 8, 32, 32, 2
     inv = stdp_inverse_bounds(agent.layout)
     pre = {"W1": 8, "W2": 32, "W3": 32, "R1": 32, "R2": 32, "R3": 2}
     assert inv == {k: f32(1 / (24 / np.sqrt(n))) for k, n in pre.items()}

@@ -77,7 +77,7 @@ def test_smoke_training_run_for_every_agent_kind(kind, tmp_path, capsys):
         (["--address", "auto"], "--address needs --executor ray"),
         (["--sigma", "0"], "sigma"),
         (["--substeps", "8"], "--substeps set the SNN front end; ann-abcd is not an SNN"),
-        (["--encoding", "direct", "--tau-m", "2"], "--encoding, --tau-m set the SNN front end"),
+        (["--encoding", "rate", "--tau-m", "4"], "--encoding, --tau-m set the SNN front end"),
     ],
 )
 def test_bad_input_is_refused_before_any_work(args, message, tmp_path, capsys):
@@ -129,8 +129,13 @@ def test_the_snn_front_end_options_reach_the_agent(monkeypatch, tmp_path):
                         "--tau-m", "2", "--input-gain", "5", agent="snn-static")  # fmt: skip
     snn = config.fitness().agent.snn
     assert (snn.encoding, snn.substeps, snn.tau_m, snn.input_gain) == ("direct", 8, 2.0, 5.0)
-    today = _config_of(monkeypatch, tmp_path, agent="snn-static").fitness().agent.snn
-    assert (today.encoding, today.substeps, today.tau_m, today.input_gain) == ("rate", 4, 4, 20)
+    default = _config_of(monkeypatch, tmp_path, agent="snn-static").fitness().agent.snn
+    assert (default.encoding, default.substeps, default.tau_m, default.input_gain) == (
+        "direct",
+        4,
+        2.0,
+        5.0 / 3.0,  # the reference SNN, the screen's choice
+    )
 
 
 def test_help_shows_the_recipes_numbers(capsys):
