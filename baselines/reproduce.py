@@ -61,7 +61,7 @@ from timegen.baselines.agents import PlasticAgent, is_spiking
 from timegen.baselines.checkpoint import load_checkpoint
 from timegen.baselines.es import ESHyperParams
 from timegen.baselines.parameters import RATE_SCALE
-from timegen.baselines.snn_screen import FrontEnd
+from timegen.baselines.snn_screen import TODAY, FrontEnd, reference_front_end
 from timegen.baselines.training import RECIPE
 from timegen.baselines.yardsticks import BASELINE_AGENTS, run_yardstick, yardstick_file
 from timegen.evaluate import evaluate
@@ -127,6 +127,13 @@ class Experiment:
     take none); None: the reference SNN's (``SNNSettings``' defaults, the front end the SNN
     screen's gate chose, :mod:`timegen.baselines.snn_screen`). ``timegen reproduce
     --front-end NAME`` sets any front end of the screen."""
+
+    @property
+    def snn_front_end(self) -> FrontEnd:
+        """The front end of the SNN cells: ``front_end``, or the reference's when None (what
+        ``experiment.json`` records, so that a record keeps its meaning when the reference
+        changes)."""
+        return self.front_end or reference_front_end()
 
     @property
     def frozen_cap(self) -> int:
@@ -381,8 +388,7 @@ def cell_config(cell: Cell) -> TrainConfig:
     """The cell's training run: its kind, topology, H and seed under the experiment's
     settings, an SNN with the experiment's front end."""
     exp = cell.experiment
-    fe = exp.front_end
-    front_end = asdict(fe) if fe is not None and is_spiking(cell.kind) else {}
+    front_end = asdict(exp.snn_front_end) if is_spiking(cell.kind) else {}
     return TrainConfig(
         agent=cell.kind,
         env=exp.env_id,
@@ -509,13 +515,25 @@ def _quiet(line: str) -> None:
     """The default ``say``: print nothing."""
 
 
+def recorded_settings(exp: Experiment) -> dict[str, Any]:
+    """``exp`` as ``experiment.json`` records it: its fields as JSON, the SNN front end
+    explicit (:attr:`Experiment.snn_front_end`)."""
+    return json.loads(json.dumps(asdict(exp) | {"front_end": asdict(exp.snn_front_end)}))
+
+
 def changed_settings(exp: Experiment, recorded: dict[str, Any]) -> list[str]:
     """The settings of ``exp`` that differ from a folder's recorded ``experiment.json``;
-    a setting the record lacks (it predates the field) counts as its default."""
-    now = json.loads(json.dumps(asdict(exp)))  # tuples as lists, as recorded
+    a setting the record lacks (it predates the field) counts as its default, except the
+    front end: a record without one was made with the front end before the SNN screen
+    (``snn_screen.TODAY``), and one of None with the reference's."""
+    now = recorded_settings(exp)
     required = {f.name: getattr(exp, f.name) for f in fields(Experiment)
                 if f.default is MISSING and f.default_factory is MISSING}  # fmt: skip
     defaults = json.loads(json.dumps(asdict(Experiment(**required))))
+    defaults["front_end"] = asdict(TODAY)
+    recorded = dict(recorded)
+    if "front_end" in recorded and recorded["front_end"] is None:
+        recorded["front_end"] = asdict(reference_front_end())
     return [key for key, value in now.items() if recorded.get(key, defaults[key]) != value]
 
 
@@ -556,7 +574,7 @@ def run_experiment(
     check_same_experiment(exp, out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "cells").mkdir(exist_ok=True)
-    (out / "experiment.json").write_text(json.dumps(asdict(exp), indent=2) + "\n")
+    (out / "experiment.json").write_text(json.dumps(recorded_settings(exp), indent=2) + "\n")
     cells = exp.cells()
     todo = [c for c in cells if pending(c, out)]
     todo.sort(key=lambda c: -c.horizon)  # longest first, so no long cell runs alone at the end

@@ -68,8 +68,9 @@ import numpy as np
 import pandas as pd
 
 from timegen.baselines import verdicts
-from timegen.baselines.reproduce import CARTPOLE
+from timegen.baselines.reproduce import CARTPOLE, recorded_settings
 from timegen.baselines.setups import SETUP_NOTES
+from timegen.baselines.snn_screen import reference_front_end
 from timegen.baselines.verdicts import Verdict
 
 SETUP_GROUPS: dict[str, tuple[str, ...]] = {
@@ -468,9 +469,11 @@ def _flat(settings: Mapping[str, object], prefix: str = "") -> dict[str, object]
 
 def changed_settings(settings: Mapping[str, object]) -> str:
     """The settings of a run (``experiment.json``) that differ from the full CartPole grid's
-    (:data:`timegen.baselines.reproduce.CARTPOLE`), the grid itself apart; ``-`` if none."""
-    base = _flat(json.loads(json.dumps(asdict(CARTPOLE))))
-    mine = _flat(settings)
+    (:data:`timegen.baselines.reproduce.CARTPOLE`), the grid itself apart; ``-`` if none. A
+    front end recorded as None is the reference's (``Experiment.snn_front_end``)."""
+    base = _flat(recorded_settings(CARTPOLE))
+    front_end = settings.get("front_end") or asdict(reference_front_end())
+    mine = _flat({**settings, "front_end": front_end})
     changed = [f"{k} {json.dumps(v)}" for k, v in mine.items()
                if k.split(".")[0] not in GRID_KEYS and base.get(k, object()) != v]  # fmt: skip
     return "; ".join(changed) or "-"

@@ -13,6 +13,7 @@ import pytest
 import timegen.baselines.report as report_module
 import timegen.baselines.reproduce as reproduce
 from timegen import metrics, plots
+from timegen.baselines import snn_screen
 from timegen.baselines.checkpoint import load_checkpoint
 from timegen.baselines.reproduce import (
     ANT,
@@ -337,13 +338,33 @@ def test_a_folder_made_under_other_settings_is_not_continued(tmp_path, capsys, m
 
 def test_a_record_without_a_newer_setting_counts_as_its_default():
     recorded = json.loads(json.dumps(asdict(TINY)))
-    del recorded["front_end"], recorded["rate_scale"]
+    del recorded["rate_scale"]
     assert reproduce.changed_settings(TINY, recorded) == []
     assert reproduce.changed_settings(replace(TINY, rate_scale=0.01), recorded) == ["rate_scale"]
+
+
+def test_the_front_end_a_record_lacks_is_the_one_before_the_screen():
+    """A record without ``front_end`` predates the field: its SNNs had the pre-screen front
+    end, not today's reference; one of None (written while None meant the reference) has the
+    reference's; new records write it out."""
+    recorded = json.loads(json.dumps(asdict(TINY)))
+    assert recorded["front_end"] is None
+    assert reproduce.changed_settings(TINY, recorded) == []
+    del recorded["front_end"]
+    assert reproduce.changed_settings(TINY, recorded) == ["front_end"]
+    assert reproduce.changed_settings(replace(TINY, front_end=snn_screen.TODAY), recorded) == []
+    written = reproduce.recorded_settings(TINY)["front_end"]
+    assert written == asdict(snn_screen.reference_front_end())
+
+
+PRE_SCREEN_RECORDS = {"ant", "cartpole"}
+"""Committed runs made before the SNN screen chose the reference front end (their SNN cells
+have the front end before it): they differ from today's grid in it alone."""
 
 
 @pytest.mark.parametrize("name", ["cartpole", "ant"])
 def test_the_committed_runs_were_made_with_todays_full_grids(name):
     folder = Path(__file__).resolve().parents[2] / "reproduction" / name
     recorded = json.loads((folder / "experiment.json").read_text())
-    assert reproduce.changed_settings(reproduce.EXPERIMENTS[(name, False)], recorded) == []
+    changed = reproduce.changed_settings(reproduce.EXPERIMENTS[(name, False)], recorded)
+    assert changed == (["front_end"] if name in PRE_SCREEN_RECORDS else [])
