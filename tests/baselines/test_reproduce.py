@@ -357,7 +357,7 @@ def test_the_front_end_a_record_lacks_is_the_one_before_the_screen():
     assert written == asdict(snn_screen.reference_front_end())
 
 
-PRE_SCREEN_RECORDS = {"ant", "cartpole"}
+PRE_SCREEN_RECORDS = {"ant"}
 """Committed runs made before the SNN screen chose the reference front end (their SNN cells
 have the front end before it): they differ from today's grid in it alone."""
 
