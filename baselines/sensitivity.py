@@ -313,10 +313,19 @@ class Budget:
 
     @classmethod
     def of(cls, run: SetupRun, agents: Iterable[str], min_horizon: int = 0) -> Budget:
-        """The budget of ``agents``' cells at H >= ``min_horizon`` in ``run``."""
+        """The budget of ``agents``' cells at H >= ``min_horizon`` in ``run``; a cell of a
+        kind that stands for a paper kind (``stands_for``, the rule-form setups) counts as
+        that kind's."""
         s = run.settings
         cells = run.cells
-        mine = cells[cells["agent"].isin(list(agents)) & (cells["horizon"] >= min_horizon)]
+        stands_for = dict(s.get("stands_for") or ())
+
+        def paper_agent(agent: str) -> str:
+            kind, topology = agent.rsplit("-", 1)
+            return f"{stands_for.get(kind, kind)}-{topology}"
+
+        agent = cells["agent"].map(paper_agent)
+        mine = cells[agent.isin(list(agents)) & (cells["horizon"] >= min_horizon)]
         ran = pd.to_numeric(mine.get("generations", pd.Series(dtype=float)), errors="coerce")
         ran = ran.dropna().to_numpy(float)
         spread = (ran.min(), float(np.median(ran)), ran.max()) if len(ran) else (np.nan,) * 3

@@ -12,6 +12,7 @@ import pytest
 from timegen.baselines import sensitivity, sensitivity_report, verdicts
 from timegen.baselines.reproduce import CARTPOLE
 from timegen.baselines.sensitivity import headline
+from timegen.baselines.setups import with_rule_form
 from timegen.cli import main
 
 R, F = verdicts.REPRODUCES, verdicts.FAILS
@@ -316,3 +317,14 @@ def test_setups_judging_different_configurations_say_so_in_the_claims_headline(t
         "ann-oja-ff": "does not reproduce in until-h only: no other setup judges it",
         "snn-stdp-ff": "robust (reproduces)",
     }  # fmt: skip
+
+
+def test_a_rule_form_setups_budget_counts_the_cells_of_its_stand_in_kind(tmp_path):
+    """``stdp-soft-bound`` trains ``snn-stdp-soft`` in ``snn-stdp``'s part: the budget beside
+    its claim-2 verdict is read from those cells (not "not recorded")."""
+    grid = with_rule_form(GRID, "stdp-soft-bound")
+    folder = write_run(tmp_path / "cartpole-stdp-soft-bound", [indefinite(F)], grid)
+    run = sensitivity.load_run("stdp-soft-bound", folder)
+    budget = sensitivity.Budget.of(run, ["snn-stdp-ff"], min_horizon=400)
+    assert budget.generations == (40.0, 45.0, 50.0)
+    assert sensitivity.Budget.of(run, ["ann-abcd-ff"]).describe().endswith("ran: not recorded")
