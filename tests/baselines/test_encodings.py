@@ -184,13 +184,22 @@ def test_a_direct_checkpoint_round_trips(tmp_path):
 
 
 def test_shipped_snn_checkpoints_keep_their_settings():
-    """Every shipped SNN checkpoint of the paper grid is rate coded and its settings read back
-    unchanged (the SNN screen's checkpoints carry their own front ends)."""
-    paths = sorted(p for p in shipped_checkpoints().glob("snn-*.npz")
-                   if not p.name.startswith(SCREEN_PREFIX))  # fmt: skip
+    """Every shipped SNN checkpoint of the paper grid has the reference front end and its
+    settings read back unchanged; the Ant's, written before the field existed, are rate
+    coded (the SNN screen's checkpoints carry their own front ends)."""
+    shipped = shipped_checkpoints()
+    paths = sorted(p for p in shipped.glob("snn-*.npz") if not p.name.startswith(SCREEN_PREFIX))
+    reference = neurons.SNNSettings()
     assert paths
     for path in paths[:6]:
         ckpt = load_checkpoint(path)
         agent = ckpt.make_agent()
-        assert agent.snn.encoding == "rate"
+        assert (agent.snn.encoding, agent.snn.tau_m, agent.snn.input_gain) == (
+            reference.encoding, reference.tau_m, reference.input_gain), path.name  # fmt: skip
         assert agent.spec.settings == ckpt.spec.settings, path.name
+    ant = sorted(shipped.glob("ant-snn-*.npz"))
+    assert ant
+    for path in ant:
+        ckpt = load_checkpoint(path)
+        assert "encoding" not in json.loads(str(np.load(path)["metadata"]))["settings"]
+        assert ckpt.make_agent().snn.encoding == "rate", path.name

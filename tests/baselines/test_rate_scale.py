@@ -84,26 +84,33 @@ def test_a_checkpoint_records_its_scale_and_keeps_it(tmp_path):
     assert ck.make_agent().frozen().layout.rate_scale == 1e-2
 
 
-SHIPPED = [("ann-oja-ff-h100-s0", "ann-oja-ff", 0), ("snn-oja-ff-h100-s1", "snn-oja-ff", 1)]
-"""Shipped cells that fall within 1,000 steps (seconds to evaluate) and their agent and run."""
+SHIPPED = [
+    ("ann-oja-ff-h100-s0", "ann-oja-ff", 0, False),
+    ("snn-oja-ff-h100-s1", "snn-oja-ff", 1, True),
+]
+"""Shipped cells that fall within 1,000 steps (seconds to evaluate), their agent and run, and
+whether their checkpoint records the scale (the ANN cells' predate the field; the SNN cells
+were retrained with the reference front end after it)."""
 
 
-@pytest.mark.parametrize(("cell", "agent", "run"), SHIPPED)
-def test_a_shipped_checkpoint_without_the_field_gives_its_recorded_results(cell, agent, run):
-    """A checkpoint written before the scale was recorded loads at 10⁻³ and lives exactly the
-    lifetimes the full CartPole run recorded for it (``reproduction/cartpole``)."""
+@pytest.mark.parametrize(("cell", "agent", "run", "recorded"), SHIPPED)
+def test_a_shipped_checkpoint_gives_its_recorded_results(cell, agent, run, recorded):
+    """A checkpoint written before the scale was recorded loads at 10⁻³, as does one that
+    records it, and each lives exactly the lifetimes the full CartPole run recorded for it
+    (``reproduction/cartpole``)."""
     path = shipped_checkpoints() / f"{cell}.npz"
-    assert "rate_scale" not in _metadata(path)  # still a checkpoint from before the field
+    assert ("rate_scale" in _metadata(path)) == recorded
     ck = load_checkpoint(path)
     assert ck.spec.rate_scale == RATE_SCALE
     assert "rate_scale" not in ck.spec.to_dict()  # run identities stay as they were
     table = evaluate(ck.make_agent(), "timegen/CartPole-v1", 100, episodes=5, seed=EVAL_SEED,
                      max_lifetime=10_000_000, name=agent, run=run)  # fmt: skip
-    recorded = pd.read_csv(REPO_CARTPOLE / "lifetimes.csv")
-    recorded = recorded[(recorded["agent"] == agent) & (recorded["horizon"] == 100)
-                        & (recorded["run"] == run)]  # fmt: skip
+    recorded_table = pd.read_csv(REPO_CARTPOLE / "lifetimes.csv")
+    recorded_table = recorded_table[(recorded_table["agent"] == agent)
+                                    & (recorded_table["horizon"] == 100)
+                                    & (recorded_table["run"] == run)]  # fmt: skip
     for column in ("seed", "lifespan", "end", "total_return", "return_beyond_h"):
-        assert table[column].tolist() == recorded[column].tolist(), column
+        assert table[column].tolist() == recorded_table[column].tolist(), column
 
 
 def test_train_records_the_scale_in_its_run_and_checkpoints(tmp_path):
