@@ -301,10 +301,15 @@ RULE_PANELS = {
 
 
 def rule_panels(exp: Experiment) -> dict[str, dict[str, list[str]]]:
-    """The figures of ``exp`` (:data:`RULE_PANELS`); a grid without its own (a CartPole
-    setup) draws its env's experiment's."""
+    """The figures of ``exp`` (:data:`RULE_PANELS`) that draw at least one of its agents (a
+    kind that stands for a paper kind counts as that kind); a grid without its own (a
+    CartPole setup) draws its env's experiment's."""
     base = "cartpole" if exp.env_id == CARTPOLE.env_id else "ant"
-    return RULE_PANELS.get(exp.name, RULE_PANELS[base])
+    panels = RULE_PANELS.get(exp.name, RULE_PANELS[base])
+    stands_for = dict(exp.stands_for)
+    agents = {f"{stands_for.get(k, k)}-{t}" for k in exp.kinds for t in exp.topologies}
+    return {figure: panel for figure, panel in panels.items()
+            if agents.intersection(a for names in panel.values() for a in names)}  # fmt: skip
 
 
 def shipped_training(cell: Cell) -> dict[str, Any]:

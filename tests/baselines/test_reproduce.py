@@ -82,8 +82,10 @@ def _check_cartpole_outputs(out, experiment, printed: str) -> None:
         assert set(other["agent"]) == agents
     for name in ("results_by_horizon.csv", "regression.csv", "report.json", "fig_ann_ff.png",
                  "verdicts.csv", "verdicts.md", "plasticity.csv", "plasticity.md", "best.csv",
-                 "best.md"):  # fmt: skip
+                 "best.md", "fig_snn_ff.png"):  # fmt: skip
         assert (out / name).stat().st_size > 0
+    for name in ("fig_ann_rnn.png", "fig_snn_rnn.png", "fig_extensions.png"):
+        assert not (out / name).exists(), name  # the grid has none of their agents
     regression = pd.read_csv(out / "regression.csv")
     # Every table with CIs says how many trained agents (the CIs' unit) they came from; a
     # yardstick's lifetimes are independent draws, each its own unit.
