@@ -73,8 +73,11 @@ def kernel_run(name: str) -> Callable[[], int]:
     return run
 
 
-def ratios(names, rounds: int = 3) -> dict[str, float]:
-    """Each case's agent-steps per CPU second over the naive loop's, one thread."""
+def ratios(names, rounds: int = 5) -> dict[str, float]:
+    """Each case's agent-steps per CPU second over the naive loop's, one thread: the median
+    over ``rounds`` of a naive round and a kernel round timed back to back (the naive loop's
+    own speed drifts by a third over a minute on a shared VM, so each ratio takes its
+    denominator from the same moment)."""
     with one_thread():
         runs = {name: kernel_run(name) for name in names}
         naive_loop(100)  # warm up
@@ -83,5 +86,7 @@ def ratios(names, rounds: int = 3) -> dict[str, float]:
             naive_loop(NAIVE_STEPS)
             return NAIVE_STEPS
 
-        naive_rate = cpu_rate(naive, rounds)
-        return {name: cpu_rate(run, rounds) / naive_rate for name, run in runs.items()}
+        return {
+            name: float(np.median([cpu_rate(run, 1) / cpu_rate(naive, 1) for _ in range(rounds)]))
+            for name, run in runs.items()
+        }
