@@ -227,6 +227,13 @@ def _cells_of(cells: pd.DataFrame, agent: str) -> pd.DataFrame:
     return cells[cells["agent"] == agent]
 
 
+def in_grid(cells: pd.DataFrame, agent: str) -> bool:
+    """Whether the grid trained ``agent`` at all (a cell, reached H or not): a configuration
+    it did not train gets no verdict row, not an *inconclusive* one (a CartPole setup's grid
+    is ff only)."""
+    return not _cells_of(cells, agent).empty
+
+
 def _ci(estimate: metrics.Estimate, digits: int = 2) -> str:
     return f"{estimate.value:.{digits}f} [{estimate.low:.{digits}f}, {estimate.high:.{digits}f}]"
 
@@ -274,12 +281,15 @@ def frozen_context(rows: pd.DataFrame) -> str:
 
 def judge_ann_slopes(table: pd.DataFrame, cells: pd.DataFrame,
                      frozen: pd.DataFrame | None = None) -> list[Verdict]:  # fmt: skip
-    """Claim 1, one verdict per plastic ANN configuration of :data:`PAPER_SLOPES`;
-    ``frozen`` (the frozen twins' lifetimes) is reported beside it, not judged."""
+    """Claim 1, one verdict per plastic ANN configuration of :data:`PAPER_SLOPES` that the
+    grid trained (:func:`in_grid`); ``frozen`` (the frozen twins' lifetimes) is reported
+    beside it, not judged."""
     verdicts = []
     for agent, paper_a in PAPER_SLOPES.items():
         claim = f"plastic ANN lifespan grows roughly linearly with H (A = {paper_a})"
         grid = _cells_of(cells, agent)
+        if not in_grid(cells, agent):
+            continue
         kept, n_cells, excluded = reached_only(table[table["agent"] == agent], grid)
         horizons = sorted(kept["horizon"].unique())
         if len(horizons) < 2:
@@ -318,11 +328,14 @@ def _slope_verdict(a: metrics.Estimate, paper_a: float, indefinite: float) -> tu
 
 def judge_snn_indefinite(table: pd.DataFrame, cells: pd.DataFrame,
                          frozen: pd.DataFrame | None = None) -> list[Verdict]:  # fmt: skip
-    """Claim 2, one verdict per plastic SNN configuration of :data:`SNN_AGENTS`; a failure
-    is judged against the frozen twin (``frozen``, the frozen twins' lifetimes)."""
+    """Claim 2, one verdict per plastic SNN configuration of :data:`SNN_AGENTS` that the grid
+    trained (:func:`in_grid`); a failure is judged against the frozen twin (``frozen``, the
+    frozen twins' lifetimes)."""
     verdicts = []
     claim = f"plastic SNNs balance indefinitely (to 10⁷ steps) for every H >= {INDEFINITE_FROM}"
     for agent in SNN_AGENTS:
+        if not in_grid(cells, agent):
+            continue
         mine = table[(table["agent"] == agent) & (table["horizon"] >= INDEFINITE_FROM)]
         grid = _cells_of(cells, agent)
         grid = grid[grid["horizon"] >= INDEFINITE_FROM]

@@ -376,7 +376,19 @@ def test_the_markdown_table_has_one_row_per_verdict():
     table = snn_table("snn-stdp-ff")
     found = verdicts.judge_snn_indefinite(table, cells_of(table))
     lines = verdicts.markdown_table(found).splitlines()
-    assert len(lines) == 2 + len(verdicts.SNN_AGENTS)
+    assert len(lines) == 2 + len(found) and len(found) == 1
+
+
+def test_a_configuration_the_grid_did_not_train_gets_no_verdict():
+    """A grid of ``snn-stdp-ff`` alone (a CartPole setup's grid is ff only) is judged on it
+    alone: no *inconclusive (under-trained)* row for the configurations it lacks, and the
+    claim's count is of the one it has."""
+    table = snn_table("snn-stdp-ff")
+    found = verdicts.judge_snn_indefinite(table, cells_of(table))
+    assert [v.agent for v in found] == ["snn-stdp-ff"]
+    (claim,) = verdicts.by_claim(found)
+    assert claim.reason.startswith("of 1 configuration(s)")
+    assert verdicts.judge_ann_slopes(table, cells_of(table)) == []
 
 
 def test_an_snn_living_five_horizons_reports_its_median_lifespan_as_a_multiple_of_h():
