@@ -19,6 +19,7 @@ from tests.baselines.test_kernels_single import (
     check_single_equals_throughput,
 )
 from timegen.baselines import load_checkpoint, make_agent, neurons, save_checkpoint, snn_screen
+from timegen.baselines.agent_training import TrainConfig
 from timegen.baselines.networks import SNN_RULES
 from timegen.baselines.reproduce import shipped_checkpoints
 from timegen.baselines.shipping import SCREEN_PREFIX
@@ -203,3 +204,13 @@ def test_shipped_snn_checkpoints_keep_their_settings():
         ckpt = load_checkpoint(path)
         assert "encoding" not in json.loads(str(np.load(path)["metadata"]))["settings"]
         assert ckpt.make_agent().snn.encoding == "rate", path.name
+
+
+def test_a_rate_runs_identity_is_as_it_was_before_the_default_changed():
+    """A ``rate`` run identifies itself without ``encoding``, as every run did before the
+    field existed, so its run folder resumes; a run at the reference front end records it."""
+    rate = TrainConfig(agent="snn-static", hidden=(4,), **PRE_SCREEN)
+    settings = rate.problem(rate.fitness())["agent"]["settings"]
+    assert "encoding" not in settings and settings["tau_m"] == 4.0
+    reference = TrainConfig(agent="snn-static", hidden=(4,))
+    assert reference.problem(reference.fitness())["agent"]["settings"]["encoding"] == "direct"
