@@ -46,7 +46,7 @@ import math
 import platform
 import shutil
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import MISSING, asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
@@ -263,13 +263,20 @@ ANT_ANN = {ANT_NAJARRO_RISI.name: f"{najarro_risi.KIND}-ff"}
 """The ANN claim 3 judges in an Ant grid whose ANN is not ``ann-abcd-ff``."""
 
 
+def paper_names(stands_for: Iterable[Sequence[str]], topologies: Iterable[str]) -> dict[str, str]:
+    """Agent name -> the paper agent it stands for (``snn-oja-printed-ff`` -> ``snn-oja-ff``)
+    for each ``(kind, paper kind)`` of ``stands_for`` (:attr:`Experiment.stands_for`, or as
+    ``experiment.json`` records it)."""
+    pairs, topologies = list(stands_for), list(topologies)
+    return {f"{new}-{t}": f"{old}-{t}" for new, old in pairs for t in topologies}
+
+
 def in_paper_roles(exp: Experiment, frame: pd.DataFrame | None) -> pd.DataFrame | None:
     """``frame`` with each agent of a :attr:`Experiment.stands_for` kind renamed to the paper
-    agent it stands for (``snn-oja-printed-ff`` -> ``snn-oja-ff``), for the verdicts."""
+    agent it stands for (:func:`paper_names`), for the verdicts."""
     if frame is None or not exp.stands_for:
         return frame
-    names = {f"{new}-{t}": f"{old}-{t}" for new, old in exp.stands_for for t in exp.topologies}
-    return frame.assign(agent=frame["agent"].replace(names))
+    return frame.assign(agent=frame["agent"].replace(paper_names(exp.stands_for, exp.topologies)))
 
 
 def shipped_checkpoints() -> Path:
@@ -306,8 +313,8 @@ def rule_panels(exp: Experiment) -> dict[str, dict[str, list[str]]]:
     CartPole setup) draws its env's experiment's."""
     base = "cartpole" if exp.env_id == CARTPOLE.env_id else "ant"
     panels = RULE_PANELS.get(exp.name, RULE_PANELS[base])
-    stands_for = dict(exp.stands_for)
-    agents = {f"{stands_for.get(k, k)}-{t}" for k in exp.kinds for t in exp.topologies}
+    names = paper_names(exp.stands_for, exp.topologies)
+    agents = {names.get(c.agent, c.agent) for c in exp.cells()}
     return {figure: panel for figure, panel in panels.items()
             if agents.intersection(a for names in panel.values() for a in names)}  # fmt: skip
 
@@ -520,6 +527,16 @@ def _quiet(line: str) -> None:
     """The default ``say``: print nothing."""
 
 
+def recorded_front_end(recorded: Mapping[str, Any]) -> dict[str, Any]:
+    """The front end of the SNN cells of a recorded ``experiment.json``: its ``front_end``;
+    the reference's where that is None (written while None meant the reference); the one
+    before the SNN screen (``snn_screen.TODAY``) where the record has none (it predates the
+    field)."""
+    if "front_end" not in recorded:
+        return asdict(TODAY)
+    return recorded["front_end"] or asdict(reference_front_end())
+
+
 def recorded_settings(exp: Experiment) -> dict[str, Any]:
     """``exp`` as ``experiment.json`` records it: its fields as JSON, the SNN front end
     explicit (:attr:`Experiment.snn_front_end`)."""
@@ -529,16 +546,12 @@ def recorded_settings(exp: Experiment) -> dict[str, Any]:
 def changed_settings(exp: Experiment, recorded: dict[str, Any]) -> list[str]:
     """The settings of ``exp`` that differ from a folder's recorded ``experiment.json``;
     a setting the record lacks (it predates the field) counts as its default, except the
-    front end: a record without one was made with the front end before the SNN screen
-    (``snn_screen.TODAY``), and one of None with the reference's."""
+    front end (:func:`recorded_front_end`)."""
     now = recorded_settings(exp)
     required = {f.name: getattr(exp, f.name) for f in fields(Experiment)
                 if f.default is MISSING and f.default_factory is MISSING}  # fmt: skip
     defaults = json.loads(json.dumps(asdict(Experiment(**required))))
-    defaults["front_end"] = asdict(TODAY)
-    recorded = dict(recorded)
-    if "front_end" in recorded and recorded["front_end"] is None:
-        recorded["front_end"] = asdict(reference_front_end())
+    recorded = {**recorded, "front_end": recorded_front_end(recorded)}
     return [key for key, value in now.items() if recorded.get(key, defaults[key]) != value]
 
 

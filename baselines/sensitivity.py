@@ -68,9 +68,13 @@ import numpy as np
 import pandas as pd
 
 from timegen.baselines import verdicts
-from timegen.baselines.reproduce import CARTPOLE, recorded_settings
+from timegen.baselines.reproduce import (
+    CARTPOLE,
+    paper_names,
+    recorded_front_end,
+    recorded_settings,
+)
 from timegen.baselines.setups import SETUP_NOTES
-from timegen.baselines.snn_screen import reference_front_end
 from timegen.baselines.verdicts import Verdict
 
 SETUP_GROUPS: dict[str, tuple[str, ...]] = {
@@ -318,13 +322,7 @@ class Budget:
         that kind's."""
         s = run.settings
         cells = run.cells
-        stands_for = dict(s.get("stands_for") or ())
-
-        def paper_agent(agent: str) -> str:
-            kind, topology = agent.rsplit("-", 1)
-            return f"{stands_for.get(kind, kind)}-{topology}"
-
-        agent = cells["agent"].map(paper_agent)
+        agent = cells["agent"].replace(paper_names(s.get("stands_for") or (), s["topologies"]))
         mine = cells[agent.isin(list(agents)) & (cells["horizon"] >= min_horizon)]
         ran = pd.to_numeric(mine.get("generations", pd.Series(dtype=float)), errors="coerce")
         ran = ran.dropna().to_numpy(float)
@@ -479,10 +477,9 @@ def _flat(settings: Mapping[str, object], prefix: str = "") -> dict[str, object]
 def changed_settings(settings: Mapping[str, object]) -> str:
     """The settings of a run (``experiment.json``) that differ from the full CartPole grid's
     (:data:`timegen.baselines.reproduce.CARTPOLE`), the grid itself apart; ``-`` if none. A
-    front end recorded as None is the reference's (``Experiment.snn_front_end``)."""
+    run's front end is the one its record means (``reproduce.recorded_front_end``)."""
     base = _flat(recorded_settings(CARTPOLE))
-    front_end = settings.get("front_end") or asdict(reference_front_end())
-    mine = _flat({**settings, "front_end": front_end})
+    mine = _flat({**settings, "front_end": recorded_front_end(settings)})
     changed = [f"{k} {json.dumps(v)}" for k, v in mine.items()
                if k.split(".")[0] not in GRID_KEYS and base.get(k, object()) != v]  # fmt: skip
     return "; ".join(changed) or "-"

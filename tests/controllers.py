@@ -33,11 +33,6 @@ SNN_GAINS = np.array([2.6, 1.2, 24.0, 4.9])
 """``k`` of the hand-wired SNNs with the default settings (found by a small random search)."""
 
 
-SNN_DIRECT_CURRENTS = SNN_GAINS
-"""``k`` of the hand-wired SNNs with ``encoding="direct"`` as currents: ``W_1`` is this over
-the agent's input gain, which already multiplies the injected observation."""
-
-
 SNN_POPULATION_GAINS = 3 * SNN_GAINS
 """``k`` of the hand-wired SNNs with ``encoding="population"`` (they balance with CartPole's
 observation scale, ``tests.baselines.options.CARTPOLE_OBS_SCALE``)."""
@@ -77,7 +72,8 @@ def balancing_params(agent: PlasticAgent) -> np.ndarray:
         mats["W1"][0, 1, :] = -mats["W1"][0, 0, :]
     elif agent.snn.encoding == "direct":
         # inputs: the scaled observation itself; hidden_0 fires for k·s > 0, hidden_1 for < 0
-        mats["W1"][0, 0, :] = SNN_DIRECT_CURRENTS / agent.snn.input_gain
+        # ``SNN_GAINS`` as currents: the input gain already multiplies the observation
+        mats["W1"][0, 0, :] = SNN_GAINS / agent.snn.input_gain
         mats["W1"][0, 1, :] = -mats["W1"][0, 0, :]
     else:
         # inputs: [s+, s-]; hidden_0 fires for k·s > 0, hidden_1 for k·s < 0

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from tests.baselines.options import CARTPOLE_OBS_SCALE, PRE_SCREEN
+from tests.baselines.test_checkpoint import _rewrite
 from tests.baselines.test_kernels import (
     check_lifetimes_equal_reference,
     check_steps_equal_reference,
@@ -18,6 +19,7 @@ from tests.baselines.test_kernels_single import (
     check_single_actions_equal_reference,
     check_single_equals_throughput,
 )
+from tests.baselines.test_rate_scale import _metadata
 from timegen.baselines import load_checkpoint, make_agent, neurons, save_checkpoint, snn_screen
 from timegen.baselines.agent_training import TrainConfig
 from timegen.baselines.networks import SNN_RULES
@@ -165,12 +167,8 @@ def test_a_checkpoint_without_the_field_loads_as_rate_coding(tmp_path):
     agent = make_agent("snn-stdp", 4, 2, True, **PRE_SCREEN)
     params = agent.init_params(np.random.default_rng(0))
     path = save_checkpoint(tmp_path / "a.npz", agent, params, "timegen/CartPole-v1", 200)
-    with np.load(path, allow_pickle=False) as data:
-        arrays = {k: data[k] for k in data.files}
-    meta = json.loads(str(arrays["metadata"]))
-    del meta["settings"]["encoding"]
-    arrays["metadata"] = np.array(json.dumps(meta))
-    np.savez(path, **arrays)
+    settings = _metadata(path)["settings"]
+    _rewrite(path, settings={k: v for k, v in settings.items() if k != "encoding"})
     loaded = load_checkpoint(path).make_agent()
     assert loaded.snn == agent.snn and loaded.sizes[0] == 8
     assert loaded.frozen().snn.encoding == "rate"
@@ -202,7 +200,7 @@ def test_shipped_snn_checkpoints_keep_their_settings():
     assert ant
     for path in ant:
         ckpt = load_checkpoint(path)
-        assert "encoding" not in json.loads(str(np.load(path)["metadata"]))["settings"]
+        assert "encoding" not in _metadata(path)["settings"]
         assert ckpt.make_agent().snn.encoding == "rate", path.name
 
 
