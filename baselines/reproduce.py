@@ -308,15 +308,19 @@ RULE_PANELS = {
 
 
 def rule_panels(exp: Experiment) -> dict[str, dict[str, list[str]]]:
-    """The figures of ``exp`` (:data:`RULE_PANELS`) that draw at least one of its agents (a
-    kind that stands for a paper kind counts as that kind); a grid without its own (a
-    CartPole setup) draws its env's experiment's."""
+    """The figures of ``exp`` (:data:`RULE_PANELS`) that draw at least one of its agents, each
+    paper agent replaced by the kind that stands in for it (:attr:`Experiment.stands_for`:
+    ``snn-stdp-soft-ff`` in the STDP panel); a grid without its own figures (a CartPole
+    setup) draws its env's experiment's."""
     base = "cartpole" if exp.env_id == CARTPOLE.env_id else "ant"
-    panels = RULE_PANELS.get(exp.name, RULE_PANELS[base])
-    names = paper_names(exp.stands_for, exp.topologies)
-    agents = {names.get(c.agent, c.agent) for c in exp.cells()}
-    return {figure: panel for figure, panel in panels.items()
-            if agents.intersection(a for names in panel.values() for a in names)}  # fmt: skip
+    stand_ins = {old: new for new, old in paper_names(exp.stands_for, exp.topologies).items()}
+    agents = {c.agent for c in exp.cells()}
+    drawn = {}
+    for figure, panel in RULE_PANELS.get(exp.name, RULE_PANELS[base]).items():
+        mine = {title: [stand_ins.get(a, a) for a in names] for title, names in panel.items()}
+        if agents.intersection(a for names in mine.values() for a in names):
+            drawn[figure] = mine
+    return drawn
 
 
 def shipped_training(cell: Cell) -> dict[str, Any]:

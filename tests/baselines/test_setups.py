@@ -11,9 +11,14 @@ import pytest
 
 import timegen.baselines.reproduce as reproduce
 from timegen.baselines import load_checkpoint, setups
-from timegen.baselines.reproduce import CARTPOLE
+from timegen.baselines.reproduce import CARTPOLE, rule_panels
 from timegen.baselines.setups import ALL_SETUPS as SETUPS
-from timegen.baselines.setups import CARTPOLE_SENSITIVITY, CARTPOLE_SENSITIVITY_QUICK, SETUP_NOTES
+from timegen.baselines.setups import (
+    CARTPOLE_SENSITIVITY,
+    CARTPOLE_SENSITIVITY_QUICK,
+    SETUP_NOTES,
+    setup_grid,
+)
 from timegen.cli import main
 
 INTENDED = {
@@ -161,3 +166,11 @@ def test_the_sensitivity_table_knows_every_cartpole_setup_and_its_group():
     assert set(sensitivity.SETUPS) == set(SETUP_NOTES)
     assert sensitivity.SETUP_GROUPS["rule form"] == ("snn-oja-as-printed", "stdp-soft-bound")
     assert sensitivity.REFERENCE in sensitivity.SETUP_GROUPS["budget"]
+
+
+def test_a_rule_form_setup_draws_its_stand_in_kind_in_the_paper_kinds_panel():
+    """``stdp-soft-bound`` trains ``snn-stdp-soft``: its SNN figure's STDP panel draws it (an
+    empty "no data" panel before), and the grid has no other figure to draw."""
+    panels = rule_panels(setup_grid("stdp-soft-bound", quick=False))
+    assert panels == {"fig_snn_ff.png": {"SNN Oja (ff)": ["snn-oja-ff"],
+                                         "SNN STDP (ff)": ["snn-stdp-soft-ff"]}}  # fmt: skip
