@@ -308,17 +308,18 @@ RULE_PANELS = {
 
 
 def rule_panels(exp: Experiment) -> dict[str, dict[str, list[str]]]:
-    """The figures of ``exp`` (:data:`RULE_PANELS`) that draw at least one of its agents, each
-    paper agent replaced by the kind that stands in for it (:attr:`Experiment.stands_for`:
-    ``snn-stdp-soft-ff`` in the STDP panel); a grid without its own figures (a CartPole
-    setup) draws its env's experiment's."""
+    """The figures and panels of ``exp`` (:data:`RULE_PANELS`) that draw at least one of its
+    agents, each paper agent replaced by the kind that stands in for it
+    (:attr:`Experiment.stands_for`: ``snn-stdp-soft-ff`` in the STDP panel); a grid without
+    its own figures (a CartPole setup) draws its env's experiment's."""
     base = "cartpole" if exp.env_id == CARTPOLE.env_id else "ant"
     stand_ins = {old: new for new, old in paper_names(exp.stands_for, exp.topologies).items()}
     agents = {c.agent for c in exp.cells()}
     drawn = {}
     for figure, panel in RULE_PANELS.get(exp.name, RULE_PANELS[base]).items():
         mine = {title: [stand_ins.get(a, a) for a in names] for title, names in panel.items()}
-        if agents.intersection(a for names in mine.values() for a in names):
+        mine = {title: names for title, names in mine.items() if agents.intersection(names)}
+        if mine:
             drawn[figure] = mine
     return drawn
 

@@ -170,7 +170,6 @@ def test_the_sensitivity_table_knows_every_cartpole_setup_and_its_group():
 
 def test_a_rule_form_setup_draws_its_stand_in_kind_in_the_paper_kinds_panel():
     """``stdp-soft-bound`` trains ``snn-stdp-soft``: its SNN figure's STDP panel draws it (an
-    empty "no data" panel before), and the grid has no other figure to draw."""
+    empty "no data" panel before), and the grid has no other panel to draw."""
     panels = rule_panels(setup_grid("stdp-soft-bound", quick=False))
-    assert panels == {"fig_snn_ff.png": {"SNN Oja (ff)": ["snn-oja-ff"],
-                                         "SNN STDP (ff)": ["snn-stdp-soft-ff"]}}  # fmt: skip
+    assert panels == {"fig_snn_ff.png": {"SNN STDP (ff)": ["snn-stdp-soft-ff"]}}
