@@ -23,7 +23,7 @@ def format_report(report: dict[str, Any]) -> str:
         trained = row["agent"] not in yardsticks
         if (trained and not unjudged and row.get("cells")
                 and row.get("cells_reached_h") != row["cells"]):  # fmt: skip
-            mark = f"  (reached H: {row['cells_reached_h']} of {row['cells']} cells)"
+            mark = f"  (reached H: {row['cells_reached_h']:.0f} of {row['cells']:.0f} cells)"
         if "mean_lifespan" in row:
             lines.append(
                 f"{row['agent']:>14} H={row['horizon']:>5}  mean uncapped lifespan "

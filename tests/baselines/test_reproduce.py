@@ -294,6 +294,10 @@ def test_the_report_names_the_controls_and_keeps_yardsticks_apart():
     printed = report_module.format_report({**report, **timings}).splitlines()
     yardstick = [line for line in printed if line.strip().startswith("random H=")]
     assert len(yardstick) == 2 and not any("reached H" in line for line in yardstick)
+    partly = {**report, "by_horizon": [{**rows[2], "cells": 3.0, "cells_reached_h": 1.0}]}
+    (row,) = [line for line in report_module.format_report({**partly, **timings}).splitlines()
+              if "reached H:" in line]  # fmt: skip
+    assert row.strip().startswith("x H=") and row.endswith("(reached H: 1 of 3 cells)")
     assert any(line.strip().startswith("x H=  400  median lifespan best") for line in printed)
 
 
